@@ -1,0 +1,183 @@
+"""The controller's settings: everything the paper leaves open (ALGORITHM.md §7).
+
+One frozen, validated :class:`ControllerConfig` holds γ, c, T, η, μ', ε, K,
+Λ, the basis, the initial weights of unreached instants, the data window and
+the segmented-training regions. :meth:`ControllerConfig.paper` is the paper's
+plain scheme, every departure off; the defaults are the tuned scheme used by
+the shipped tasks, and each departure is a named field:
+
+=================  ==============  ===========================================
+setting            paper           departure
+=================  ==============  ===========================================
+``init``           ``"zero"``      ``"neighbour"``: an instant never trained
+                                   starts from the last trained neighbour's
+                                   weights (and covariance)
+``window``         ``0``           ``w > 0``: instant k also learns from the
+                                   samples k−w … k+w of the same trial
+=================  ==============  ===========================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from itnn_mujoco.settings import check, doc, from_mapping, to_mapping
+
+__all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig"]
+
+BasisKind = Literal["constant", "taylor", "rbf", "high_order", "fuzzy"]
+
+
+@dataclasses.dataclass(frozen=True)
+class BasisConfig:
+    """Basis functions φ(k, x) of every local network.
+
+    Each basis reads the scaled deviation from the desired state,
+    ξ = (x − x_d(k)) / scale, so the networks are local to the trajectory.
+    """
+
+    kind: BasisKind = doc("constant", "constant [1], taylor [1, ξ], rbf, high_order or fuzzy")
+    scale: tuple[float, ...] = doc(
+        (1.0,),
+        "deviation scale: one value for all states, two values (positions, "
+        "velocities) for a robot state (q, q̇), or one per state component",
+    )
+    width: float = doc(1.0, "rbf/fuzzy: Gaussian width σ, in units of ξ")
+    offset: float = doc(1.0, "rbf/fuzzy: centres at 0 and ±offset along each axis of ξ")
+    degree: int = doc(2, "high_order: all monomials of ξ of total degree ≤ degree")
+
+    def __post_init__(self) -> None:
+        check(len(self.scale) >= 1 and all(s > 0 for s in self.scale), "scale",
+              self.scale, "a list of positive numbers")
+        check(self.width > 0, "width", self.width, "a positive number")
+        check(self.offset > 0, "offset", self.offset, "a positive number")
+        check(1 <= self.degree <= 4, "degree", self.degree, "an integer in 1..4")
+
+    def scale_vector(self, m: int) -> np.ndarray:
+        """The scale for a state of dimension ``m``, shape (m,)."""
+        s = self.scale
+        if len(s) == 1:
+            return np.full(m, s[0])
+        if len(s) == 2 and m % 2 == 0:
+            return np.repeat(np.asarray(s, float), m // 2)
+        check(len(s) == m, "scale", s, f"1, 2 or {m} values for a state of dimension {m}")
+        return np.asarray(s, float)
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentConfig:
+    """Segmented training (paper Section IV, end).
+
+    The error measure is the maximum absolute joint error max_j |q_d − q|
+    (rad) on a robot, max |x_d − x| on a generic plant.
+    """
+
+    enabled: bool = doc(True, "split the trajectory where the error leaves Ω")
+    omega: float = doc(0.2, "Ω: region bound on the error (rad); a trial stops when it leaves Ω")
+    omega_d: float = doc(0.005, "Ω_D: precision that lets training extend past a split (rad)")
+    extend: Literal["end", "next"] = doc(
+        "end", "after Ω_D is met: extend to the end (paper) or only to the next split point"
+    )
+
+    def __post_init__(self) -> None:
+        check(self.omega > 0, "omega", self.omega, "a positive number")
+        check(0 < self.omega_d < self.omega, "omega_d", self.omega_d,
+              f"a number in (0, omega = {self.omega})")
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the iterative-training NN controller (paper eqs. (6)–(25)).
+
+    The defaults are the tuned scheme; :meth:`paper` is the plain scheme.
+    """
+
+    gamma: float = doc(0.6, "γ: initial covariance F(k, 0) = γ I")
+    c: float = doc(0.5, "c in (0, 1): intensity of the SVD modification (17)")
+    threshold: float = doc(0.15, "T > 0: singular-value threshold of the modification")
+    eta: float = doc(0.0, "η ≥ 0: bound of the modelling error ε₁ (dead zone)")
+    mu: float = doc(0.0, "μ' ≥ 0: normalised bound of the modelling error ε₂ u (dead zone)")
+    epsilon: float = doc(1e-3, "ε > 0 of the dead-zone width δ̄² = α(δ² + εδ)")
+    gain: tuple[float, ...] = doc((0.0,), "K: one value or one per output; |τK| < 1")
+    Lambda: tuple[float, ...] = doc(
+        (10.0,), "Λ (1/s): robot output z = q̇ + Λ q; one value or one per joint"
+    )
+    modification: bool = doc(True, "law (25) with the SVD modification; false: law (11)")
+    init: Literal["zero", "neighbour"] = doc(
+        "zero", "initial weights of never-reached instants: zero (paper) or last trained neighbour"
+    )
+    window: int = doc(0, "w ≥ 0: instant k also learns from samples k−w … k+w of a trial")
+    basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
+    segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
+
+    def __post_init__(self) -> None:
+        check(self.gamma > 0, "gamma", self.gamma, "a positive number")
+        check(0 < self.c < 1, "c", self.c, "a number in (0, 1)")
+        check(self.threshold > 0, "threshold", self.threshold, "a positive number (T > 0)")
+        check(self.eta >= 0, "eta", self.eta, "a number ≥ 0")
+        check(self.mu >= 0, "mu", self.mu, "a number ≥ 0")
+        check(self.epsilon > 0, "epsilon", self.epsilon, "a positive number")
+        check(len(self.gain) >= 1, "gain", self.gain, "one value or one per output")
+        check(len(self.Lambda) >= 1 and all(v > 0 for v in self.Lambda), "Lambda",
+              self.Lambda, "positive numbers")
+        check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def paper(cls, **overrides: Any) -> ControllerConfig:
+        """The paper's plain scheme: every departure off."""
+        base = dict(init="zero", window=0)
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def from_mapping(
+        cls, data: Mapping[str, Any], *, source: str | Path | None = None,
+        prefix: str = "controller",
+    ) -> ControllerConfig:
+        """Validated construction from a TOML table (see :func:`settings.from_mapping`).
+
+        The key ``scheme = "paper"`` starts from :meth:`paper` instead of the
+        tuned defaults; other keys override it.
+        """
+        data = dict(data)
+        scheme = data.pop("scheme", "tuned")
+        check(scheme in ("tuned", "paper"), f"{prefix}.scheme", scheme, "'tuned' or 'paper'")
+        cfg = from_mapping(cls, data, source=source, prefix=prefix)
+        if scheme == "paper":
+            given = {k: getattr(cfg, k) for k in data}
+            cfg = cls.paper(**given)
+        return cfg
+
+    def to_mapping(self) -> dict[str, Any]:
+        return to_mapping(self)
+
+    def replace(self, **changes: Any) -> ControllerConfig:
+        return dataclasses.replace(self, **changes)
+
+    # -- derived quantities ------------------------------------------------
+    def gain_vector(self, n: int) -> np.ndarray:
+        """K as a vector of n diagonal entries."""
+        return _broadcast(self.gain, n, "gain")
+
+    def lambda_vector(self, n: int) -> np.ndarray:
+        """Λ as a vector of n diagonal entries (1/s)."""
+        return _broadcast(self.Lambda, n, "Lambda")
+
+    @property
+    def departures(self) -> tuple[str, ...]:
+        """Names of the settings in which this configuration departs from the paper."""
+        plain = ControllerConfig.paper()
+        return tuple(k for k in ("init", "window") if getattr(self, k) != getattr(plain, k))
+
+
+def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:
+    if len(values) == 1:
+        return np.full(n, float(values[0]))
+    check(len(values) == n, key, values, f"1 or {n} values")
+    return np.asarray(values, float)
