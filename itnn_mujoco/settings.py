@@ -49,7 +49,8 @@ def _type_name(tp: Any) -> str:
     if origin is tuple:
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return f"a list of {_type_name(args[0])}"
+            return "a number or a list of numbers" if args[0] is float else (
+                f"a list of {_type_name(args[0])}")
         return f"a list of {len(args)} items"
     if tp is float:
         return "a number"
@@ -89,10 +90,13 @@ def _convert(tp: Any, value: Any, key: str, source: str | None) -> Any:
             return value
         raise ConfigError(key, value, _type_name(tp), source)
     if origin is tuple:
+        args = get_args(tp)
+        variadic = len(args) == 2 and args[1] is Ellipsis
+        if variadic and args[0] is float and isinstance(value, (int, float)):
+            value = [value]  # a single number stands for a one-item list
         if not isinstance(value, (list, tuple)):
             raise ConfigError(key, value, _type_name(tp), source)
-        args = get_args(tp)
-        if len(args) == 2 and args[1] is Ellipsis:
+        if variadic:
             return tuple(
                 _convert(args[0], v, f"{key}[{j}]", source) for j, v in enumerate(value)
             )
