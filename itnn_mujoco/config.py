@@ -52,8 +52,12 @@ class BasisConfig:
     degree: int = doc(2, "high_order: all monomials of ξ of total degree ≤ degree")
 
     def __post_init__(self) -> None:
-        check(len(self.scale) >= 1 and all(s > 0 for s in self.scale), "scale",
-              self.scale, "a list of positive numbers")
+        check(
+            len(self.scale) >= 1 and all(s > 0 for s in self.scale),
+            "scale",
+            self.scale,
+            "a list of positive numbers",
+        )
         check(self.width > 0, "width", self.width, "a positive number")
         check(self.offset > 0, "offset", self.offset, "a positive number")
         check(1 <= self.degree <= 4, "degree", self.degree, "an integer in 1..4")
@@ -86,8 +90,12 @@ class SegmentConfig:
 
     def __post_init__(self) -> None:
         check(self.omega > 0, "omega", self.omega, "a positive number")
-        check(0 < self.omega_d < self.omega, "omega_d", self.omega_d,
-              f"a number in (0, omega = {self.omega})")
+        check(
+            0 < self.omega_d < self.omega,
+            "omega_d",
+            self.omega_d,
+            f"a number in (0, omega = {self.omega})",
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,8 +131,12 @@ class ControllerConfig:
         check(self.mu >= 0, "mu", self.mu, "a number ≥ 0")
         check(self.epsilon > 0, "epsilon", self.epsilon, "a positive number")
         check(len(self.gain) >= 1, "gain", self.gain, "one value or one per output")
-        check(len(self.Lambda) >= 1 and all(v > 0 for v in self.Lambda), "Lambda",
-              self.Lambda, "positive numbers")
+        check(
+            len(self.Lambda) >= 1 and all(v > 0 for v in self.Lambda),
+            "Lambda",
+            self.Lambda,
+            "positive numbers",
+        )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
 
     # -- construction -----------------------------------------------------
@@ -137,7 +149,10 @@ class ControllerConfig:
 
     @classmethod
     def from_mapping(
-        cls, data: Mapping[str, Any], *, source: str | Path | None = None,
+        cls,
+        data: Mapping[str, Any],
+        *,
+        source: str | Path | None = None,
         prefix: str = "controller",
     ) -> ControllerConfig:
         """Validated construction from a TOML table (see :func:`settings.from_mapping`).

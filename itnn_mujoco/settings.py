@@ -49,8 +49,11 @@ def _type_name(tp: Any) -> str:
     if origin is tuple:
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return "a number or a list of numbers" if args[0] is float else (
-                f"a list of {_type_name(args[0])}")
+            return (
+                "a number or a list of numbers"
+                if args[0] is float
+                else (f"a list of {_type_name(args[0])}")
+            )
         return f"a list of {len(args)} items"
     if tp is float:
         return "a number"
@@ -97,13 +100,13 @@ def _convert(tp: Any, value: Any, key: str, source: str | None) -> Any:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(key, value, _type_name(tp), source)
         if variadic:
-            return tuple(
-                _convert(args[0], v, f"{key}[{j}]", source) for j, v in enumerate(value)
-            )
+            return tuple(_convert(args[0], v, f"{key}[{j}]", source) for j, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(key, value, _type_name(tp), source)
-        return tuple(_convert(a, v, f"{key}[{j}]", source) for j, (a, v) in
-                     enumerate(zip(args, value, strict=True)))
+        return tuple(
+            _convert(a, v, f"{key}[{j}]", source)
+            for j, (a, v) in enumerate(zip(args, value, strict=True))
+        )
     if tp is bool:
         if isinstance(value, bool):
             return value
@@ -182,7 +185,11 @@ def to_mapping(obj: Any) -> dict[str, Any]:
         if dataclasses.is_dataclass(v):
             v = to_mapping(v)
         elif isinstance(v, tuple):
-            v = [to_mapping(x) if dataclasses.is_dataclass(x) else
-                 (list(x) if isinstance(x, tuple) else x) for x in v]
+            v = [
+                to_mapping(x)
+                if dataclasses.is_dataclass(x)
+                else (list(x) if isinstance(x, tuple) else x)
+                for x in v
+            ]
         out[f.name] = v
     return out
