@@ -9,9 +9,10 @@ the shipped tasks, and each departure is a named field:
 =================  ==============  ===========================================
 setting            paper           departure
 =================  ==============  ===========================================
-``init``           ``"zero"``      ``"neighbour"``: an instant never trained
-                                   starts from the last trained neighbour's
-                                   weights (and covariance)
+``init``           ``"zero"``      ``"neighbour"``: an instant never trained,
+                                   and every instant past a segment when
+                                   training extends, starts from the last
+                                   trained instant's Ŵ and F
 ``window``         ``0``           ``w > 0``: instant k also learns from the
                                    samples k−w … k+w of the same trial
 =================  ==============  ===========================================
@@ -117,7 +118,9 @@ class ControllerConfig:
     )
     modification: bool = doc(True, "law (25) with the SVD modification; false: law (11)")
     init: Literal["zero", "neighbour"] = doc(
-        "zero", "initial weights of never-reached instants: zero (paper) or last trained neighbour"
+        "zero",
+        "weights of instants not yet trained within Ω: zero (paper) or copied from the last "
+        "trained neighbour (also past a segment when training extends)",
     )
     window: int = doc(0, "w ≥ 0: instant k also learns from samples k−w … k+w of a trial")
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")

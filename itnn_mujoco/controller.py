@@ -1,0 +1,347 @@
+"""The iterative-training NN controller: problem, controller and trial report.
+
+A :class:`TrackingProblem` says what to track: desired states x_d(k),
+k = 0 … N, the output map z = C x and the period τ. The
+:class:`IterativeNNController` holds the N local networks and runs trials:
+
+    h = ctrl.start_trial()                  # horizon from segmented training
+    for k in range(h):
+        u = ctrl.act(k, x)                  # law (25) (or (11))
+        x = plant(x, clip(u))               # the applied torque
+        if ctrl.observe(k, clip(u), x):     # error left Ω: stop here
+            break
+    report = ctrl.end_trial()               # batched update (6)–(10)
+
+It imports no MuJoCo: any plant that gives states and takes controls can be
+driven. The robot mapping of ALGORITHM.md §1 is
+:meth:`TrackingProblem.for_robot` (x = (q, q̇), z = q̇ + Λ q).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from itnn_mujoco.basis import Basis, make_basis
+from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.identification import dead_zone_update, windowed_update
+from itnn_mujoco.law import control
+from itnn_mujoco.modification import modify
+from itnn_mujoco.network import LocalNetworks, coupling, drift, regressor
+from itnn_mujoco.segmentation import Event, Segmenter, SegmentState
+
+__all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingProblem:
+    """What to track.
+
+    Attributes:
+        x_d: (N+1, m) desired states at samples k = 0 … N.
+        C: (n, m) output map z = C x.
+        tau: sampling period τ (s).
+        error_index: state components whose max absolute error is the
+            segmentation measure (for a robot: the joint positions).
+    """
+
+    x_d: np.ndarray
+    C: np.ndarray
+    tau: float
+    error_index: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x_d", _frozen(self.x_d))
+        object.__setattr__(self, "C", _frozen(self.C))
+        if self.x_d.ndim != 2 or self.C.ndim != 2 or self.C.shape[1] != self.x_d.shape[1]:
+            raise ValueError(f"shapes: x_d {self.x_d.shape}, C {self.C.shape}")
+        if not self.tau > 0:
+            raise ValueError(f"tau must be > 0, got {self.tau}")
+
+    @property
+    def N(self) -> int:
+        return self.x_d.shape[0] - 1
+
+    @property
+    def n(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def m(self) -> int:
+        return self.x_d.shape[1]
+
+    @classmethod
+    def for_robot(
+        cls, q_d: np.ndarray, qd_d: np.ndarray, tau: float, Lambda: np.ndarray
+    ) -> TrackingProblem:
+        """Robot mapping: x = (q, q̇) ∈ R^{2n}, z = q̇ + Λ q, error on q."""
+        q_d = np.asarray(q_d, float)
+        n = q_d.shape[1]
+        C = np.hstack([np.diag(np.broadcast_to(Lambda, (n,))), np.eye(n)])
+        return cls(np.hstack([q_d, qd_d]), C, tau, tuple(range(n)))
+
+    @classmethod
+    def for_state(cls, x_d: np.ndarray, tau: float) -> TrackingProblem:
+        """First-order plant of the paper: z = x, error on all of x."""
+        x_d = np.asarray(x_d, float)
+        return cls(x_d, np.eye(x_d.shape[1]), tau, tuple(range(x_d.shape[1])))
+
+
+@dataclasses.dataclass
+class TrialReport:
+    """What one trial did. Arrays cover the samples the trial reached.
+
+    Attributes:
+        iteration: trial index i.
+        horizon: instants the trial was allowed to run.
+        reached: last sample reached (the trial ran instants 0 … reached−1).
+        stopped: the trial left Ω and stopped early.
+        x: (reached+1, m) states; u: (reached, n) applied controls.
+        error: (reached+1,) max absolute tracking error per sample (rad).
+        p, sigma_min, bound, absdet: (reached,) modification diagnostics per step.
+        updated: (reached,) bool, instants the update moved (outside the dead zone).
+        events: segmentation events.
+    """
+
+    iteration: int
+    horizon: int
+    reached: int
+    stopped: bool
+    x: np.ndarray
+    u: np.ndarray
+    error: np.ndarray
+    p: np.ndarray
+    sigma_min: np.ndarray
+    bound: np.ndarray
+    absdet: np.ndarray
+    updated: np.ndarray
+    events: list[Event]
+
+    @property
+    def n_updated(self) -> int:
+        return int(np.count_nonzero(self.updated))
+
+    @property
+    def n_modified(self) -> int:
+        return int(np.count_nonzero(self.p < self.u.shape[1])) if self.u.size else 0
+
+    @property
+    def max_error(self) -> float:
+        return float(self.error[1:].max()) if self.reached else 0.0
+
+
+class IterativeNNController:
+    """Local networks along the trajectory, trained along the iteration axis.
+
+    Args:
+        problem: the tracking problem.
+        config: the controller settings.
+        networks: starting networks (default: zero weights, F = γ I).
+    """
+
+    def __init__(
+        self,
+        problem: TrackingProblem,
+        config: ControllerConfig,
+        networks: LocalNetworks | None = None,
+    ) -> None:
+        self.problem = problem
+        self.config = config
+        self.basis: Basis = make_basis(config.basis, problem.m)
+        n, N = problem.n, problem.N
+        self.networks = networks or LocalNetworks.zeros(N, n, self.basis.size, config.gamma)
+        if self.networks.W.shape != (N, (n + 1) * self.basis.size, n):
+            raise ValueError(f"networks have shape {self.networks.W.shape}")
+        self.K = config.gain_vector(n)
+        self.segmenter = Segmenter(N, config.segments)
+        self.iteration = 0
+        self.e_prev = np.zeros((N + 1, n))  # e(k, i−1), 0 on trial 0
+        self._z_d = problem.x_d @ problem.C.T  # (N+1, n)
+        self._inv_scale = 1.0 / self.basis.scale
+        self._err_idx = np.asarray(problem.error_index)
+        self._trial: dict | None = None
+
+    # ---------------------------------------------------------------- state
+    def state_dict(self) -> dict:
+        """Everything needed to continue bit-for-bit (see :meth:`load_state_dict`)."""
+        net = self.networks
+        return {
+            "W": net.W,
+            "F": net.F,
+            "trained": net.trained,
+            "e_prev": self.e_prev,
+            "iteration": np.array(self.iteration),
+            "horizon": np.array(self.segmenter.state.horizon),
+            "splits": np.array(self.segmenter.state.splits, dtype=int),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        net = self.networks
+        for key, arr in (
+            ("W", net.W),
+            ("F", net.F),
+            ("trained", net.trained),
+            ("e_prev", self.e_prev),
+        ):
+            if np.shape(state[key]) != arr.shape:
+                raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
+            arr[...] = state[key]
+        self.iteration = int(state["iteration"])
+        self.segmenter.state = SegmentState(
+            int(state["horizon"]), tuple(int(s) for s in np.atleast_1d(state["splits"]))
+        )
+
+    # ---------------------------------------------------------------- trial
+    def start_trial(self) -> int:
+        """Prepare a trial with the weights of the last one; returns its horizon."""
+        if self.config.init == "neighbour":
+            self.networks.fill_from_neighbours()
+        N, n, m = self.problem.N, self.problem.n, self.problem.m
+        h = self.segmenter.horizon
+        self._trial = {
+            "h": h,
+            "x": np.zeros((N + 1, m)),
+            "u": np.zeros((N, n)),
+            "err": np.zeros(N + 1),
+            "p": np.full(N, n),
+            "smin": np.zeros(N),
+            "bound": np.zeros(N),
+            "absdet": np.zeros(N),
+            "reached": 0,
+            "stopped": False,
+        }
+        return h
+
+    def act(self, k: int, x: np.ndarray) -> np.ndarray:
+        """The control at instant k for state x(k, i) (law (25), or (11))."""
+        tr = self._trial
+        cfg = self.config
+        tr["x"][k] = x
+        xi = (x - self.problem.x_d[k]) * self._inv_scale
+        phi = self.basis(xi)
+        W = self.networks.W[k]
+        if cfg.modification:
+            mod = modify(
+                W, self.networks.F[k], phi, threshold=cfg.threshold, c=cfg.c, with_W_bar=False
+            )
+            G, f, p = mod.G_bar, mod.f_bar, mod.p
+            tr["smin"][k] = mod.sigma[-1]
+            tr["bound"][k] = mod.bound
+            tr["absdet"][k] = mod.absdet
+            sigma = mod.sigma if p == len(mod.sigma) else None
+        else:
+            G, f = coupling(W, phi), drift(W, phi)
+            sigma = np.linalg.svd(G, compute_uv=False)
+            p = int(np.count_nonzero(sigma > cfg.threshold))
+            tr["smin"][k] = sigma[-1]
+            tr["absdet"][k] = float(np.prod(sigma))
+        tr["p"][k] = p
+        z = self.problem.C @ x
+        # law (25): Ḡ⁻¹((z_d(k+1) − z)/τ − f̄ + K e(k+1, i−1))
+        return control(
+            G,
+            f,
+            z,
+            self._z_d[k + 1],
+            self.problem.tau,
+            self.K,
+            self.e_prev[k + 1],
+            k=k,
+            sigma=sigma,
+        )
+
+    def observe(self, k: int, u_applied: np.ndarray, x_next: np.ndarray) -> bool:
+        """Record the applied control and the next state; True if the trial must stop."""
+        tr = self._trial
+        tr["u"][k] = u_applied
+        tr["x"][k + 1] = x_next
+        err = float(np.max(np.abs(x_next - self.problem.x_d[k + 1])[self._err_idx]))
+        tr["err"][k + 1] = err
+        tr["reached"] = k + 1
+        if self.segmenter.exits(err):
+            tr["stopped"] = True
+            return True
+        return False
+
+    def end_trial(self, *, learn: bool = True, reached: int | None = None) -> TrialReport:
+        """Finish the trial: batched update of every instant reached, segmentation.
+
+        Args:
+            learn: update the networks (False: a frozen evaluation trial).
+            reached: use only the samples up to this one (e.g. a trial cut by a
+                fault: its bad samples never reach the weights). Default: all.
+        """
+        tr = self._trial
+        if tr is None:
+            raise RuntimeError("end_trial() without start_trial()")
+        K = tr["reached"] if reached is None else min(reached, tr["reached"])
+        updated = np.zeros(K, bool)
+        if learn and K > 0:
+            updated = self._update(tr["x"][: K + 1], tr["u"][:K])
+        err = tr["err"][: K + 1]
+        max_err = float(err[1:].max()) if K else 0.0
+        events: list[Event] = []
+        if learn:
+            # the error of the previous trial e(k, i) for the K term
+            self.e_prev[:] = 0.0
+            self.e_prev[: K + 1] = self._z_d[: K + 1] - tr["x"][: K + 1] @ self.problem.C.T
+            events = self.segmenter.end_trial(self.iteration, K, max_err)
+            if self.config.init == "neighbour":
+                for ev in events:
+                    if ev.kind == "extend":
+                        # past the segment, start from its last trained network
+                        self.networks.copy_forward(ev.at)
+        report = TrialReport(
+            iteration=self.iteration,
+            horizon=tr["h"],
+            reached=K,
+            stopped=bool(tr["stopped"]),
+            x=tr["x"][: K + 1].copy(),
+            u=tr["u"][:K].copy(),
+            error=err.copy(),
+            p=tr["p"][:K].copy(),
+            sigma_min=tr["smin"][:K].copy(),
+            bound=tr["bound"][:K].copy(),
+            absdet=tr["absdet"][:K].copy(),
+            updated=updated,
+            events=events,
+        )
+        if learn:
+            self.iteration += 1
+        self._trial = None
+        return report
+
+    # --------------------------------------------------------------- update
+    def _update(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Eqs. (6)–(10) for instants 0 … K−1 with x (K+1, m), u (K, n)."""
+        cfg, net, prob = self.config, self.networks, self.problem
+        K = u.shape[0]
+        z = x @ prob.C.T  # (K+1, n)
+        dz = np.diff(z, axis=0)  # (K, n)
+        kw = dict(tau=prob.tau, eta=cfg.eta, mu=cfg.mu, epsilon=cfg.epsilon, alpha=net.alpha)
+        w = cfg.window
+        if w == 0:
+            phi = self.basis((x[:K] - prob.x_d[:K]) * self._inv_scale)  # (K, L)
+            res = dead_zone_update(net.W[:K], net.F[:K], regressor(phi, u), dz, **kw)
+        else:
+            # neighbours far to near, the instant's own sample last
+            offsets = [o for j in range(w, 0, -1) for o in (-j, j)] + [0]
+            ks = np.arange(K)
+            js = ks[:, None] + np.asarray(offsets)[None, :]  # (K, S)
+            valid = (js >= 0) & (js < K)
+            jc = np.clip(js, 0, K - 1)
+            # φ of sample j seen from instant k's desired state
+            phi = self.basis((x[jc] - prob.x_d[ks][:, None, :]) * self._inv_scale)
+            Y = regressor(phi, u[jc])  # (K, S, d)
+            res = windowed_update(net.W[:K], net.F[:K], Y, dz[jc], valid, **kw)
+        net.W[:K] = res.W
+        net.F[:K] = res.F
+        net.trained[:K] |= res.updated
+        return res.updated

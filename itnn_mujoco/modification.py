@@ -1,0 +1,117 @@
+"""Singularity-free modification of the coupling estimate (eqs. 12–24).
+
+At each control step, with the current basis φ and the weights of the last
+trial (ALGORITHM.md §4):
+
+1. SVD  Ĝ = Ŵ_gᵀ Φ = U₁ S₁ V₁ᵀ, σ₁ ≥ … ≥ σ_n; p = #{σ > T}.
+2. If p = n: β = 0. Else, with F_nL the last nL rows of F (nL × d):
+   M = F_nLᵀ Φ V₁[:, p:]  (d × (n−p)),  thin SVD M = U₂ S₂ V₂ᵀ,
+   λ = U₂ V₂ᵀ  (d × (n−p)),   β = c [0_{d×p}  λ] U₁ᵀ  (d × n).        (17, 20)
+3. W̄ = Ŵ + F β                                                       (24)
+4. Theorem 1 (strict form): |det(W̄_gᵀ Φ)| ≥ c^{n−p} T^p σ'_{n−p}^{n−p},
+   σ' the singular values of M.
+
+Since F is symmetric, F_nLᵀ Φ = F[:, L:] Φ and the modified quantities are
+
+    Ḡ = Ĝ + βᵀ F[:, L:] Φ,   f̄ = f̂ + βᵀ F[:, :L] φ.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from itnn_mujoco.network import coupling, drift
+
+__all__ = ["Modified", "modify", "theorem1_bound"]
+
+
+class Modified(NamedTuple):
+    """The modified network at one instant and its diagnostics.
+
+    Attributes:
+        W_bar: (d, n) W̄ = Ŵ + Fβ (eq. 24); Ŵ itself when p = n.
+        f_bar: (n,) W̄_fᵀ φ.
+        G_bar: (n, n) W̄_gᵀ Φ.
+        sigma: (n,) singular values of Ĝ, largest first.
+        p: number of σ above the threshold T.
+        sigma_prime: (n−p,) singular values of M (empty when p = n).
+        bound: the strict Theorem-1 bound c^{n−p} T^p σ'_min^{n−p} (T^n if p = n).
+        absdet: |det Ḡ|.
+        beta: (d, n) β of eq. (17).
+    """
+
+    W_bar: np.ndarray
+    f_bar: np.ndarray
+    G_bar: np.ndarray
+    sigma: np.ndarray
+    p: int
+    sigma_prime: np.ndarray
+    bound: float
+    absdet: float
+    beta: np.ndarray
+
+
+def theorem1_bound(c: float, T: float, p: int, n: int, sigma_prime_min: float) -> float:
+    """c^{n−p} T^p σ'^{n−p} (ALGORITHM.md §4, errata: the strict form)."""
+    q = n - p
+    return float(c**q * T**p * (sigma_prime_min**q if q else 1.0))
+
+
+def modify(
+    W: np.ndarray,
+    F: np.ndarray,
+    phi: np.ndarray,
+    *,
+    threshold: float,
+    c: float,
+    with_W_bar: bool = True,
+) -> Modified:
+    """Apply the SVD modification at one instant.
+
+    Args:
+        W: (d, n) Ŵ(k, i−1).
+        F: (d, d) F(k, i−1), symmetric positive definite.
+        phi: (L,) φ(k, x(k, i)).
+        threshold: T > 0.
+        c: 0 < c < 1.
+        with_W_bar: also form the full W̄ = Ŵ + Fβ (the control law needs
+            only f̄ and Ḡ; skipping W̄ saves a d×d×n product).
+
+    Returns:
+        A :class:`Modified`.
+    """
+    L = phi.shape[-1]
+    d, n = W.shape
+    G = coupling(W, phi)  # (n, n)
+    f = drift(W, phi)  # (n,)
+    U1, sigma, V1t = np.linalg.svd(G)
+    p = int(np.count_nonzero(sigma > threshold))
+    if p == n:
+        absdet = float(np.prod(sigma))
+        return Modified(
+            W.copy() if with_W_bar else W,
+            f,
+            G,
+            sigma,
+            n,
+            np.zeros(0),
+            theorem1_bound(c, threshold, n, n, 0.0),
+            absdet,
+            np.zeros((d, n)),
+        )
+    # F[:, L:] Φ : (d, n); column j = F[:, L + jL : L + (j+1)L] φ
+    FPhi = np.einsum("ajl,l->aj", F[:, L:].reshape(d, n, L), phi)
+    V1n = V1t[p:].T  # (n, n−p)
+    M = FPhi @ V1n  # (d, n−p)   = F_nLᵀ Φ V1n
+    U2, sp, V2t = np.linalg.svd(M, full_matrices=False)
+    lam = U2 @ V2t  # (d, n−p)   (20)
+    beta = c * lam @ U1[:, p:].T  # (d, n)   (17): c [0 λ] U1ᵀ
+    G_bar = G + beta.T @ FPhi
+    FLphi = F[:, :L] @ phi  # (d,)   F[:, :L] φ
+    f_bar = f + beta.T @ FLphi
+    W_bar = W + F @ beta if with_W_bar else W
+    absdet = float(abs(np.linalg.det(G_bar)))
+    bound = theorem1_bound(c, threshold, p, n, float(sp[-1]))
+    return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, absdet, beta)
