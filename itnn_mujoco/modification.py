@@ -84,34 +84,34 @@ def modify(
     """
     L = phi.shape[-1]
     d, n = W.shape
-    G = coupling(W, phi)  # (n, n)
-    f = drift(W, phi)  # (n,)
+    G = coupling(W, phi)  # (n, n)   Ĝ = W_gᵀ Φ
+    f = drift(W, phi)  # (n,)   f̂ = W_fᵀ φ
     U1, sigma, V1t = np.linalg.svd(G)
     p = int(np.count_nonzero(sigma > threshold))
     if p == n:
-        absdet = float(np.prod(sigma))
         return Modified(
             W.copy() if with_W_bar else W,
             f,
             G,
             sigma,
             n,
-            np.zeros(0),
-            theorem1_bound(c, threshold, n, n, 0.0),
-            absdet,
+            _EMPTY,
+            float(threshold**n),
+            float(np.prod(sigma)),
             np.zeros((d, n)),
         )
-    # F[:, L:] Φ : (d, n); column j = F[:, L + jL : L + (j+1)L] φ
-    FPhi = np.einsum("ajl,l->aj", F[:, L:].reshape(d, n, L), phi)
-    V1n = V1t[p:].T  # (n, n−p)
-    M = FPhi @ V1n  # (d, n−p)   = F_nLᵀ Φ V1n
+    # F[:, L:] Φ : (d, n); column j = F[:, L + jL : L + (j+1)L] φ   (= F_nLᵀ Φ, F symmetric)
+    FPhi = F[:, L:].reshape(d, n, L) @ phi
+    M = FPhi @ V1t[p:].T  # (d, n−p)   = F_nLᵀ Φ V1n
     U2, sp, V2t = np.linalg.svd(M, full_matrices=False)
-    lam = U2 @ V2t  # (d, n−p)   (20)
-    beta = c * lam @ U1[:, p:].T  # (d, n)   (17): c [0 λ] U1ᵀ
+    beta = (c * (U2 @ V2t)) @ U1[:, p:].T  # (d, n): c [0 λ] U1ᵀ with λ = U2 V2ᵀ (17, 20)
     G_bar = G + beta.T @ FPhi
-    FLphi = F[:, :L] @ phi  # (d,)   F[:, :L] φ
-    f_bar = f + beta.T @ FLphi
+    f_bar = f + beta.T @ (F[:, :L] @ phi)
     W_bar = W + F @ beta if with_W_bar else W
-    absdet = float(abs(np.linalg.det(G_bar)))
+    absdet = abs(float(np.linalg.det(G_bar)))
     bound = theorem1_bound(c, threshold, p, n, float(sp[-1]))
     return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, absdet, beta)
+
+
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)

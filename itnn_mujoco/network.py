@@ -59,7 +59,7 @@ def block_basis(phi: np.ndarray, n: int) -> np.ndarray:
 def drift(W: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """f̂ = W_fᵀ φ: W (..., d, n), φ (..., L) → (..., n)."""
     L = phi.shape[-1]
-    return np.einsum("...ln,...l->...n", W[..., :L, :], phi)
+    return (phi[..., None, :] @ W[..., :L, :])[..., 0, :]
 
 
 def coupling(W: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -70,7 +70,9 @@ def coupling(W: np.ndarray, phi: np.ndarray) -> np.ndarray:
     L = phi.shape[-1]
     n = W.shape[-1]
     Wg = W[..., L:, :].reshape(*W.shape[:-2], n, L, n)  # [..., j, l, m]
-    return np.einsum("...jlm,...l->...mj", Wg, phi)
+    if phi.ndim == 1:
+        return (phi @ Wg).swapaxes(-1, -2)
+    return (phi[..., None, None, :] @ Wg)[..., 0, :].swapaxes(-1, -2)
 
 
 @dataclasses.dataclass

@@ -1,0 +1,122 @@
+"""The controller learns a nonlinear plant from zero weights (paper scheme and departures)."""
+
+import numpy as np
+import pytest
+
+from itnn_mujoco.config import BasisConfig, ControllerConfig, SegmentConfig
+from itnn_mujoco.controller import IterativeNNController
+from itnn_mujoco.synthetic import SyntheticPlant, run_trial
+
+SEG = SegmentConfig(omega=0.2, omega_d=0.01)
+
+
+def train(plant, cfg, trials):
+    ctrl = IterativeNNController(plant.problem(), cfg)
+    reports = [run_trial(plant, ctrl) for _ in range(trials)]
+    return ctrl, reports
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_paper_scheme_learns_from_zero_weights(n):
+    plant = SyntheticPlant(n=n, N=200)
+    cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
+    ctrl, reports = train(plant, cfg, 120)
+    full = [r for r in reports if r.reached == plant.N and not r.stopped]
+    assert full, "never reached the full horizon"
+    converged = [r.iteration for r in reports if any(e.kind == "converged" for e in r.events)]
+    assert converged and converged[0] < 100
+    # from the first convergence on, every trial tracks the whole trajectory
+    later = reports[converged[0] :]
+    assert all(r.reached == plant.N for r in later)
+    # the error over the whole trajectory decays to a small bound (eq. 31: a bound
+    # set by the modelling error of the constant basis, not zero)
+    tail = np.array([r.max_error for r in reports[-20:]])
+    assert tail.max() < SEG.omega_d
+    assert np.median(tail) < 0.2 * SEG.omega_d
+    first_full = next(r for r in reports[1:] if r.reached == plant.N)
+    assert np.median(tail) < 0.05 * max(r.max_error for r in reports[1 : first_full.iteration + 1])
+
+
+def test_trial_zero_runs_with_zero_knowledge():
+    """Ḡ = cγ I from zero weights: the very first trial tracks (stiff feedback)."""
+    plant = SyntheticPlant(n=2, N=200)
+    cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
+    ctrl = IterativeNNController(plant.problem(), cfg)
+    r = run_trial(plant, ctrl)
+    assert r.reached == plant.N
+    assert (r.p == 0).all()  # every step used the modification
+    assert r.max_error < SEG.omega
+
+
+def test_departures_converge_faster_than_paper():
+    plant = SyntheticPlant(n=2, N=200)
+    base = dict(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
+
+    def first_converged(cfg):
+        _, reports = train(plant, cfg, 80)
+        return next(r.iteration for r in reports if any(e.kind == "converged" for e in r.events))
+
+    paper = first_converged(ControllerConfig.paper(**base))
+    tuned = first_converged(ControllerConfig(init="neighbour", window=2, **base))
+    assert tuned < paper / 2
+
+
+def test_segmentation_on_the_plant():
+    """The horizon shrinks at the first exit from Ω, the data before it is used,
+    and training extends once Ω_D is met."""
+    plant = SyntheticPlant(n=2, N=200)
+    cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
+    ctrl, reports = train(plant, cfg, 30)
+    split = next(r for r in reports if r.stopped)
+    k_star = split.reached
+    assert split.error[k_star] > SEG.omega and split.error[:k_star].max() <= SEG.omega
+    assert [e.kind for e in split.events] == ["split"]
+    # the samples before the exit trained their instants
+    assert split.updated.shape == (k_star,) and split.updated.all()
+    nxt = reports[split.iteration + 1]
+    assert nxt.horizon == k_star
+    ext = next(r for r in reports[split.iteration :] if any(e.kind == "extend" for e in r.events))
+    assert ext.max_error <= SEG.omega_d and ext.reached == ext.horizon
+    assert reports[ext.iteration + 1].horizon == plant.N  # extended to the end
+
+
+def test_state_dict_round_trip_continues_identically():
+    plant = SyntheticPlant(n=2, N=100)
+    cfg = ControllerConfig(gamma=4.0, threshold=0.2, init="neighbour", window=1, segments=SEG)
+    a = IterativeNNController(plant.problem(), cfg)
+    for _ in range(6):
+        run_trial(plant, a)
+    b = IterativeNNController(plant.problem(), cfg)
+    b.load_state_dict({k: np.copy(v) for k, v in a.state_dict().items()})
+    for _ in range(4):
+        ra, rb = run_trial(plant, a), run_trial(plant, b)
+        np.testing.assert_array_equal(ra.x, rb.x)
+    np.testing.assert_array_equal(a.networks.W, b.networks.W)
+    np.testing.assert_array_equal(a.networks.F, b.networks.F)
+
+
+def test_frozen_trial_does_not_learn():
+    plant = SyntheticPlant(n=2, N=50)
+    ctrl = IterativeNNController(plant.problem(), ControllerConfig(gamma=4.0, segments=SEG))
+    run_trial(plant, ctrl)
+    W = ctrl.networks.W.copy()
+    r = run_trial(plant, ctrl, learn=False)
+    np.testing.assert_array_equal(W, ctrl.networks.W)
+    assert r.events == [] and ctrl.iteration == 1
+
+
+@pytest.mark.parametrize("kind", ["constant", "taylor", "rbf", "high_order", "fuzzy"])
+def test_every_basis_runs_and_learns(kind):
+    plant = SyntheticPlant(n=2, N=100)
+    cfg = ControllerConfig(
+        gamma=4.0,
+        c=0.5,
+        threshold=0.2,
+        init="neighbour",
+        window=1,
+        basis=BasisConfig(kind=kind, scale=(0.1,), degree=2),
+        segments=SEG,
+    )
+    _, reports = train(plant, cfg, 40)
+    assert reports[-1].reached == plant.N
+    assert reports[-1].max_error < SEG.omega_d
