@@ -20,7 +20,7 @@ def train(plant, cfg, trials):
 def test_paper_scheme_learns_from_zero_weights(n):
     plant = SyntheticPlant(n=n, N=200)
     cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
-    ctrl, reports = train(plant, cfg, 120)
+    _ctrl, reports = train(plant, cfg, 120)
     full = [r for r in reports if r.reached == plant.N and not r.stopped]
     assert full, "never reached the full horizon"
     converged = [r.iteration for r in reports if any(e.kind == "converged" for e in r.events)]
@@ -66,7 +66,7 @@ def test_segmentation_on_the_plant():
     and training extends once Ω_D is met."""
     plant = SyntheticPlant(n=2, N=200)
     cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, segments=SEG)
-    ctrl, reports = train(plant, cfg, 30)
+    _ctrl, reports = train(plant, cfg, 30)
     split = next(r for r in reports if r.stopped)
     k_star = split.reached
     assert split.error[k_star] > SEG.omega and split.error[:k_star].max() <= SEG.omega

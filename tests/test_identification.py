@@ -1,5 +1,7 @@
 """Dead-zone normalised least squares (eqs. 6–10): properties P1, P2 and plain NLS."""
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -49,13 +51,13 @@ def test_P1_P2_with_bounded_noise(rng):
     windows = [(0, 10), (100, 200), (200, 400), (400, 600), (600, 800)]
     # P1: Ŵ converges: the largest step shrinks window after window
     step_max = [steps[a:b].max() for a, b in windows]
-    assert all(x > y for x, y in zip(step_max, step_max[1:], strict=False))
+    assert all(x > y for x, y in itertools.pairwise(step_max))
     assert step_max[-1] < 1e-2 * step_max[0]
     # Ŵ is close to the truth (noise-limited)
     assert np.median(np.linalg.norm(W - W_true, axis=(1, 2))) < 0.1
     # P2: lim sup (w² − δ̄²) ≤ 0: the excess over the dead zone dies out
     ex_max = [pos[a:b].max() for a, b in windows]
-    assert all(x > y for x, y in zip(ex_max, ex_max[1:], strict=False))
+    assert all(x > y for x, y in itertools.pairwise(ex_max))
     assert ex_max[-1] < 1e-3 * ex_max[0]
     # the dead zone works: late samples mostly do not update
     assert updates[-200:].mean() < 0.25 and updates[:10].mean() > 0.9

@@ -42,7 +42,7 @@ def near_singular_case(rng):
 def test_theorem1_strict_on_1000_random_near_singular_cases(rng):
     worst = np.inf
     for _ in range(1200):
-        n, L, F, W, phi, T, c = near_singular_case(rng)
+        n, _L, F, W, phi, T, c = near_singular_case(rng)
         mod = modify(W, F, phi, threshold=T, c=c)
         assert mod.p < n
         # the modified matrix is invertible and obeys the strict bound
@@ -62,7 +62,7 @@ def test_theorem1_strict_on_1000_random_near_singular_cases(rng):
 def test_shortcut_formulas_match_W_bar(rng):
     """Ḡ and f̄ computed from W̄ = Ŵ + Fβ (eq. 24) equal the returned ones."""
     for _ in range(200):
-        n, L, F, W, phi, T, c = near_singular_case(rng)
+        _n, _L, F, W, phi, T, c = near_singular_case(rng)
         mod = modify(W, F, phi, threshold=T, c=c)
         np.testing.assert_allclose(mod.W_bar, W + F @ mod.beta, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(coupling(mod.W_bar, phi), mod.G_bar, rtol=1e-9, atol=1e-9)
@@ -72,7 +72,7 @@ def test_shortcut_formulas_match_W_bar(rng):
 def test_beta_structure(rng):
     """β = c [0 λ] U₁ᵀ leaves the p strong directions of Ĝ untouched (eq. 16)."""
     for _ in range(100):
-        n, L, F, W, phi, T, c = near_singular_case(rng)
+        _n, _L, F, W, phi, T, c = near_singular_case(rng)
         mod = modify(W, F, phi, threshold=T, c=c)
         U1, s, V1t = np.linalg.svd(coupling(W, phi))
         rotated = U1.T @ mod.G_bar @ V1t.T  # S₁ + U₁ᵀβᵀF_nLᵀΦV₁
