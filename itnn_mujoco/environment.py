@@ -1,0 +1,483 @@
+"""The testbed: a dm-control composer task and environment around a torque-driven arm.
+
+:class:`PickPlaceTask` is a ``composer.Task``: control period τ, τ/h physics
+substeps under a zero-order hold, the arm's joint torques (n,) as the action
+(clipped to the motors' limits), the finger servos following the task's
+gripper schedule by time index, and the identical reset iterative learning
+needs. :class:`PickPlaceEnvironment` is the ``composer.Environment`` (it
+passes dm_env's conformance suite) plus a fast path for a controller loop::
+
+    env = PickPlaceEnvironment(load_task())
+    traj = env.trajectory
+    env.reset()
+    for k in range(traj.N):
+        q, qd = env.joint_state()               # (n,), (n,) copies
+        u = controller(k, q, qd)                # N·m
+        applied = env.step_torque(u)            # one control step, clipped torque
+    env.box_to_target()                          # m
+
+Both paths run the same physics, bit for bit: ``step_torque`` is what
+``step`` does without observations, reward or Python hooks per substep.
+
+Observations (dm_env path): ``joint_positions`` (n,), ``joint_velocities``
+(n,), ``tool_pose`` (7: position m, quaternion w x y z), ``box_pose`` (7),
+``time_index`` (1,) = k. Reward: −‖q_d(k) − q(k)‖ (rad), the tracking error
+at the new instant. An episode ends after N control steps.
+"""
+
+from __future__ import annotations
+
+import collections
+import copy
+
+import dm_env
+import mujoco
+import numpy as np
+from dm_control import composer
+from dm_control.composer.observation import observable
+from dm_env import specs
+
+from itnn_mujoco.errors import ConfigError, SimulationError
+from itnn_mujoco.scene import Scene, SceneIndex, build_scene
+from itnn_mujoco.task import TaskSpec, load_task
+from itnn_mujoco.trajectory import Trajectory, plan_trajectory
+
+__all__ = ["PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
+
+_BAD_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
+
+
+class PickPlaceTask(composer.Task):
+    """A repeated pick-and-place along a planned trajectory (composer.Task).
+
+    Args:
+        spec: The task.
+        scene: Its scene (built from ``spec`` if ``None``).
+        trajectory: Its planned trajectory (planned after the first compile if
+            ``None``; it must belong to this scene).
+    """
+
+    def __init__(
+        self,
+        spec: TaskSpec,
+        *,
+        scene: Scene | None = None,
+        trajectory: Trajectory | None = None,
+    ) -> None:
+        self.spec = spec
+        self.scene = scene if scene is not None else build_scene(spec)
+        self.set_timesteps(control_timestep=spec.tau, physics_timestep=spec.physics_step)
+        self.trajectory = trajectory
+        self.index: SceneIndex | None = None
+        self.k = 0
+        self._model: mujoco.MjModel | None = None
+        self._data: mujoco.MjData | None = None
+        self._applied: np.ndarray | None = None
+        self._finger_targets: np.ndarray | None = None
+        self._task_observables = self._make_observables()
+
+    # -- composer.Task interface --------------------------------------------
+    @property
+    def root_entity(self) -> composer.Arena:
+        return self.scene.arena
+
+    @property
+    def task_observables(self) -> collections.OrderedDict:
+        return self._task_observables
+
+    def after_compile(self, physics, random_state) -> None:
+        del random_state
+        model, data = physics.model.ptr, physics.data.ptr
+        self._model, self._data = model, data
+        self.index = self.scene.index(model)
+        if self.trajectory is None:
+            self.trajectory = plan_trajectory(self.spec, scene=self.scene, model=model)
+        traj = self.trajectory
+        if traj.joint_names != self.scene.joint_names:
+            raise ConfigError(
+                "trajectory", traj.joint_names, f"a trajectory of {self.scene.joint_names}"
+            )
+        n = self.index.n
+        self._applied = np.zeros(n)
+        self._lo = -self.index.torque_limits
+        self._hi = self.index.torque_limits.copy()
+        g = self.spec.gripper
+        if g is not None and len(self.index.finger_actuator_ids):
+            targets = g.open + (g.closed - g.open) * traj.gripper
+            self._finger_targets = np.repeat(
+                targets[:, None], len(self.index.finger_actuator_ids), 1
+            )
+        else:
+            self._finger_targets = None
+        self._arm_ctrl = _slice_or_index(self.index.actuator_ids)
+        self._qpos = _slice_or_index(self.index.qpos_adr)
+        self._dof = _slice_or_index(self.index.dof_adr)
+        if self._finger_targets is not None:
+            self._finger_ctrl = _slice_or_index(self.index.finger_actuator_ids)
+
+    def initialize_episode(self, physics, random_state) -> None:
+        """The identical reset: the same state, warm start and controls every episode."""
+        del random_state
+        self.set_initial_state(physics.model.ptr, physics.data.ptr)
+
+    def set_initial_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Write the episode's initial state into ``data`` (after mj_resetData).
+
+        q = q_d(0), q̇ = 0, fingers at their first target, the box at rest on
+        the floor at the pick position; every control, activation and the
+        solver's warm start (qacc_warmstart) zeroed. Call mj_forward after.
+        """
+        index = self.index
+        assert index is not None and self.trajectory is not None
+        data.qpos[:] = model.qpos0
+        data.qvel[:] = 0.0
+        data.act[:] = 0.0
+        data.ctrl[:] = 0.0
+        data.qacc_warmstart[:] = 0.0
+        data.qfrc_applied[:] = 0.0
+        data.xfrc_applied[:] = 0.0
+        data.qpos[index.qpos_adr] = self.trajectory.q[0]
+        if self._finger_targets is not None:
+            data.qpos[index.finger_qpos_adr] = self._finger_targets[0]
+            data.ctrl[index.finger_actuator_ids] = self._finger_targets[0]
+        if index.box_qpos_adr >= 0:
+            payload = self.spec.payload
+            assert payload is not None
+            a = index.box_qpos_adr
+            data.qpos[a : a + 3] = (*payload.position, payload.size / 2)
+            data.qpos[a + 3 : a + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.time = 0.0
+        self.k = 0
+        assert self._applied is not None
+        self._applied[:] = 0.0
+
+    def action_spec(self, physics) -> specs.BoundedArray:
+        """The arm's joint torques (n,), N·m, within the motors' limits."""
+        del physics
+        index = self.index
+        assert index is not None
+        return specs.BoundedArray(
+            shape=(index.n,),
+            dtype=np.float64,
+            minimum=-index.torque_limits,
+            maximum=index.torque_limits,
+            name="\t".join(self.scene.joint_names),
+        )
+
+    def before_step(self, physics, action, random_state) -> None:
+        del physics, random_state
+        self.apply_action(action)
+
+    def after_step(self, physics, random_state) -> None:
+        del physics, random_state
+        self.k += 1
+
+    def get_reward(self, physics) -> float:
+        del physics
+        assert self.trajectory is not None and self._data is not None
+        k = min(self.k, self.trajectory.N)
+        return -float(np.linalg.norm(self.trajectory.q[k] - self._data.qpos[self._qpos]))
+
+    def should_terminate_episode(self, physics) -> bool:
+        del physics
+        assert self.trajectory is not None
+        return self.k >= self.trajectory.N
+
+    # -- the action -----------------------------------------------------------
+    def apply_action(self, action: np.ndarray) -> np.ndarray:
+        """Clip the torques, write them and the finger targets of instant k into ctrl."""
+        data = self._data
+        assert data is not None and self._applied is not None
+        np.clip(action, self._lo, self._hi, out=self._applied)
+        data.ctrl[self._arm_ctrl] = self._applied
+        if self._finger_targets is not None:
+            data.ctrl[self._finger_ctrl] = self._finger_targets[
+                min(self.k, len(self._finger_targets) - 1)
+            ]
+        return self._applied
+
+    # -- observables ------------------------------------------------------------
+    def _make_observables(self) -> collections.OrderedDict:
+        def joint_positions(physics):
+            return physics.data.qpos[self._qpos].copy()
+
+        def joint_velocities(physics):
+            return physics.data.qvel[self._dof].copy()
+
+        def tool_pose(physics):
+            d = physics.data.ptr
+            return _pose(d.site_xpos[self.index.tool_site], d.site_xmat[self.index.tool_site])
+
+        def box_pose(physics):
+            d = physics.data.ptr
+            if self.index.box_qpos_adr < 0:
+                return np.zeros(7)
+            a = self.index.box_qpos_adr
+            return d.qpos[a : a + 7].copy()
+
+        def time_index(physics):
+            del physics
+            return np.array([self.k], dtype=np.int64)
+
+        obs = collections.OrderedDict(
+            joint_positions=observable.Generic(joint_positions),
+            joint_velocities=observable.Generic(joint_velocities),
+            tool_pose=observable.Generic(tool_pose),
+            box_pose=observable.Generic(box_pose),
+            time_index=observable.Generic(time_index),
+        )
+        for o in obs.values():
+            o.enabled = True
+        return obs
+
+
+def _pose(pos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+    out = np.empty(7)
+    out[:3] = pos
+    mujoco.mju_mat2Quat(out[3:], xmat)
+    return out
+
+
+def _slice_or_index(ids: np.ndarray) -> slice | np.ndarray:
+    """A slice for contiguous ids (views, faster), the index array otherwise."""
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
+
+
+class PickPlaceEnvironment(composer.Environment):
+    """The task's composer environment, with a fast path for controller loops.
+
+    Episodes are bit-identical given the same torques: no recompilation
+    between episodes, a fixed initial state, warm start and controls reset.
+
+    Args:
+        spec: The task, or a path / shipped name for :func:`~itnn_mujoco.task.load_task`.
+        trajectory: A trajectory planned on this task's scene (planned if ``None``).
+    """
+
+    def __init__(self, spec: TaskSpec | str | None = None, *, trajectory: Trajectory | None = None):
+        if not isinstance(spec, TaskSpec):
+            spec = load_task(spec)
+        task = PickPlaceTask(spec, trajectory=trajectory)
+        super().__init__(
+            task,
+            recompile_mjcf_every_episode=False,
+            fixed_initial_state=True,
+            strip_singleton_obs_buffer_dim=True,
+            raise_exception_on_physics_error=True,
+        )
+        # The constructor compiled and ran after_compile already: a second
+        # compile at the first reset would only cost time.
+        self._mjcf_never_compiled = False
+        self._pp: PickPlaceTask = task
+        self._bind()
+
+    def _bind(self) -> None:
+        task = self._pp
+        assert task.index is not None
+        self._m = self.physics.model.ptr
+        self._d = self.physics.data.ptr
+        self._nsub = task.physics_steps_per_control_step
+        self._contact_free: mujoco.MjModel | None = None
+        self._contact_free_data: mujoco.MjData | None = None
+        self._M = np.zeros((self._m.nv, self._m.nv))
+
+    # -- dm_env ---------------------------------------------------------------
+    def reset(self) -> dm_env.TimeStep:
+        """Start an episode from the identical initial state (FIRST TimeStep)."""
+        return super().reset()
+
+    # -- what a controller loop needs ---------------------------------------------
+    @property
+    def spec(self) -> TaskSpec:
+        return self._pp.spec
+
+    @property
+    def scene(self) -> Scene:
+        return self._pp.scene
+
+    @property
+    def index(self) -> SceneIndex:
+        assert self._pp.index is not None
+        return self._pp.index
+
+    @property
+    def trajectory(self) -> Trajectory:
+        assert self._pp.trajectory is not None
+        return self._pp.trajectory
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The simulated model (do not change it during an episode)."""
+        return self._m
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The simulation's data (read it; the fast path's state)."""
+        return self._d
+
+    @property
+    def n(self) -> int:
+        """Number of controlled joints."""
+        return self.index.n
+
+    @property
+    def k(self) -> int:
+        """The current control instant (0 after reset, N at the end)."""
+        return self._pp.k
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """(n,) N·m, the motors' limits (the action is clipped to ±these)."""
+        return self.index.torque_limits
+
+    def joint_positions(self) -> np.ndarray:
+        """q (n,), rad (a copy)."""
+        return self._d.qpos[self._pp._qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        """q̇ (n,), rad/s (a copy)."""
+        return self._d.qvel[self._pp._dof].copy()
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇), both (n,) copies: the controller's input at instant k."""
+        d, t = self._d, self._pp
+        return d.qpos[t._qpos].copy(), d.qvel[t._dof].copy()
+
+    def step_torque(self, torque: np.ndarray) -> np.ndarray:
+        """One control step with joint torques ``torque`` (n,), without observations.
+
+        Clips to the limits, holds the torque and the gripper command of
+        instant k for τ/h physics steps, advances k. The same physics as
+        :meth:`step` (dm-control's legacy step: mj_step2 … mj_step1).
+
+        Returns:
+            The applied (clipped) torque (n,); a buffer overwritten next step.
+
+        Raises:
+            SimulationError: MuJoCo found the state invalid (NaN, divergence).
+        """
+        task = self._pp
+        applied = task.apply_action(torque)
+        m, d = self._m, self._d
+        mujoco.mj_step2(m, d)
+        if self._nsub > 1:
+            mujoco.mj_step(m, d, self._nsub - 1)
+        mujoco.mj_step1(m, d)
+        task.k += 1
+        w = d.warning
+        if w[_BAD_WARNINGS[0]].number or w[_BAD_WARNINGS[1]].number or w[_BAD_WARNINGS[2]].number:
+            raise SimulationError(
+                f"{self.spec.where()}: the simulation became invalid at instant k={task.k} "
+                "(MuJoCo reset the state: NaN or diverging accelerations)"
+            )
+        self._reset_next_step = task.k >= self.trajectory.N
+        return applied
+
+    def applied_torque(self) -> np.ndarray:
+        """The torque (n,) of the last control step, after clipping (a copy)."""
+        assert self._pp._applied is not None
+        return self._pp._applied.copy()
+
+    def tool_position(self) -> np.ndarray:
+        """(3,) m, the tool site (between the fingers for the Jaco)."""
+        return self._d.site_xpos[self.index.tool_site].copy()
+
+    def box_position(self) -> np.ndarray:
+        """(3,) m, the box centre (NaNs without a box)."""
+        a = self.index.box_qpos_adr
+        if a < 0:
+            return np.full(3, np.nan)
+        return self._d.qpos[a : a + 3].copy()
+
+    def target_position(self) -> np.ndarray:
+        """(3,) m, where the box centre should end (NaNs without a place target)."""
+        s = self.index.target_site
+        if s < 0:
+            return np.full(3, np.nan)
+        return self._m.site_pos[s].copy()
+
+    def box_to_target(self) -> float:
+        """m, distance from the box centre to the place target (NaN without them)."""
+        return float(np.linalg.norm(self.box_position() - self.target_position()))
+
+    def mass_matrix(self) -> np.ndarray:
+        """M(q) (n, n) of the controlled joints at the current state (armature included)."""
+        mujoco.mj_fullM(self._m, self._d, self._M)
+        dof = self.index.dof_adr
+        return self._M[np.ix_(dof, dof)].copy()
+
+    def bias_forces(self) -> np.ndarray:
+        """h(q, q̇) (n,), N·m: Coriolis, centrifugal and gravity forces (qfrc_bias)."""
+        return self._d.qfrc_bias[self._pp._dof].copy()
+
+    def contact_free_model(self) -> mujoco.MjModel:
+        """A copy of the model with contacts disabled, for computed-torque references.
+
+        ``mj_inverse`` with the fingers touching the box gives huge torques (the
+        Jaco's contacts are very stiff); this copy has none. Shared, cached:
+        use :meth:`new_contact_free_data` for a data of your own.
+        """
+        if self._contact_free is None:
+            cf = copy.deepcopy(self._m)
+            cf.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+            self._contact_free = cf
+        return self._contact_free
+
+    def new_contact_free_data(self) -> mujoco.MjData:
+        """A fresh MjData of :meth:`contact_free_model`."""
+        return mujoco.MjData(self.contact_free_model())
+
+    def set_payload_mass(self, mass: float) -> None:
+        """Change the box's mass (kg), inertia scaled alike; takes effect from the next reset.
+
+        Runs mj_setConst (it moves qpos to qpos0, so the state is saved and
+        restored) and updates the contact-free copy.
+        """
+        b = self.index.box_body
+        if b < 0:
+            raise ConfigError("payload.mass", mass, "a task with a [payload]", self.spec.source)
+        if not 0 < mass <= 2.0:
+            raise ConfigError("payload.mass", mass, "a mass in (0, 2] kg", self.spec.source)
+        m, d = self._m, self._d
+        scale = mass / float(m.body_mass[b])
+        state = _get_state(m, d)
+        m.body_mass[b] = mass
+        m.body_inertia[b] *= scale
+        mujoco.mj_setConst(m, d)
+        _set_state(m, d, state)
+        mujoco.mj_forward(m, d)
+        if self._contact_free is not None:
+            cf = self._contact_free
+            cf.body_mass[b] = mass
+            cf.body_inertia[b] = m.body_inertia[b]
+            mujoco.mj_setConst(cf, mujoco.MjData(cf))
+
+    def physics_state(self) -> np.ndarray:
+        """The full integration state (mjSTATE_INTEGRATION): equal states, equal futures."""
+        return _get_state(self._m, self._d)
+
+
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+def _get_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    out = np.empty(mujoco.mj_stateSize(m, _STATE))
+    mujoco.mj_getState(m, d, out, _STATE)
+    return out
+
+
+def _set_state(m: mujoco.MjModel, d: mujoco.MjData, state: np.ndarray) -> None:
+    mujoco.mj_setState(m, d, state, _STATE)
+
+
+def make_environment(
+    task: TaskSpec | str | None = None, *, trajectory: Trajectory | None = None
+) -> PickPlaceEnvironment:
+    """The environment of a task (a :class:`TaskSpec`, a file, a shipped name, or the default)."""
+    return PickPlaceEnvironment(task, trajectory=trajectory)

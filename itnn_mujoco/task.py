@@ -1,0 +1,420 @@
+"""Declarative pick-and-place tasks: one TOML file, one validated :class:`TaskSpec`.
+
+A task file names the robot, the control period τ and the physics step, the
+payload and its pick and place positions, the tool waypoints with their
+durations, holds and gripper states, and the ``[controller]`` settings
+(:class:`~itnn_mujoco.config.ControllerConfig`). Every key is checked: a bad
+one raises :class:`~itnn_mujoco.errors.ConfigError` naming the file, the
+dotted key, the value and what was expected::
+
+    tasks/mine.toml: tau = 0.015: expected a multiple of physics_step = 0.002 s
+
+The shipped tasks live in the package (``itnn_mujoco/tasks``, also reachable
+as ``tasks/`` at the top of the repository); a user adds one by writing a file
+and passing its path, or its bare name if it sits beside the shipped ones.
+Units: metres, seconds, radians, except ``yaw`` (degrees, easier to write).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.settings import check, doc, from_mapping, to_mapping
+
+__all__ = [
+    "DEFAULT_TASK",
+    "MODELS_DIR",
+    "TASKS_DIR",
+    "GripperSpec",
+    "PayloadSpec",
+    "PlaceSpec",
+    "RobotSpec",
+    "TaskSpec",
+    "WaypointSpec",
+    "default_task_path",
+    "load_task",
+    "resolve_model",
+    "shipped_tasks",
+]
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+MODELS_DIR = PACKAGE_DIR / "models"
+"""The MJCF the project owns: arena, box, two-link arm."""
+TASKS_DIR = PACKAGE_DIR / "tasks"
+"""The shipped task files."""
+DEFAULT_TASK = "jaco_pick_place"
+"""Name of the default task (the Jaco pick-and-place)."""
+
+_TIME_TOL = 1e-9
+
+
+def _is_multiple(value: float, step: float) -> bool:
+    ratio = value / step
+    return abs(ratio - round(ratio)) < 1e-6 * max(1.0, ratio) and round(ratio) >= 1
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RobotSpec:
+    """The robot: which arm, which of its joints are controlled, where it stands."""
+
+    kind: Literal["jaco", "mjcf"] = doc(
+        "jaco",
+        "jaco: dm-control's Kinova Jaco arm and 3-finger hand, torque motors on the "
+        "6 arm joints; mjcf: an arm from a model file (torque motors on `joints`)",
+    )
+    model: str = doc(
+        "",
+        "mjcf: the model file, relative to the task file's folder or a file name in "
+        "itnn_mujoco/models",
+    )
+    joints: tuple[str, ...] = doc((), "mjcf: the controlled joints, in order (jaco: fixed)")
+    tool_site: str = doc(
+        "", "mjcf: the site the waypoints place (jaco: the hand's pinch site, between the fingers)"
+    )
+    base: tuple[float, float, float] = doc((0.0, 0.0, 0.0), "m: where the robot's base stands")
+    seed: tuple[float, ...] = doc(
+        (),
+        "rad: posture the inverse kinematics of the first waypoint starts from (chooses "
+        "elbow and wrist branches); empty: the robot's home posture",
+    )
+    max_velocity: tuple[float, ...] = doc(
+        (),
+        "rad/s: joint speed limits for planning, one value or one per joint; empty: the "
+        "robot's own (jaco: datasheet 36°/s large joints, 48°/s small)",
+    )
+    max_acceleration: tuple[float, ...] = doc(
+        (), "rad/s²: joint acceleration limits for planning; empty: the robot's own"
+    )
+    orientation: Literal["down", "free"] = doc(
+        "down", "down: the tool points straight down (yaw per waypoint); free: position only"
+    )
+
+    def __post_init__(self) -> None:
+        if self.kind == "mjcf":
+            check(bool(self.model), "model", self.model, "a model file for kind = 'mjcf'")
+            check(bool(self.joints), "joints", self.joints, "the controlled joints' names")
+            check(bool(self.tool_site), "tool_site", self.tool_site, "a site name")
+        else:
+            check(not self.model, "model", self.model, "no model for kind = 'jaco' (built in)")
+            check(not self.joints, "joints", self.joints, "no joints for kind = 'jaco' (fixed)")
+        check(
+            len(set(self.joints)) == len(self.joints),
+            "joints",
+            self.joints,
+            "distinct joint names",
+        )
+        for key in ("max_velocity", "max_acceleration"):
+            v = getattr(self, key)
+            check(all(x > 0 for x in v), key, v, "positive numbers")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PayloadSpec:
+    """The box the hand picks up: a cube resting on the floor at the pick position."""
+
+    size: float = doc(0.04, "m: edge length of the cube")
+    mass: float = doc(0.3, "kg")
+    friction: float = doc(1.0, "sliding friction coefficient of the box's surface")
+    position: tuple[float, float] = doc(
+        text="m: pick position, the box centre's (x, y) on the floor"
+    )
+
+    def __post_init__(self) -> None:
+        check(0.01 <= self.size <= 0.08, "size", self.size, "a cube edge in [0.01, 0.08] m")
+        check(0 < self.mass <= 2.0, "mass", self.mass, "a mass in (0, 2] kg")
+        check(0 < self.friction <= 3.0, "friction", self.friction, "a number in (0, 3]")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PlaceSpec:
+    """Where the box should end: the place target (drawn, never touched)."""
+
+    position: tuple[float, float] = doc(
+        text="m: the (x, y) where the box centre should come to rest"
+    )
+    tolerance: float = doc(0.005, "m: the box counts as placed within this distance")
+
+    def __post_init__(self) -> None:
+        check(self.tolerance > 0, "tolerance", self.tolerance, "a positive distance")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GripperSpec:
+    """The hand's finger servos and what open and closed mean."""
+
+    open: float = doc(0.6, "rad: finger target when open (pre-shape around the box)")
+    closed: float = doc(1.2, "rad: finger target when closed (beyond contact: it squeezes)")
+    ramp: float = doc(0.4, "s: time the target takes to move between open and closed")
+    kp: float = doc(10.0, "N·m/rad: position gain of each finger servo")
+    force: float = doc(1.0, "N·m: force limit of each finger servo (the stock hand's)")
+
+    def __post_init__(self) -> None:
+        check(0.15 <= self.open <= 1.35, "open", self.open, "a finger angle in [0.15, 1.35] rad")
+        check(
+            0.15 <= self.closed <= 1.35,
+            "closed",
+            self.closed,
+            "a finger angle in [0.15, 1.35] rad",
+        )
+        check(self.ramp > 0, "ramp", self.ramp, "a positive duration")
+        check(self.kp > 0, "kp", self.kp, "a positive gain")
+        check(self.force > 0, "force", self.force, "a positive torque")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class WaypointSpec:
+    """A tool pose to pass through, stopping there (quintic segments)."""
+
+    name: str = doc("", "a label for messages and logs (default: waypoint i)")
+    at: Literal["world", "pick", "place"] = doc(
+        "world",
+        "frame of `offset`: world (absolute), pick (box centre at the pick position) or "
+        "place (box centre at the place target)",
+    )
+    offset: tuple[float, float, float] = doc(text="m: the tool position, relative to `at`")
+    yaw: float = doc(0.0, "deg: rotation of the downward tool about the vertical")
+    duration: float | None = doc(
+        None,
+        "s: time of the move from the previous waypoint (rounded up to a multiple of tau); "
+        "absent: the shortest the joint speed and acceleration limits allow",
+    )
+    hold: float = doc(0.0, "s: rest at this waypoint after arriving")
+    gripper: Literal["open", "closed"] | None = doc(
+        None, "gripper state reached during the hold (absent: unchanged)"
+    )
+
+    def __post_init__(self) -> None:
+        if self.duration is not None:
+            check(self.duration > 0, "duration", self.duration, "a positive duration (s)")
+        check(self.hold >= 0, "hold", self.hold, "a duration ≥ 0 (s)")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TaskSpec:
+    """A pick-and-place task, as read from a task file.
+
+    ``source`` is the file it came from (``None`` when built in code): messages
+    name it and model paths resolve relative to it.
+    """
+
+    tau: float = doc(text="s: control period τ (the controller's sample time)")
+    physics_step: float = doc(0.002, "s: MuJoCo time step h; τ/h substeps per control step")
+    name: str = doc("", "task name (default: the file name without .toml)")
+    description: str = doc("", "one line for listings")
+    robot: RobotSpec = doc(default_factory=RobotSpec, text="the robot")
+    payload: PayloadSpec | None = doc(None, "the box and its pick position (absent: no box)")
+    place: PlaceSpec | None = doc(None, "the place target (needs a payload)")
+    gripper: GripperSpec | None = doc(None, "finger servos (jaco only; absent: jaco defaults)")
+    waypoints: tuple[WaypointSpec, ...] = doc(text="tool waypoints, the first is the start")
+    controller: ControllerConfig = doc(default_factory=ControllerConfig, text="controller settings")
+    source: Path | None = dataclasses.field(default=None, init=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check(self.tau > 0, "tau", self.tau, "a positive period (s)")
+        check(self.physics_step > 0, "physics_step", self.physics_step, "a positive step (s)")
+        check(
+            _is_multiple(self.tau, self.physics_step),
+            "tau",
+            self.tau,
+            f"a multiple of physics_step = {self.physics_step:g} s",
+        )
+        check(len(self.waypoints) >= 2, "waypoints", len(self.waypoints), "at least 2 waypoints")
+        first = self.waypoints[0]
+        check(
+            first.duration is None,
+            "waypoints[0].duration",
+            first.duration,
+            "no duration: the first waypoint is the start",
+        )
+        if self.robot.kind == "jaco" and self.gripper is None:
+            object.__setattr__(self, "gripper", GripperSpec())
+        if self.robot.kind != "jaco":
+            check(self.gripper is None, "gripper", "table", "no gripper: the robot has no hand")
+        if self.place is not None:
+            check(self.payload is not None, "place", "table", "a [payload] table as well")
+        state = "open"
+        for i, wp in enumerate(self.waypoints):
+            if wp.at == "pick":
+                check(
+                    self.payload is not None,
+                    f"waypoints[{i}].at",
+                    wp.at,
+                    "'world' or 'place': there is no [payload] table with the pick position",
+                )
+            if wp.at == "place":
+                check(
+                    self.place is not None,
+                    f"waypoints[{i}].at",
+                    wp.at,
+                    "'world' or 'pick': there is no [place] table",
+                )
+            if wp.gripper is not None:
+                check(
+                    self.gripper is not None,
+                    f"waypoints[{i}].gripper",
+                    wp.gripper,
+                    "no gripper state: the robot has no hand",
+                )
+                if wp.gripper != state and i > 0:
+                    assert self.gripper is not None
+                    check(
+                        wp.hold >= self.gripper.ramp - _TIME_TOL,
+                        f"waypoints[{i}].hold",
+                        wp.hold,
+                        f"a hold ≥ gripper.ramp = {self.gripper.ramp:g} s where the gripper "
+                        "changes",
+                    )
+                state = wp.gripper
+
+    # -- derived -----------------------------------------------------------
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step, τ/h."""
+        return round(self.tau / self.physics_step)
+
+    @property
+    def label(self) -> str:
+        """The task's name, or the file's stem."""
+        if self.name:
+            return self.name
+        return self.source.stem if self.source is not None else "task"
+
+    def waypoint_name(self, i: int) -> str:
+        """Label of waypoint ``i``: its name, or ``waypoint i``."""
+        return self.waypoints[i].name or f"waypoint {i}"
+
+    def waypoint_key(self, i: int) -> str:
+        """The dotted key of waypoint ``i`` in the task file (for messages)."""
+        wp = self.waypoints[i]
+        return f"waypoints[{i}]" + (f" ({wp.name})" if wp.name else "")
+
+    def where(self) -> str:
+        """The source file for messages (``<code>`` when built in code)."""
+        return str(self.source) if self.source is not None else "<code>"
+
+    def to_mapping(self) -> dict[str, Any]:
+        """The task as a plain TOML-friendly dict (``None`` entries dropped)."""
+        return _drop_none(to_mapping(self))
+
+    def replace(self, **changes: Any) -> TaskSpec:
+        """A copy with some fields changed, validated again (keeps ``source``)."""
+        new = dataclasses.replace(self, **changes)
+        object.__setattr__(new, "source", self.source)
+        return new
+
+
+def _drop_none(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None and k != "source"}
+    if isinstance(value, list):
+        return [_drop_none(v) for v in value]
+    return value
+
+
+# -- files ------------------------------------------------------------------
+def shipped_tasks() -> dict[str, Path]:
+    """The task files that ship with the package, by name."""
+    return {p.stem: p for p in sorted(TASKS_DIR.glob("*.toml"))}
+
+
+def default_task_path() -> Path:
+    """The default task file (the Jaco pick-and-place), found from any working directory."""
+    return TASKS_DIR / f"{DEFAULT_TASK}.toml"
+
+
+def _find_task_file(path: str | Path) -> Path:
+    p = Path(path).expanduser()
+    if p.is_file():
+        return p
+    shipped = shipped_tasks()
+    if p.suffix == "" and len(p.parts) == 1 and p.name in shipped:
+        return shipped[p.name]
+    raise ConfigError(
+        "task",
+        str(path),
+        "an existing task file or the name of a shipped task: " + ", ".join(shipped),
+    )
+
+
+def resolve_model(model: str, source: Path | None) -> Path:
+    """Find a model file: absolute, relative to the task file's folder, or a shipped model.
+
+    Raises:
+        ConfigError: ``robot.model`` names no existing file.
+    """
+    p = Path(model).expanduser()
+    candidates = [p] if p.is_absolute() else []
+    if not p.is_absolute():
+        if source is not None:
+            candidates.append(source.parent / p)
+        candidates.append(MODELS_DIR / p)
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    looked = ", ".join(str(c) for c in candidates)
+    shipped = ", ".join(sorted(m.name for m in MODELS_DIR.glob("*.xml")))
+    raise ConfigError(
+        "robot.model",
+        model,
+        f"an existing MJCF file (looked for {looked}; shipped models: {shipped})",
+        source if source is not None else None,
+    )
+
+
+def load_task(path: str | Path | None = None) -> TaskSpec:
+    """Read and validate a task file.
+
+    Args:
+        path: A task file, or the bare name of a shipped task (``"two_link"``);
+            ``None``: the default task.
+
+    Returns:
+        The validated task, its ``source`` set and ``robot.model`` (for an
+        ``mjcf`` robot) resolved to an absolute path.
+
+    Raises:
+        ConfigError: Unreadable file, bad TOML, or a bad key (the message names
+            the file, the key, the value and what was expected).
+    """
+    file = default_task_path() if path is None else _find_task_file(path)
+    try:
+        with open(file, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("<file>", str(file), f"valid TOML ({exc})", file) from None
+    except OSError as exc:
+        raise ConfigError("<file>", str(file), f"a readable file ({exc.strerror})", file) from None
+    return task_from_mapping(data, source=file)
+
+
+def task_from_mapping(data: dict[str, Any], *, source: str | Path | None = None) -> TaskSpec:
+    """Build a :class:`TaskSpec` from a mapping (a parsed task file).
+
+    ``source`` names the file in messages and anchors relative model paths.
+    """
+    src = Path(source) if source is not None else None
+    data = dict(data)
+    controller = data.pop("controller", {})
+    if not isinstance(controller, dict):
+        raise ConfigError("controller", controller, "a table", src)
+    data["controller"] = ControllerConfig.from_mapping(controller, source=src)
+    spec = from_mapping(TaskSpec, data, source=src)
+    object.__setattr__(spec, "source", src)
+    if spec.robot.kind == "mjcf":
+        model = resolve_model(spec.robot.model, src)
+        robot = dataclasses.replace(spec.robot, model=str(model))
+        object.__setattr__(spec, "robot", robot)
+    if not spec.name and src is not None:
+        object.__setattr__(spec, "name", src.stem)
+    return spec
+
+
+def ceil_to_step(duration: float, tau: float) -> int:
+    """Number of control steps covering ``duration`` (rounded up, with a tolerance)."""
+    return math.ceil(duration / tau - 1e-6)
