@@ -1,0 +1,93 @@
+"""Atomic checkpoints: a run can be killed at any instant and resumed.
+
+A checkpoint is one ``.npz`` file holding the controller's arrays
+(:meth:`IterativeNNController.state_dict`) and a JSON document (``meta``):
+the task, the configuration, the per-iteration history and a format
+version. It is written to a temporary file in the same folder, flushed to
+disk, and moved over the old one with :func:`os.replace`, so the file on disk
+is always either the previous or the new complete checkpoint, never a torn
+one (a ``kill -9`` at any instant loses at most the trial in flight).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from itnn_mujoco.errors import CheckpointError
+
+__all__ = ["FORMAT", "load_checkpoint", "save_checkpoint"]
+
+FORMAT = "itnn_mujoco.checkpoint/1"
+
+
+def save_checkpoint(path: str | Path, arrays: Mapping[str, np.ndarray], meta: dict) -> None:
+    """Write ``arrays`` and ``meta`` to ``path`` atomically.
+
+    Args:
+        path: destination ``.npz`` file (its folder must exist).
+        arrays: name → array (the controller's state).
+        meta: JSON-serialisable document; ``"format"`` is added.
+    """
+    path = Path(path)
+    doc = dict(meta, format=FORMAT)
+    fd, tmp = tempfile.mkstemp(prefix=".ckpt-", suffix=".npz.tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(
+                fh,
+                __meta__=np.frombuffer(json.dumps(doc).encode(), dtype=np.uint8),
+                **{k: np.asarray(v) for k, v in arrays.items()},
+            )
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    try:  # make the rename itself durable
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError:
+        pass
+
+
+def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`.
+
+    Returns:
+        (arrays, meta).
+
+    Raises:
+        CheckpointError: missing, unreadable or of another format.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no checkpoint here (expected a file written by itnn train)")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise CheckpointError(f"{path}: unreadable checkpoint ({exc})") from None
+    raw = arrays.pop("__meta__", None)
+    if raw is None:
+        raise CheckpointError(f"{path}: not an itnn_mujoco checkpoint (no metadata)")
+    try:
+        meta = json.loads(raw.tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"{path}: corrupt checkpoint metadata ({exc})") from None
+    if meta.get("format") != FORMAT:
+        raise CheckpointError(
+            f"{path}: checkpoint format {meta.get('format')!r}, expected {FORMAT!r}"
+        )
+    return arrays, meta

@@ -1,0 +1,206 @@
+"""The result of a training run: one record per trial, and what follows from them.
+
+:class:`TrainingResult` holds every iteration's figures, computes
+``converged_iteration`` and the ``summary.json`` document, and plots itself
+(the plotting belongs to the result, not to the loop).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["IterationRecord", "TrainingResult", "converged_iteration"]
+
+
+@dataclasses.dataclass(frozen=True)
+class IterationRecord:
+    """Figures of one trial (units: rad, m, s).
+
+    Attributes:
+        iteration: trial index i (0-based).
+        horizon: instants the trial was allowed to run.
+        reached: last sample reached.
+        full: the trial ran the whole trajectory (reached = N, no stop).
+        rms_joint_error: RMS of q_d − q over the samples reached and all joints.
+        max_joint_error: max |q_d − q|.
+        tool_error: max distance between desired and actual tool position.
+        box_error: box-to-target distance at the trial's end (NaN unless full).
+        peak_torque_ratio: max |τ_j| / τ_j,max over the trial.
+        saturated: steps at which some torque was clipped to its limit.
+        updated: instants the batched update moved (outside the dead zone).
+        modified: steps at which the SVD modification was active (p < n).
+        fault: "" or the reason the trial was cut (NaN state, instability).
+        wall_time: seconds of wall-clock time of the trial incl. update.
+        sim_time: simulated seconds.
+        events: descriptions of the segmentation events.
+    """
+
+    iteration: int
+    horizon: int
+    reached: int
+    full: bool
+    rms_joint_error: float
+    max_joint_error: float
+    tool_error: float
+    box_error: float
+    peak_torque_ratio: float
+    saturated: int
+    updated: int
+    modified: int
+    fault: str
+    wall_time: float
+    sim_time: float
+    events: tuple[str, ...] = ()
+
+    def to_mapping(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["events"] = list(self.events)
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
+
+    @classmethod
+    def from_mapping(cls, d: dict[str, Any]) -> IterationRecord:
+        d = dict(d)
+        d["events"] = tuple(d.get("events", ()))
+        for k in ("box_error", "tool_error", "rms_joint_error", "max_joint_error"):
+            if d.get(k) is None:
+                d[k] = float("nan")
+        return cls(**d)
+
+
+def converged_iteration(records: Sequence[IterationRecord], omega_d: float) -> int | None:
+    """First iteration i ≥ 1 from which every later trial is full and within Ω_D.
+
+    Trial 0 alone does not count: a stiff first trial can be within Ω_D
+    before any learning.
+    """
+    result = None
+    for r in reversed(records):
+        if r.full and r.max_joint_error <= omega_d and r.iteration >= 1:
+            result = r.iteration
+        else:
+            break
+    return result
+
+
+@dataclasses.dataclass
+class TrainingResult:
+    """Every iteration of a run, plus its identity.
+
+    Attributes:
+        task: task name.
+        scheme: "tuned" or "paper" (or a baseline's name).
+        config: the controller configuration as a mapping.
+        omega_d: Ω_D (rad) for ``converged_iteration``.
+        records: one :class:`IterationRecord` per trial.
+        final_eval: figures of the frozen evaluation trial, if one was run.
+    """
+
+    task: str
+    scheme: str
+    config: dict[str, Any]
+    omega_d: float
+    records: list[IterationRecord] = dataclasses.field(default_factory=list)
+    final_eval: IterationRecord | None = None
+
+    @property
+    def converged_iteration(self) -> int | None:
+        return converged_iteration(self.records, self.omega_d)
+
+    def array(self, name: str) -> np.ndarray:
+        """One figure over all iterations, e.g. ``result.array("rms_joint_error")``."""
+        return np.array([getattr(r, name) for r in self.records], dtype=float)
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` document."""
+        last = self.records[-1] if self.records else None
+        full = [r for r in self.records if r.full]
+        final = last if last is not None and last.full else (full[-1] if full else last)
+
+        def fig(name: str) -> float | None:
+            if final is None:
+                return None
+            v = getattr(final, name)
+            return None if isinstance(v, float) and math.isnan(v) else v
+
+        return {
+            "task": self.task,
+            "scheme": self.scheme,
+            "iterations": len(self.records),
+            "converged_iteration": self.converged_iteration,
+            "final_iteration": None if final is None else final.iteration,
+            "final_full_horizon": bool(final.full) if final else False,
+            "final_rms_joint_error_rad": fig("rms_joint_error"),
+            "final_max_joint_error_rad": fig("max_joint_error"),
+            "final_tool_error_m": fig("tool_error"),
+            "box_to_target_error_m": fig("box_error"),
+            "peak_torque_ratio": fig("peak_torque_ratio"),
+            "faults": sum(1 for r in self.records if r.fault),
+            "saturated_steps": int(sum(r.saturated for r in self.records)),
+            "wall_time_s": float(sum(r.wall_time for r in self.records)),
+            "simulated_time_s": float(sum(r.sim_time for r in self.records)),
+            "config": self.config,
+        }
+
+    def to_mapping(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "scheme": self.scheme,
+            "config": self.config,
+            "omega_d": self.omega_d,
+            "records": [r.to_mapping() for r in self.records],
+        }
+
+    @classmethod
+    def from_mapping(cls, d: dict[str, Any]) -> TrainingResult:
+        return cls(
+            d["task"],
+            d["scheme"],
+            d["config"],
+            d["omega_d"],
+            [IterationRecord.from_mapping(r) for r in d["records"]],
+        )
+
+    def plot(self, path: str | Path, *, title: str | None = None) -> Path:
+        """Error-decay figure (RMS and max joint error, horizon) as a PNG."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        it = self.array("iteration")
+        fig, (ax, axh) = plt.subplots(
+            2, 1, figsize=(8, 5.5), sharex=True, height_ratios=(3, 1), constrained_layout=True
+        )
+        full = np.array([r.full for r in self.records])
+        rms, mx = self.array("rms_joint_error"), self.array("max_joint_error")
+        ax.semilogy(it, mx, color="tab:orange", lw=1, label="max |q_d − q| (all trials)")
+        ax.semilogy(
+            it[full],
+            rms[full],
+            "o-",
+            ms=2.5,
+            color="tab:blue",
+            label="RMS joint error (full-horizon trials)",
+        )
+        ax.axhline(self.omega_d, color="k", ls="--", lw=0.8, label="Ω_D")
+        conv = self.converged_iteration
+        if conv is not None:
+            ax.axvline(conv, color="tab:green", lw=0.8, label=f"converged (i = {conv})")
+        ax.set_ylabel("joint error (rad)")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_title(title or f"{self.task}: {self.scheme} scheme")
+        axh.step(it, self.array("reached"), where="post", color="tab:purple")
+        axh.set_ylabel("samples\nreached")
+        axh.set_xlabel("iteration")
+        axh.grid(True, alpha=0.3)
+        path = Path(path)
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
