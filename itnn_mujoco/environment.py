@@ -48,6 +48,7 @@ _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADCTRL),
 )
 
 
@@ -192,7 +193,8 @@ class PickPlaceTask(composer.Task):
         """Clip the torques, write them and the finger targets of instant k into ctrl."""
         data = self._data
         assert data is not None and self._applied is not None
-        np.clip(action, self._lo, self._hi, out=self._applied)
+        # np.maximum/np.minimum: a third of np.clip's cost on (n,) arrays
+        np.minimum(np.maximum(action, self._lo, out=self._applied), self._hi, out=self._applied)
         data.ctrl[self._arm_ctrl] = self._applied
         if self._finger_targets is not None:
             data.ctrl[self._finger_ctrl] = self._finger_targets[
@@ -286,6 +288,8 @@ class PickPlaceEnvironment(composer.Environment):
         self._contact_free: mujoco.MjModel | None = None
         self._contact_free_data: mujoco.MjData | None = None
         self._M = np.zeros((self._m.nv, self._m.nv))
+        # held views of mjData.warning: 0.07 µs a read instead of 0.75 µs
+        self._warnings = tuple(self._d.warning[i] for i in _BAD_WARNINGS)
 
     # -- dm_env ---------------------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
@@ -370,11 +374,11 @@ class PickPlaceEnvironment(composer.Environment):
             mujoco.mj_step(m, d, self._nsub - 1)
         mujoco.mj_step1(m, d)
         task.k += 1
-        w = d.warning
-        if w[_BAD_WARNINGS[0]].number or w[_BAD_WARNINGS[1]].number or w[_BAD_WARNINGS[2]].number:
+        w = self._warnings
+        if w[0].number or w[1].number or w[2].number or w[3].number:
             raise SimulationError(
                 f"{self.spec.where()}: the simulation became invalid at instant k={task.k} "
-                "(MuJoCo reset the state: NaN or diverging accelerations)"
+                "(a torque or the state was NaN, infinite or diverging: MuJoCo reset it)"
             )
         self._reset_next_step = task.k >= self.trajectory.N
         return applied

@@ -57,7 +57,7 @@ _A_PEAK = 10.0 / math.sqrt(3.0)  # max |p''(s)| = 5.7735
 def quintic(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """p(s) = 10s³ − 15s⁴ + 6s⁵ and its first two derivatives, s ∈ [0, 1]."""
     s = np.asarray(s, float)
-    p = s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+    p = np.clip(s**3 * (10.0 + s * (-15.0 + 6.0 * s)), 0.0, 1.0)  # rounding near s = 1
     dp = 30.0 * s**2 * (1.0 - s) ** 2
     ddp = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
     return p, dp, ddp

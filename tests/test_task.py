@@ -1,0 +1,176 @@
+"""Task files: shipped tasks load from anywhere, bad keys are refused with a clear message."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.task import (
+    TASKS_DIR,
+    TaskSpec,
+    default_task_path,
+    load_task,
+    shipped_tasks,
+    task_from_mapping,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+TWO_LINK = """
+tau = 0.01
+[robot]
+kind = "mjcf"
+model = "two_link.xml"
+joints = ["shoulder", "elbow"]
+tool_site = "tip"
+orientation = "free"
+[[waypoints]]
+offset = [0.45, 0.0, 0.25]
+[[waypoints]]
+offset = [0.6, 0.0, 0.7]
+"""
+
+
+def test_shipped_tasks_are_found_from_any_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert {"jaco_pick_place", "two_link"} <= set(shipped_tasks())
+    assert default_task_path().is_file()
+    spec = load_task()
+    assert spec.name == "jaco_pick_place"
+    assert spec.robot.kind == "jaco"
+    assert spec.source == default_task_path()
+    assert load_task("two_link").robot.kind == "mjcf"
+
+
+def test_top_level_tasks_folder_is_the_shipped_one():
+    assert (REPO / "tasks" / "jaco_pick_place.toml").resolve() == default_task_path().resolve()
+    assert (REPO / "models" / "two_link.xml").is_file()
+
+
+@pytest.mark.parametrize("name", sorted(shipped_tasks()))
+def test_every_shipped_task_is_valid(name):
+    spec = load_task(name)
+    assert isinstance(spec, TaskSpec)
+    assert isinstance(spec.controller, ControllerConfig)
+    assert spec.substeps * spec.physics_step == pytest.approx(spec.tau)
+    assert spec.description
+
+
+def test_default_task_values():
+    spec = load_task()
+    assert spec.tau == 0.01 and spec.physics_step == 0.002 and spec.substeps == 5
+    assert spec.payload is not None and spec.payload.size == 0.04 and spec.payload.mass == 0.3
+    assert spec.gripper is not None and spec.gripper.kp == 10.0 and spec.gripper.force == 1.0
+    assert [w.gripper for w in spec.waypoints if w.gripper] == ["open", "closed", "open"]
+
+
+def test_model_path_resolves_relative_to_the_task_file(tmp_path):
+    model = (TASKS_DIR.parent / "models" / "two_link.xml").read_text()
+    (tmp_path / "arm.xml").write_text(model)
+    spec = load_task(write(tmp_path, TWO_LINK.replace("two_link.xml", "arm.xml")))
+    assert Path(spec.robot.model) == (tmp_path / "arm.xml").resolve()
+
+
+def test_round_trip_through_a_mapping():
+    spec = load_task()
+    again = task_from_mapping(spec.to_mapping(), source=spec.source)
+    assert again == spec
+
+
+def test_tau_not_a_multiple_of_the_physics_step(tmp_path):
+    p = write(tmp_path, TWO_LINK.replace("tau = 0.01", "tau = 0.015\nphysics_step = 0.002"))
+    with pytest.raises(ConfigError) as exc:
+        load_task(p)
+    assert str(exc.value) == f"{p}: tau = 0.015: expected a multiple of physics_step = 0.002 s"
+
+
+def test_missing_model_file(tmp_path):
+    p = write(tmp_path, TWO_LINK.replace("two_link.xml", "no_such_arm.xml"))
+    with pytest.raises(ConfigError) as exc:
+        load_task(p)
+    msg = str(exc.value)
+    assert msg.startswith(f"{p}: robot.model = 'no_such_arm.xml': expected an existing MJCF file")
+    assert str(tmp_path / "no_such_arm.xml") in msg
+    assert "two_link.xml" in msg  # lists the shipped models
+
+
+@pytest.mark.parametrize(
+    "change,message",
+    [
+        (("offset = [0.6, 0.0, 0.7]", "offset = [0.6, 0.0]"), "waypoints[1].offset = [0.6, 0.0]"),
+        (
+            ("offset = [0.6, 0.0, 0.7]", "offset = [0.6, 0.0, 0.7]\ndurration = 1"),
+            "waypoints[1].durration = 1: expected one of the keys: at, duration,",
+        ),
+        (
+            ("offset = [0.6, 0.0, 0.7]", "offset = [0.6, 0.0, 0.7]\nduration = -1"),
+            "waypoints[1].duration = -1.0: expected a positive duration (s)",
+        ),
+        (
+            ("offset = [0.45, 0.0, 0.25]", "offset = [0.45, 0.0, 0.25]\nduration = 1"),
+            "waypoints[0].duration = 1.0: expected no duration: the first waypoint is the start",
+        ),
+        (
+            ("offset = [0.6, 0.0, 0.7]", 'offset = [0.6, 0.0, 0.7]\nat = "pick"'),
+            "waypoints[1].at = 'pick': expected 'world' or 'place': there is no [payload]",
+        ),
+        (
+            ("offset = [0.6, 0.0, 0.7]", 'offset = [0.6, 0.0, 0.7]\ngripper = "closed"'),
+            "waypoints[1].gripper = 'closed': expected no gripper state: the robot has no hand",
+        ),
+        (('kind = "mjcf"', 'kind = "ur5"'), "robot.kind = 'ur5': expected one of 'jaco', 'mjcf'"),
+        (('tool_site = "tip"', ""), "robot.tool_site = '': expected a site name"),
+        (("tau = 0.01", "tau = 0"), "tau = 0.0: expected a positive period (s)"),
+        (("tau = 0.01", ""), "tau is missing: expected a number"),
+        (("tau = 0.01", "tau = 0.01\n[controller]\nc = 1.5"), "controller.c = 1.5"),
+        (("tau = 0.01", "tau = 0.01\ncolour = 1"), "colour = 1: expected one of the keys:"),
+    ],
+)
+def test_bad_keys_are_refused_naming_file_key_and_expectation(tmp_path, change, message):
+    p = write(tmp_path, TWO_LINK.replace(*change, 1))
+    with pytest.raises(ConfigError) as exc:
+        load_task(p)
+    assert str(exc.value).startswith(f"{p}: ")
+    assert message in str(exc.value)
+
+
+def test_gripper_needs_time_to_close(tmp_path):
+    text = default_task_path().read_text().replace("hold = 0.6", "hold = 0.1", 1)
+    p = write(tmp_path, text)
+    with pytest.raises(ConfigError) as exc:
+        load_task(p)
+    assert (
+        "waypoints[1].hold = 0.1: expected a hold ≥ gripper.ramp = 0.4 s where the gripper changes"
+        in str(exc.value)
+    )
+
+
+def test_unknown_task_name_lists_the_shipped_ones():
+    with pytest.raises(ConfigError) as exc:
+        load_task("jaco_pick_and_juggle")
+    assert "jaco_pick_place" in str(exc.value) and "two_link" in str(exc.value)
+
+
+def test_bad_toml(tmp_path):
+    p = write(tmp_path, "tau = = 1")
+    with pytest.raises(ConfigError) as exc:
+        load_task(p)
+    assert str(exc.value).startswith(f"{p}: <file>") and "valid TOML" in str(exc.value)
+
+
+def test_shipped_files_are_plain_toml():
+    for path in shipped_tasks().values():
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+        assert "controller" in data, f"{path.name}: every shipped task has a [controller] table"
