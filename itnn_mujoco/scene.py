@@ -445,22 +445,36 @@ def _add_target(arena: composer.Arena, spec: TaskSpec) -> str:
 
 
 def _add_cameras(arena: composer.Arena, spec: TaskSpec) -> None:
-    """A wide camera on the workspace and a close one on the pick position."""
+    """Two fixed cameras: ``overview`` (the workspace) and ``closeup`` (the pick position).
+
+    Framed like MuJoCo's free camera: a look-at point, a distance (m), an
+    azimuth and an elevation (degrees).
+    """
     base = np.asarray(spec.robot.base, float)
     if spec.payload is not None:
-        px, py = spec.payload.position
-        look = np.array([px, py, spec.payload.size / 2])
-    else:
-        look = base + np.array([0.35, 0.0, 0.25])
-    _look_camera(arena, "overview", base + np.array([1.15, -1.05, 0.95]), (base + look) / 2)
-    _look_camera(
-        arena, "closeup", look + np.array([0.30, -0.42, 0.22]), look + np.array([0.0, 0.0, 0.06])
-    )
+        pick = np.array([*spec.payload.position, spec.payload.size / 2])
+        centre = (
+            pick if spec.place is None else (pick + np.array([*spec.place.position, pick[2]])) / 2
+        )
+        middle = (base + centre) / 2
+        _orbit_camera(arena, "overview", middle + np.array([0.0, 0.02, 0.2]), 1.2, -55.0, -22.0)
+        _orbit_camera(arena, "closeup", pick + np.array([0.0, 0.0, 0.06]), 0.38, -35.0, -10.0)
+    else:  # a planar arm in the x-z plane: look along +y, x to the right
+        _orbit_camera(arena, "overview", base + np.array([0.3, 0.0, 0.55]), 1.7, 90.0, -5.0)
+        _orbit_camera(arena, "closeup", base + np.array([0.3, 0.0, 0.55]), 1.1, 90.0, -5.0)
 
 
-def _look_camera(arena: composer.Arena, name: str, pos: np.ndarray, target: np.ndarray) -> None:
-    forward = np.asarray(target, float) - np.asarray(pos, float)
-    forward /= np.linalg.norm(forward)
+def _orbit_camera(
+    arena: composer.Arena,
+    name: str,
+    lookat: np.ndarray,
+    distance: float,
+    azimuth: float,
+    elevation: float,
+) -> None:
+    az, el = np.radians(azimuth), np.radians(elevation)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    pos = np.asarray(lookat, float) - distance * forward
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)

@@ -18,16 +18,16 @@
   <asset>
     <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.15 0.2 0.3"
              width="256" height="256"/>
-    <texture name="floor" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.70 0.71 0.72"
-             width="512" height="512" mark="edge" markrgb="0.55 0.56 0.58"/>
-    <material name="floor" texture="floor" texrepeat="8 8" texuniform="true" reflectance="0.05"/>
+    <texture name="floor" type="2d" builtin="checker" rgb1="0.62 0.64 0.66" rgb2="0.52 0.54 0.57"
+             width="512" height="512" mark="edge" markrgb="0.44 0.46 0.49"/>
+    <material name="floor" texture="floor" texrepeat="6 6" texuniform="true" reflectance="0.02"/>
     <material name="target" rgba="0.1 0.75 0.3 0.45"/>
   </asset>
 
   <worldbody>
-    <light name="key" pos="0.6 -0.9 2.2" dir="-0.25 0.4 -1" diffuse="0.75 0.75 0.75"
-           specular="0.2 0.2 0.2" castshadow="true"/>
-    <light name="fill" pos="-0.8 0.6 1.6" dir="0.5 -0.3 -1" diffuse="0.3 0.3 0.3"
+    <light name="key" pos="0.9 -0.6 2.5" dir="-0.3 0.2 -1" diffuse="0.55 0.55 0.55"
+           specular="0.15 0.15 0.15" castshadow="true"/>
+    <light name="fill" pos="-0.8 0.8 1.8" dir="0.4 -0.4 -1" diffuse="0.25 0.25 0.25"
            specular="0 0 0" castshadow="false"/>
     <!-- friction and contact softness of the floor: dm-control's manipulation arena -->
     <geom name="floor" type="plane" size="1.5 1.5 0.1" material="floor" friction="0.6"
