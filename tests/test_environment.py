@@ -191,3 +191,15 @@ def test_two_link_environment_runs_to_the_end():
     assert ts.step_type == dm_env.StepType.LAST
     assert np.isnan(e.box_to_target())
     e.close()
+
+
+def test_a_fresh_environment_repeats_the_same_episode(env, torques):
+    """Another process (resume from a checkpoint) sees the same trajectory and physics."""
+    env.reset()
+    first = _episode_states(env, torques[:200])
+    other = PickPlaceEnvironment(load_task())  # plans its own trajectory
+    for name in ("q", "qd", "qdd", "gripper", "tool"):
+        np.testing.assert_array_equal(getattr(other.trajectory, name), getattr(_TRAJECTORY, name))
+    other.reset()
+    np.testing.assert_array_equal(_episode_states(other, torques[:200]), first)
+    other.close()
