@@ -118,11 +118,21 @@ class ControllerConfig:
     )
     modification: bool = doc(True, "law (25) with the SVD modification; false: law (11)")
     init: Literal["zero", "neighbour"] = doc(
-        "zero",
+        "neighbour",
         "weights of instants not yet trained within Ω: zero (paper) or copied from the last "
         "trained neighbour (also past a segment when training extends)",
     )
-    window: int = doc(0, "w ≥ 0: instant k also learns from samples k−w … k+w of a trial")
+    window: int = doc(2, "w ≥ 0: instant k also learns from samples k−w … k+w of a trial")
+    forgetting: float = doc(
+        1.0,
+        "ρ in (0, 1]: exponential forgetting of old trials (1: the paper's least squares); "
+        "tr F is then kept ≤ tr F(k, 0)",
+    )
+    position_learning: float = doc(
+        0.0,
+        "β in [0, 1]: after each trial the output target z_d(k) grows by β Λ (q_d − q)(k) "
+        "(an integral correction along iterations; 0: the paper's fixed target)",
+    )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
@@ -141,12 +151,19 @@ class ControllerConfig:
             "positive numbers",
         )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
+        check(0 < self.forgetting <= 1, "forgetting", self.forgetting, "a number in (0, 1]")
+        check(
+            0 <= self.position_learning <= 1,
+            "position_learning",
+            self.position_learning,
+            "a number in [0, 1]",
+        )
 
     # -- construction -----------------------------------------------------
     @classmethod
     def paper(cls, **overrides: Any) -> ControllerConfig:
         """The paper's plain scheme: every departure off."""
-        base = dict(init="zero", window=0)
+        base = dict(init="zero", window=0, forgetting=1.0, position_learning=0.0)
         base.update(overrides)
         return cls(**base)
 
@@ -191,7 +208,8 @@ class ControllerConfig:
     def departures(self) -> tuple[str, ...]:
         """Names of the settings in which this configuration departs from the paper."""
         plain = ControllerConfig.paper()
-        return tuple(k for k in ("init", "window") if getattr(self, k) != getattr(plain, k))
+        names = ("init", "window", "forgetting", "position_learning")
+        return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

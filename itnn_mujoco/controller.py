@@ -163,7 +163,14 @@ class IterativeNNController:
         self.segmenter = Segmenter(N, config.segments)
         self.iteration = 0
         self.e_prev = np.zeros((N + 1, n))  # e(k, i−1), 0 on trial 0
-        self._z_d = problem.x_d @ problem.C.T  # (N+1, n)
+        self._z_d0 = problem.x_d @ problem.C.T  # (N+1, n) z_d from the desired states
+        # target offset learned from the position error (config.position_learning)
+        self.z_offset = np.zeros((N + 1, n))
+        self._z_d = self._z_d0.copy()  # z_d + offset: the output target of law (25)
+        C_pos = np.zeros_like(problem.C)
+        idx = list(problem.error_index)
+        C_pos[:, idx] = problem.C[:, idx]
+        self._C_pos = C_pos  # (n, m): the position part of the output map
         self._inv_scale = 1.0 / self.basis.scale
         self._err_idx = np.asarray(problem.error_index)
         self._trial: dict | None = None
@@ -177,6 +184,7 @@ class IterativeNNController:
             "F": net.F,
             "trained": net.trained,
             "e_prev": self.e_prev,
+            "z_offset": self.z_offset,
             "iteration": np.array(self.iteration),
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
@@ -189,10 +197,12 @@ class IterativeNNController:
             ("F", net.F),
             ("trained", net.trained),
             ("e_prev", self.e_prev),
+            ("z_offset", self.z_offset),
         ):
             if np.shape(state[key]) != arr.shape:
                 raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
             arr[...] = state[key]
+        self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
         self.segmenter.state = SegmentState(
             int(state["horizon"]), tuple(int(s) for s in np.atleast_1d(state["splits"]))
@@ -292,6 +302,16 @@ class IterativeNNController:
             # the error of the previous trial e(k, i) for the K term
             self.e_prev[:] = 0.0
             self.e_prev[: K + 1] = self._z_d[: K + 1] - tr["x"][: K + 1] @ self.problem.C.T
+            beta = self.config.position_learning
+            seg = self.config.segments
+            tracks = K == self.problem.N and (not seg.enabled or max_err <= seg.omega_d)
+            if beta > 0 and tracks:
+                # z = q̇ + Λq tracked at the samples leaves a repeatable position error
+                # (the integrator's, between samples); once a whole trial is within Ω_D,
+                # integrate it into the target
+                e_pos = (self.problem.x_d[1 : K + 1] - tr["x"][1 : K + 1]) @ self._C_pos.T
+                self.z_offset[1 : K + 1] += beta * e_pos
+                self._z_d[:] = self._z_d0 + self.z_offset
             events = self.segmenter.end_trial(self.iteration, K, max_err)
             if self.config.init == "neighbour":
                 for ev in events:
@@ -325,7 +345,15 @@ class IterativeNNController:
         K = u.shape[0]
         z = x @ prob.C.T  # (K+1, n)
         dz = np.diff(z, axis=0)  # (K, n)
-        kw = dict(tau=prob.tau, eta=cfg.eta, mu=cfg.mu, epsilon=cfg.epsilon, alpha=net.alpha)
+        kw = dict(
+            tau=prob.tau,
+            eta=cfg.eta,
+            mu=cfg.mu,
+            epsilon=cfg.epsilon,
+            alpha=net.alpha,
+            forgetting=cfg.forgetting,
+            trace_limit=net.d * net.gamma,
+        )
         w = cfg.window
         if w == 0:
             phi = self.basis((x[:K] - prob.x_d[:K]) * self._inv_scale)  # (K, L)

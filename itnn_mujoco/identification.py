@@ -56,8 +56,15 @@ def dead_zone_update(
     epsilon: float,
     alpha: float | np.ndarray,
     active: np.ndarray | None = None,
+    forgetting: float = 1.0,
+    trace_limit: float | np.ndarray | None = None,
 ) -> Update:
     """One step of eqs. (6)–(10) for K instants at once (no loop over k).
+
+    With ``forgetting`` ρ < 1 (a departure from the paper, off by default) the
+    update is exponentially weighted least squares,
+    F(k,i) = [F − FȲȲᵀF/(ρ + ȲᵀFȲ)]/ρ, Ŵ(k,i) = Ŵ + λ F(k,i) Ȳ Eᵀ, and F is
+    scaled down whenever its trace would exceed ``trace_limit`` (no wind-up).
 
     Args:
         W: (K, d, n) Ŵ(k, i−1).
@@ -70,6 +77,8 @@ def dead_zone_update(
         epsilon: ε > 0.
         alpha: α = 1 + tr F(k, 0), scalar or (K,).
         active: optional (K,) bool; inactive instants are left unchanged.
+        forgetting: ρ ∈ (0, 1]; 1 is the paper's least squares.
+        trace_limit: bound of tr F(k, i) when ρ < 1 (default: unbounded).
 
     Returns:
         An :class:`Update`.
@@ -91,10 +100,21 @@ def dead_zone_update(
     if not lam.any():
         return Update(W.copy(), F.copy(), lam, w2, delta2, E)
     YFY = np.einsum("ka,ka->k", Yb, FY)  # Ȳᵀ F Ȳ
-    gain = np.where(lam, 1.0 / (1.0 + YFY), 0.0)  # λ / (1 + λ ȲᵀFȲ)
-    F_new = F - gain[:, None, None] * FY[:, :, None] * FY[:, None, :]  # (10)
-    # F(k,i) Ȳ = F Ȳ − F Ȳ (ȲᵀFȲ)/(1 + ȲᵀFȲ) = F Ȳ / (1 + ȲᵀFȲ)
-    FnY = FY * gain[:, None]  # λ F(k, i) Ȳ
+    if forgetting == 1.0:
+        gain = np.where(lam, 1.0 / (1.0 + YFY), 0.0)  # λ / (1 + λ ȲᵀFȲ)
+        F_new = F - gain[:, None, None] * FY[:, :, None] * FY[:, None, :]  # (10)
+        # F(k,i) Ȳ = F Ȳ − F Ȳ (ȲᵀFȲ)/(1 + ȲᵀFȲ) = F Ȳ / (1 + ȲᵀFȲ)
+        FnY = FY * gain[:, None]  # λ F(k, i) Ȳ
+    else:
+        rho = forgetting
+        gain = np.where(lam, 1.0 / (rho + YFY), 0.0)
+        F_new = F - gain[:, None, None] * FY[:, :, None] * FY[:, None, :]
+        F_new[lam] /= rho
+        FnY = FY * gain[:, None]  # F(k, i) Ȳ = F Ȳ / (ρ + ȲᵀFȲ)
+        if trace_limit is not None:
+            tr = np.trace(F_new, axis1=1, axis2=2)
+            shrink = np.minimum(1.0, trace_limit / tr)
+            F_new *= shrink[:, None, None]
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
 
