@@ -20,12 +20,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import typing
 from pathlib import Path
 from typing import Any, Literal
 
 from itnn_mujoco.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.settings import check, doc, from_mapping, to_mapping
+from itnn_mujoco.settings import _type_name, check, doc, from_mapping, to_mapping
 
 __all__ = [
     "DEFAULT_TASK",
@@ -40,6 +41,7 @@ __all__ = [
     "default_task_path",
     "load_task",
     "resolve_model",
+    "schema_markdown",
     "shipped_tasks",
 ]
 
@@ -418,3 +420,76 @@ def task_from_mapping(data: dict[str, Any], *, source: str | Path | None = None)
 def ceil_to_step(duration: float, tau: float) -> int:
     """Number of control steps covering ``duration`` (rounded up, with a tolerance)."""
     return math.ceil(duration / tau - 1e-6)
+
+
+# -- documentation ----------------------------------------------------------------
+_TABLES = (
+    ("top level", TaskSpec),
+    ("[robot]", RobotSpec),
+    ("[payload]", PayloadSpec),
+    ("[place]", PlaceSpec),
+    ("[gripper]", GripperSpec),
+    ("[[waypoints]] (one table per waypoint, in order)", WaypointSpec),
+)
+
+
+def schema_markdown() -> str:
+    """The task-file schema as Markdown tables (key, type, default, meaning), from the code."""
+    lines = ["# Task files", "", *_HOW_TO.strip().splitlines(), ""]
+    for title, cls in _TABLES:
+        lines += [f"## {title}", "", "| key | type | default | meaning |", "|---|---|---|---|"]
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            if not f.init:
+                continue
+            if f.default is not dataclasses.MISSING:
+                default = "—" if f.default is None else f"`{_toml(f.default)}`"
+            elif f.default_factory is not dataclasses.MISSING:
+                default = "table"
+            else:
+                default = "**required**"
+            kind = _doc_type(_type_name(hints[f.name]))
+            text = f.metadata.get("doc", "").replace("|", "\\|")
+            lines.append(f"| `{f.name}` | {kind} | {default} | {text} |")
+        lines.append("")
+    lines += [
+        "## [controller]",
+        "",
+        "The controller settings: `itnn_mujoco.config.ControllerConfig` "
+        '(`scheme = "paper"` starts from the paper\'s plain scheme).',
+        "",
+    ]
+    return "\n".join(lines)
+
+
+_HOW_TO = """
+A task is one TOML file: the robot, the control period, the payload, its pick
+and place positions, the tool waypoints with their timing and gripper states,
+and the controller settings. To add one, copy a shipped task
+(`itnn_mujoco/tasks/`, also `tasks/` at the top of the repository), change it,
+and pass its path (`itnn train path/to/mine.toml`, `load_task("path/to/mine.toml")`);
+a file saved beside the shipped ones is also found by its bare name. Every key
+is validated: a mistake is reported with the file, the dotted key, the value
+and what was expected. An unreachable waypoint or a move shorter than the
+joint limits allow is reported the same way when the trajectory is planned.
+
+Units: m, s, rad; `yaw` in degrees. This page is generated from the code
+(`python -c "from itnn_mujoco.task import schema_markdown; print(schema_markdown())"`).
+"""
+
+
+def _doc_type(name: str) -> str:
+    name = name.replace("a list of a table", "an array of tables")
+    name = name.replace("a list of a string", "a list of strings")
+    name = name.replace("a list of 2 items", "[x, y]").replace("a list of 3 items", "[x, y, z]")
+    return name.replace(" or none", " (optional)")
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)

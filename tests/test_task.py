@@ -174,3 +174,12 @@ def test_shipped_files_are_plain_toml():
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
         assert "controller" in data, f"{path.name}: every shipped task has a [controller] table"
+
+
+def test_docs_tasks_md_is_the_generated_schema():
+    from itnn_mujoco.task import schema_markdown
+
+    text = (REPO / "docs" / "tasks.md").read_text()
+    assert text == schema_markdown(), "regenerate docs/tasks.md from task.schema_markdown()"
+    for key in ("`tau`", "`offset`", "`gripper`", "`max_velocity`", "[controller]"):
+        assert key in text
