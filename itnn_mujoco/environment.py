@@ -112,6 +112,7 @@ class PickPlaceTask(composer.Task):
             self._finger_targets = np.repeat(
                 targets[:, None], len(self.index.finger_actuator_ids), 1
             )
+            self._finger_targets.setflags(write=False)
         else:
             self._finger_targets = None
         self._arm_ctrl = _slice_or_index(self.index.actuator_ids)
@@ -187,6 +188,11 @@ class PickPlaceTask(composer.Task):
         del physics
         assert self.trajectory is not None
         return self.k >= self.trajectory.N
+
+    @property
+    def finger_targets(self) -> np.ndarray | None:
+        """(N+1, f) rad, the finger servos' target at every instant (None without a hand)."""
+        return self._finger_targets
 
     # -- the action -----------------------------------------------------------
     def apply_action(self, action: np.ndarray) -> np.ndarray:

@@ -17,7 +17,10 @@ Planning, for a task's waypoints w_0 … w_M:
    whose peaks 1.875 |Δq|/T and 5.7735 |Δq|/T² stay within the joint speed
    and acceleration limits: T ≥ max_j max(1.875 |Δq_j| / v_j, √(5.7735 |Δq_j| / a_j)).
    A waypoint's ``duration`` (or that minimum if absent) is rounded up to a
-   multiple of τ; a ``hold`` rests there.
+   multiple of τ; a ``hold`` rests there. The interpolation is in joint space:
+   between waypoints the tool leaves the straight line (by 2.6 mm over the
+   10 cm descents of the default task, 25 mm on its 30 cm carry); add
+   waypoints where a straighter path matters.
 3. Samples at t_k = k τ, k = 0 … N, with analytic q̇_d, q̈_d, and the gripper
    command g_k ∈ [0, 1] (0 open, 1 closed), moving with the same quintic
    profile over ``gripper.ramp`` from the arrival at a waypoint that changes it.

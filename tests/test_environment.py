@@ -203,3 +203,20 @@ def test_a_fresh_environment_repeats_the_same_episode(env, torques):
     other.reset()
     np.testing.assert_array_equal(_episode_states(other, torques[:200]), first)
     other.close()
+
+
+def test_environment_refuses_a_robot_without_torque_motors(tmp_path):
+    from itnn_mujoco.task import MODELS_DIR, TASKS_DIR
+
+    xml = (MODELS_DIR / "two_link.xml").read_text()
+    xml = xml.replace(
+        '<motor name="shoulder" joint="shoulder" ctrlrange="-20 20"/>',
+        '<velocity name="shoulder" joint="shoulder" kv="5" ctrlrange="-1 1"/>',
+    )
+    (tmp_path / "arm.xml").write_text(xml)
+    p = tmp_path / "arm.toml"
+    p.write_text((TASKS_DIR / "two_link.toml").read_text().replace("two_link.xml", "arm.xml"))
+    with pytest.raises(ConfigError) as exc:
+        make_environment(str(p))
+    assert str(exc.value).startswith(f"{p}: robot.joints[0] = 'shoulder': expected a joint")
+    assert "is a velocity servo, not a torque motor" in str(exc.value)
