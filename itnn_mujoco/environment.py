@@ -99,8 +99,9 @@ class PickPlaceTask(composer.Task):
             self.trajectory = plan_trajectory(self.spec, scene=self.scene, model=model)
         traj = self.trajectory
         if traj.joint_names != self.scene.joint_names:
-            raise ConfigError(
-                "trajectory", traj.joint_names, f"a trajectory of {self.scene.joint_names}"
+            raise ValueError(
+                f"trajectory of joints {traj.joint_names}: expected one planned for this "
+                f"scene's {self.scene.joint_names}"
             )
         n = self.index.n
         self._applied = np.zeros(n)

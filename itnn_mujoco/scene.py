@@ -338,6 +338,17 @@ def build_scene(spec: TaskSpec) -> Scene:
         frame = arena.attach(arm)
         joints = tuple(j.full_identifier for j in arm.joints)
         tool = hand.pinch_site.full_identifier
+        if robot.tool_site:
+            site = hand.mjcf_model.find("site", robot.tool_site)
+            if site is None:
+                valid = ", ".join(s.name for s in hand.mjcf_model.find_all("site") if s.name)
+                raise ConfigError(
+                    "robot.tool_site",
+                    robot.tool_site,
+                    f"a site of the Jaco hand: {valid}",
+                    spec.source,
+                )
+            tool = site.full_identifier
         fingers = tuple(j.full_identifier for j in hand.joints)
         seed = robot.seed or JACO_HOME
         vmax = tuple(

@@ -77,7 +77,9 @@ class RobotSpec:
     )
     joints: tuple[str, ...] = doc((), "mjcf: the controlled joints, in order (jaco: fixed)")
     tool_site: str = doc(
-        "", "mjcf: the site the waypoints place (jaco: the hand's pinch site, between the fingers)"
+        "",
+        "the site the waypoints place; jaco: a site of the hand, default pinchsite (between the "
+        "fingertips)",
     )
     base: tuple[float, float, float] = doc((0.0, 0.0, 0.0), "m: where the robot's base stands")
     seed: tuple[float, ...] = doc(

@@ -135,3 +135,17 @@ def test_unparsable_model_is_refused(tmp_path):
     with pytest.raises(ConfigError) as exc:
         build_scene(load_task(p))
     assert f"{p}: robot.model = " in str(exc.value) and "a valid MJCF file" in str(exc.value)
+
+
+def test_jaco_tool_site_can_be_another_hand_site(tmp_path):
+    text = (MODELS_DIR.parent / "tasks" / "jaco_pick_place.toml").read_text()
+    p = tmp_path / "grip.toml"
+    p.write_text(text.replace('kind = "jaco"', 'kind = "jaco"\ntool_site = "gripsite"', 1))
+    scene = build_scene(load_task(p))
+    assert scene.tool_site == "jaco_arm/jaco_hand/gripsite"
+    p.write_text(text.replace('kind = "jaco"', 'kind = "jaco"\ntool_site = "palm"', 1))
+    with pytest.raises(ConfigError) as exc:
+        build_scene(load_task(p))
+    assert "robot.tool_site = 'palm': expected a site of the Jaco hand: gripsite, pinchsite" in str(
+        exc.value
+    )
