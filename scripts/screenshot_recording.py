@@ -1,0 +1,158 @@
+"""Draw a Rerun recording with the real viewer, headless, into a PNG.
+
+    python scripts/screenshot_recording.py runs/<name>/recording.rrd shot.png
+        [--size 1600x900] [--step K] [--settle 3]
+
+Starts ``rerun --headless --renderer vulkan`` on a free port, opens the
+recording through :class:`rerun.experimental.ViewerClient`, waits until the
+viewer has loaded it, moves the time cursor (``step`` timeline: ``--step``,
+by default the middle of the trials) and pauses playback, waits ``--settle``
+seconds for the views to fetch their data, and saves the picture.
+
+Needs a Vulkan driver; without a GPU Mesa's software rasterizer does
+(Debian/Ubuntu: ``apt-get install mesa-vulkan-drivers``). ``rerun
+--screenshot-to`` alone is not enough in rerun 0.41: it shoots before the
+viewer has loaded a recording of a few MB (the picture shows "Failed to
+load" or empty views).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _rerun_executable() -> str:
+    """The viewer binary itself: the ``rerun`` script on PATH is a Python wrapper
+    that starts it as a child, which terminating the wrapper would leave behind."""
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).with_name("rerun")
+        if binary.is_file():
+            return str(binary)
+    except ImportError:
+        pass
+    here = Path(sys.executable).with_name("rerun")
+    return str(here) if here.exists() else (shutil.which("rerun") or "rerun")
+
+
+def _stop(viewer: subprocess.Popen[bytes]) -> None:
+    """Stop the viewer and anything it started (its own process group)."""
+    if viewer.poll() is not None:
+        return
+    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(viewer.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            viewer.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def screenshot(
+    recording: Path,
+    out: Path,
+    *,
+    size: str = "1600x900",
+    step: int | None = None,
+    settle: float = 3.0,
+    timeout: float = 60.0,
+) -> list[str]:
+    """Save a picture of ``recording`` to ``out``; returns the views' problem reports."""
+    from rerun.experimental import ViewerClient
+
+    port = _free_port()
+    cmd = [_rerun_executable(), "--headless", "--renderer", "vulkan", "--window-size", size]
+    cmd += ["--port", str(port), "--hide-welcome-screen"]
+    env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))
+    log = tempfile.TemporaryFile()  # the viewer's messages, shown if it fails
+    viewer = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=log, env=env, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + timeout
+        client = None
+        while client is None:
+            if viewer.poll() is not None:
+                log.seek(0)
+                err = log.read().decode(errors="replace")
+                raise SystemExit(f"the viewer exited with {viewer.returncode}:\n{err[-2000:]}")
+            try:
+                client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+                client.get_state()
+            except Exception:
+                client = None
+                if time.monotonic() > deadline:
+                    raise SystemExit("the viewer did not answer") from None
+                time.sleep(0.2)
+        client.open(str(recording.resolve()))
+        loaded_at = None  # a recording's timelines may show up just after its load ends
+        while True:
+            state = client.get_state()
+            rec = next(iter(state.recordings), None)
+            if state.loading or rec is None:
+                loaded_at = None
+            elif rec.timelines or (loaded_at and time.monotonic() - loaded_at > 2.0):
+                break
+            else:
+                loaded_at = loaded_at or time.monotonic()
+            if time.monotonic() > deadline:
+                raise SystemExit(f"{recording}: still loading after {timeout} s")
+            time.sleep(0.25)
+        timelines = {t.name: t for t in rec.timelines}
+        if "step" in timelines:
+            t = timelines["step"]
+            k = step if step is not None else ((t.start or 0) + (t.end or 0)) // 2
+            client.set_time("step", sequence=int(k), play_state="paused")
+        time.sleep(settle)
+        client.save_screenshot(str(out.resolve()))
+        reports = [
+            f"{v.name}: {r.severity}: {r.summary}"
+            for v in client.get_state().views
+            for r in v.reports
+        ]
+        return reports
+    finally:
+        _stop(viewer)
+        log.close()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("recording", type=Path)
+    ap.add_argument("out", type=Path)
+    ap.add_argument("--size", default="1600x900", help="window size in points, WxH")
+    ap.add_argument("--step", type=int, default=None, help="time cursor on the step timeline")
+    ap.add_argument("--settle", type=float, default=3.0, help="seconds to wait before the shot")
+    args = ap.parse_args()
+    if not args.recording.is_file():
+        raise SystemExit(f"{args.recording}: no such file")
+    t0 = time.perf_counter()
+    reports = screenshot(
+        args.recording, args.out, size=args.size, step=args.step, settle=args.settle
+    )
+    for line in reports:
+        print("view report:", line)
+    print(f"{args.out}: written in {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
