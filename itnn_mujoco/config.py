@@ -6,16 +6,27 @@ the segmented-training regions. :meth:`ControllerConfig.paper` is the paper's
 plain scheme, every departure off; the defaults are the tuned scheme used by
 the shipped tasks, and each departure is a named field:
 
-=================  ==============  ===========================================
-setting            paper           departure
-=================  ==============  ===========================================
-``init``           ``"zero"``      ``"neighbour"``: an instant never trained,
-                                   and every instant past a segment when
-                                   training extends, starts from the last
-                                   trained instant's Ŵ and F
-``window``         ``0``           ``w > 0``: instant k also learns from the
-                                   samples k−w … k+w of the same trial
-=================  ==============  ===========================================
+=====================  =========  ==========  =================================
+setting                paper      tuned       departure
+=====================  =========  ==========  =================================
+``init``               ``zero``   neighbour   an instant never trained, and
+                                              every instant past a segment
+                                              when training extends, starts
+                                              from the last trained
+                                              instant's Ŵ and F
+``window``             ``0``      ``2``       instant k also learns from the
+                                              samples k−w … k+w of a trial
+``position_learning``  ``0``      ``0.5``     after each full trial within
+                                              Ω_D the output target grows by
+                                              β C_pos (x_d − x): removes the
+                                              position error that tracking
+                                              z = q̇ + Λq at the samples
+                                              leaves (the integrator's)
+``position_leakage``   ``0``      ``0.05``    that correction decays by
+                                              (1 − ℓ) per trial (robust ILC)
+``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
+                                              least squares, tr F bounded
+=====================  =========  ==========  =================================
 """
 
 from __future__ import annotations
@@ -129,9 +140,12 @@ class ControllerConfig:
         "tr F is then kept ≤ tr F(k, 0)",
     )
     position_learning: float = doc(
-        0.0,
+        0.5,
         "β in [0, 1]: after each trial the output target z_d(k) grows by β Λ (q_d − q)(k) "
         "(an integral correction along iterations; 0: the paper's fixed target)",
+    )
+    position_leakage: float = doc(
+        0.05, "ℓ in [0, 1): the target correction decays by (1 − ℓ) per trial (robustness)"
     )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
@@ -163,7 +177,9 @@ class ControllerConfig:
     @classmethod
     def paper(cls, **overrides: Any) -> ControllerConfig:
         """The paper's plain scheme: every departure off."""
-        base = dict(init="zero", window=0, forgetting=1.0, position_learning=0.0)
+        base = dict(
+            init="zero", window=0, forgetting=1.0, position_learning=0.0, position_leakage=0.0
+        )
         base.update(overrides)
         return cls(**base)
 
@@ -208,7 +224,7 @@ class ControllerConfig:
     def departures(self) -> tuple[str, ...]:
         """Names of the settings in which this configuration departs from the paper."""
         plain = ControllerConfig.paper()
-        names = ("init", "window", "forgetting", "position_learning")
+        names = ("init", "window", "forgetting", "position_learning", "position_leakage")
         return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
 
 

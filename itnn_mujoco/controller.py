@@ -310,7 +310,8 @@ class IterativeNNController:
                 # (the integrator's, between samples); once a whole trial is within Ω_D,
                 # integrate it into the target
                 e_pos = (self.problem.x_d[1 : K + 1] - tr["x"][1 : K + 1]) @ self._C_pos.T
-                self.z_offset[1 : K + 1] += beta * e_pos
+                leak = self.config.position_leakage
+                self.z_offset[1 : K + 1] = (1.0 - leak) * self.z_offset[1 : K + 1] + beta * e_pos
                 self._z_d[:] = self._z_d0 + self.z_offset
             events = self.segmenter.end_trial(self.iteration, K, max_err)
             if self.config.init == "neighbour":

@@ -200,3 +200,50 @@ def test_mu_widens_the_dead_zone(rng, mu):
         alpha=4.0,
     )
     assert res.delta2[0] == pytest.approx(4.0 * (mu**2 + 1e-3 * mu))
+
+
+def test_forgetting_is_exponentially_weighted_least_squares(rng):
+    """ρ < 1 (a departure): F(i)⁻¹ = ρ F(i−1)⁻¹ + ȲȲᵀ, the same Ŵ recursion."""
+    K, d, n, gamma, rho = 6, 4, 2, 0.5, 0.8
+    _, sample = regression(rng, K, d, n, 0.0)
+    W = np.zeros((K, d, n))
+    F = np.broadcast_to(gamma * np.eye(d), (K, d, d)).copy()
+    info = np.broadcast_to(np.eye(d) / gamma, (K, d, d)).copy()
+    W_ref = W.copy()
+    for _ in range(15):
+        Y, dz = sample()
+        res = dead_zone_update(
+            W, F, Y, dz, tau=TAU, eta=0.0, mu=0.0, epsilon=1e-3, alpha=1 + d * gamma, forgetting=rho
+        )
+        for k in range(K):
+            s = 1 + np.linalg.norm(Y[k])
+            yb, zb = Y[k] / s, dz[k] / s / TAU
+            info[k] = rho * info[k] + np.outer(yb, yb)
+            W_ref[k] = W_ref[k] + np.linalg.inv(info[k]) @ np.outer(yb, zb - W_ref[k].T @ yb)
+        np.testing.assert_allclose(res.F, np.linalg.inv(info), rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(res.W, W_ref, rtol=1e-7, atol=1e-9)
+        W, F = res.W, res.F
+
+
+def test_forgetting_trace_limit_prevents_windup(rng):
+    """The same regressor direction again and again: F would grow as ρ^−i elsewhere."""
+    d, gamma = 4, 1.0
+    W, F = np.zeros((1, d, 1)), gamma * np.eye(d)[None]
+    Y = np.array([[1.0, 0.0, 0.0, 0.0]])
+    for _ in range(200):
+        res = dead_zone_update(
+            W,
+            F,
+            Y,
+            np.ones((1, 1)),
+            tau=TAU,
+            eta=0.0,
+            mu=0.0,
+            epsilon=1e-3,
+            alpha=1 + d * gamma,
+            forgetting=0.7,
+            trace_limit=d * gamma,
+        )
+        W, F = res.W, res.F
+        assert np.trace(F[0]) <= d * gamma * (1 + 1e-12)
+        assert np.linalg.eigvalsh(F[0]).min() > 0

@@ -1,0 +1,102 @@
+"""Training runs on the testbed: error decay, resume, summary, eval."""
+
+import json
+
+import numpy as np
+import pytest
+
+from itnn_mujoco.checkpoint import load_checkpoint
+from itnn_mujoco.cli import _controller_config
+from itnn_mujoco.environment import make_environment
+from itnn_mujoco.runner import RunSettings, make_controller, run_trial, train
+from itnn_mujoco.task import load_task
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_task("two_link")
+
+
+def test_two_link_error_decays_below_one_percent_of_first_full_trial(two_link):
+    """Regression test on error decay (tuned scheme, CI-sized)."""
+    cfg = _controller_config(two_link, "tuned")
+    res = train(two_link, cfg, RunSettings(iterations=60, record=False, final_eval=False))
+    first = next(r for r in res.records if r.full)
+    last = res.records[-1]
+    assert last.full
+    assert last.rms_joint_error < 0.01 * first.rms_joint_error, (
+        first.rms_joint_error,
+        last.rms_joint_error,
+    )
+    assert res.converged_iteration is not None and res.converged_iteration < 40
+    # converged: every later trial is full and within Ω_D
+    assert all(
+        r.full and r.max_joint_error <= cfg.segments.omega_d
+        for r in res.records[res.converged_iteration :]
+    )
+
+
+def test_paper_scheme_is_reachable_and_learns(two_link):
+    cfg = _controller_config(two_link, "paper")
+    assert cfg.departures == ()
+    res = train(
+        two_link, cfg, RunSettings(iterations=25, record=False, final_eval=False, scheme="paper")
+    )
+    assert res.records[0].full
+    # segmented training took over after trial 0 and the error stays bounded by Ω
+    assert all(r.max_joint_error <= 2 * cfg.segments.omega for r in res.records)
+
+
+def test_resume_continues_bit_for_bit(tmp_path, two_link):
+    cfg = _controller_config(two_link, "tuned")
+    straight = tmp_path / "straight"
+    train(
+        two_link, cfg, RunSettings(iterations=12, record=False, final_eval=False), run_dir=straight
+    )
+    split = tmp_path / "split"
+    train(two_link, cfg, RunSettings(iterations=7, record=False, final_eval=False), run_dir=split)
+    res = train(
+        two_link,
+        cfg,
+        RunSettings(iterations=12, record=False, final_eval=False),
+        run_dir=split,
+        resume=True,
+    )
+    a, _ = load_checkpoint(straight / "checkpoint.npz")
+    b, meta = load_checkpoint(split / "checkpoint.npz")
+    for key in ("W", "F", "e_prev", "z_offset", "trained"):
+        np.testing.assert_array_equal(a[key], b[key])
+    assert int(b["iteration"]) == 12 and len(res.records) == 12
+    assert meta["result"]["records"][6]["iteration"] == 6
+
+
+def test_summary_json_has_the_figures(tmp_path, two_link):
+    cfg = _controller_config(two_link, "tuned")
+    train(two_link, cfg, RunSettings(iterations=3, record=False), run_dir=tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in (
+        "task",
+        "iterations",
+        "converged_iteration",
+        "final_rms_joint_error_rad",
+        "final_max_joint_error_rad",
+        "final_tool_error_m",
+        "box_to_target_error_m",
+        "peak_torque_ratio",
+        "wall_time_s",
+        "simulated_time_s",
+    ):
+        assert key in summary
+    assert summary["iterations"] == 3 and summary["task"] == "two_link"
+
+
+def test_frozen_eval_does_not_change_weights(two_link):
+    cfg = _controller_config(two_link, "tuned")
+    env = make_environment(two_link)
+    ctrl = make_controller(env, cfg)
+    run_trial(env, ctrl)
+    W = ctrl.networks.W.copy()
+    _, rec_a, _ = run_trial(env, ctrl, learn=False)
+    _, rec_b, _ = run_trial(env, ctrl, learn=False)
+    np.testing.assert_array_equal(W, ctrl.networks.W)
+    assert rec_a.rms_joint_error == rec_b.rms_joint_error  # identical reset, same weights
