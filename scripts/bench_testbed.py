@@ -59,7 +59,10 @@ def main(argv: list[str] | None = None) -> int:
             env.step(torques[k])
         return time.perf_counter() - t
 
-    best = {f.__name__: min(f() for _ in range(args.repeat)) for f in (raw, fast, dm_env_step)}
+    best = {f.__name__: float("inf") for f in (raw, fast, dm_env_step)}
+    for _ in range(args.repeat):  # interleaved: drifts in machine load hit all three alike
+        for f in (raw, fast, dm_env_step):
+            best[f.__name__] = min(best[f.__name__], f())
     print(f"{env.spec.label}: N = {N} control steps of {nsub} physics steps")
     for name, seconds in best.items():
         per = seconds / N * 1e6
