@@ -14,12 +14,12 @@ entity                                  timelines                   what
 ``scene/paths/{tool,box}``              ``step`` = 0, ``iteration`` paths of a logged trial
 ``scene/paths/tool_desired``,           static                      desired tool path, target
 ``scene/markers/target``
-``metrics/<name>``                      ``iteration`` (and ``step`` one scalar per iteration
-                                        = iteration, see below)
+``metrics/<name>``,                     ``iteration`` (and ``step`` one scalar per iteration
+``metrics/log10/<name>``                = iteration, see below)     (log10 of the errors)
 ``metrics/markers/<kind>``              same                        events on the error curve
 ``events/<kind>``                       ``iteration``, ``step``,    :class:`rerun.TextLog`
                                         ``sim_time``
-``trial/q/<joint>/desired``             ``step``, ``sim_time``      q_d(k) [rad], logged once
+``trial/q/<joint>/reference``           ``step``, ``sim_time``      q_d(k) [rad], logged once
 ``trial/q/<joint>/it<i>``               ``step``, ``sim_time``      q(k) [rad] of iteration i
 ``trial/torque/<joint>/it<i>``          ``step``, ``sim_time``      τ(k) [N·m] of iteration i
 ``trial/torque/<joint>/limit``          ``step``, ``sim_time``      ±τ_max [N·m]
@@ -30,7 +30,8 @@ entity                                  timelines                   what
 
 Why these paths. Every logged trial keeps its own entities (``…/it<i>``), so
 the joint views overlay the logged iterations on one ``step`` axis, coloured
-from light (early) to dark (late): the learning is visible at a glance. The
+from dim (early) to bright (late) with the reference in white on top: the
+learning is visible at a glance. The
 3D scene cannot be duplicated per iteration, so the body poses share one path
 per body; on the ``step`` timeline the viewer shows the latest logged trial,
 on the ``iteration`` timeline the final pose of the trial logged last before
@@ -80,14 +81,18 @@ import rerun.blueprint as rrb
 from itnn_mujoco.errors import RecordingError
 
 __all__ = [
+    "DEFAULT_LOG_VIEWS",
     "DEFAULT_METRIC_VIEWS",
     "GeomVisual",
     "Recorder",
+    "RunRecording",
     "default_blueprint",
     "entity_part",
     "eye_for",
     "iteration_color",
+    "iteration_metrics",
     "mesh_arrays",
+    "open_run_recording",
     "read_rows",
     "scene_geoms",
     "should_log_trial",
@@ -96,12 +101,22 @@ __all__ = [
 DEFAULT_METRIC_VIEWS: Mapping[str, tuple[str, ...]] = {
     "Joint error [rad]": ("rms_joint_error", "max_joint_error"),
     "Task error [m]": ("tool_error", "box_error"),
-    "Training [instants]": ("horizon", "instants_updated", "instants_modified"),
+    "Training [instants]": (
+        "horizon",
+        "reached",
+        "instants_updated",
+        "instants_modified",
+        "saturated",
+    ),
 }
 """Default grouping of the per-iteration metrics into error-decay views.
 
-Metric names not listed here appear in an "Other metrics" tab.
+Every metric also shows in the "All metrics" tab.
 """
+
+DEFAULT_LOG_VIEWS: tuple[str, ...] = ("Joint error [rad]", "Task error [m]")
+"""Metric views drawn as log10 (Rerun 0.41 plots have no log axis): their
+metrics are logged a second time, as ``metrics/log10/<name>``."""
 
 # MuJoCo geom types (mjtGeom), kept as ints so the module works on any mujoco.
 _PLANE, _HFIELD, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = range(8)
@@ -139,21 +154,41 @@ def entity_part(name: str, fallback: str) -> str:
     return text or fallback
 
 
-def iteration_color(i: int, total: int | None, hue: str = "blue") -> tuple[int, int, int]:
-    """RGB colour of iteration ``i``: light for early iterations, deep for late ones.
+_VIRIDIS = (  # matplotlib's viridis at 0, 1/8, …, 1
+    (68, 1, 84),
+    (71, 44, 122),
+    (59, 81, 139),
+    (44, 113, 142),
+    (33, 144, 141),
+    (39, 173, 129),
+    (92, 200, 99),
+    (170, 220, 50),
+    (253, 231, 37),
+)
+_RAMPS = {  # dim → bright, so that the latest iterations stand out on the dark plots
+    "red": ((110, 30, 30), (255, 70, 70)),
+    "blue": ((30, 50, 110), (90, 170, 255)),
+    "green": ((25, 80, 35), (90, 235, 120)),
+}
 
-    ``total`` (the planned number of iterations) spreads the ramp over the run;
-    without it the ramp saturates smoothly (``i / (i + 10)``).
+
+def iteration_color(i: int, total: int | None, ramp: str = "viridis") -> tuple[int, int, int]:
+    """RGB colour of iteration ``i``: dim for early iterations, bright for late ones.
+
+    ``ramp`` is ``"viridis"`` (joint traces, torques) or ``"red"``, ``"blue"``,
+    ``"green"`` (quantities drawn in one view). ``total`` (the planned number
+    of iterations) spreads the ramp over the run; without it the ramp
+    saturates smoothly, ``i / (i + 10)``.
     """
     s = i / max(total - 1, 1) if total else i / (i + 10.0)
     s = min(max(s, 0.0), 1.0)
-    ramps = {
-        "blue": ((255, 214, 140), (40, 110, 255)),  # light orange → strong blue
-        "red": ((255, 200, 160), (225, 40, 40)),
-        "green": ((190, 240, 170), (20, 160, 60)),
-    }
-    a, b = ramps[hue]
-    return tuple(round(x + s * (y - x)) for x, y in zip(a, b, strict=True))  # type: ignore[return-value]
+    if ramp == "viridis":
+        x = (0.2 + 0.8 * s) * (len(_VIRIDIS) - 1)  # the darkest fifth is lost on black
+        k = min(int(x), len(_VIRIDIS) - 2)
+        a, b, f = _VIRIDIS[k], _VIRIDIS[k + 1], x - k
+    else:
+        (a, b), f = _RAMPS[ramp], s
+    return tuple(round(u + f * (v - u)) for u, v in zip(a, b, strict=True))  # type: ignore[return-value]
 
 
 def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -315,35 +350,40 @@ def default_blueprint(
     joint_names: Sequence[str],
     metric_views: Mapping[str, Sequence[str]] = DEFAULT_METRIC_VIEWS,
     *,
+    log_views: Collection[str] = DEFAULT_LOG_VIEWS,
     eye: rrb.EyeControls3D | None = None,
+    active_joint_tab: int = 0,
 ) -> rrb.Blueprint:
     """The layout a user sees on opening the recording.
 
-    Left: the arm (3D) above the error-decay curves (tabs per group, then
-    the events). Right: the joint traces (desired white, iterations light →
-    dark; a tab holds the torques), and the modification panel (σ_min against
+    Left: the arm (3D) above the error-decay curves (a tab per group of
+    ``metric_views``, the groups in ``log_views`` as log10, then all metrics
+    and the events). Right: the joint traces (reference white, iterations dim →
+    bright; a tab holds the torques), and the modification panel (σ_min against
     the threshold T, the Theorem-1 bound against |det|, p). The time panel
-    selects ``step``. ``eye`` places the 3D camera (see :func:`eye_for`).
+    selects ``step``. ``eye`` places the 3D camera (see :func:`eye_for`);
+    ``active_joint_tab`` 1 shows the torques instead of the joint positions.
     """
     independent = rrb.TimeAxis(link=rrb.components.LinkAxis.Independent)
-    grouped = {m for names in metric_views.values() for m in names}
-    metric_tabs = [
-        rrb.TimeSeriesView(
-            name=f"{title} vs iteration",
-            origin="metrics",
-            contents=[f"+ metrics/{entity_part(m, m)}" for m in names]
-            + (["+ metrics/markers/**"] if k == 0 else []),
-            axis_x=independent,
-            plot_legend=rrb.PlotLegend(visible=True),
+    metric_tabs = []
+    for k, (title, names) in enumerate(metric_views.items()):
+        log = title in log_views
+        folder = "metrics/log10" if log else "metrics"
+        metric_tabs.append(
+            rrb.TimeSeriesView(
+                name=f"log10 {title} vs iteration" if log else f"{title} vs iteration",
+                origin="metrics",
+                contents=[f"+ {folder}/{entity_part(m, m)}" for m in names]
+                + (["+ metrics/markers/**"] if k == 0 else []),
+                axis_x=independent,
+                plot_legend=rrb.PlotLegend(rrb.Corner2D.RightTop, visible=True),
+            )
         )
-        for k, (title, names) in enumerate(metric_views.items())
-    ]
     metric_tabs.append(
         rrb.TimeSeriesView(
-            name="Other metrics vs iteration",
+            name="All metrics vs iteration",
             origin="metrics",
-            contents=["+ metrics/**", "- metrics/markers/**"]
-            + [f"- metrics/{entity_part(m, m)}" for m in grouped],
+            contents=["+ metrics/**", "- metrics/log10/**", "- metrics/markers/**"],
             axis_x=independent,
         )
     )
@@ -394,7 +434,7 @@ def default_blueprint(
             rrb.Tabs(
                 joint_grid("q", "q [rad]"),
                 joint_grid("torque", "τ [N·m]"),
-                active_tab=0,
+                active_tab=active_joint_tab,
             ),
             modification,
             row_shares=[3, 2],
@@ -413,9 +453,9 @@ def default_blueprint(
 
 def eye_for(model: Any) -> rrb.EyeControls3D:
     """A 3D camera that frames the model: MuJoCo's ``stat.center`` seen from
-    the front left, above, at 2.2 × ``stat.extent``."""
+    the front left, above, at 1.8 × ``stat.extent``."""
     center = np.asarray(model.stat.center, dtype=float)
-    dist = 2.2 * float(model.stat.extent)
+    dist = 1.8 * float(model.stat.extent)
     az, el = np.deg2rad(-150.0), np.deg2rad(28.0)
     offset = dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     return rrb.EyeControls3D(
@@ -496,17 +536,19 @@ class Recorder:
         iterations: Planned number of iterations: the last one is recorded, and the
             iteration colours spread over the run.
         metric_views: Title → metric names of the error-decay views.
-        resume_from: None starts a new recording (replacing one at ``path``).
-            An iteration i continues the recording at ``path``: its data of
-            iterations < i is kept, later data (logged after the checkpoint the
-            run resumes from) is dropped.
+        log_views: Titles of the views drawn as log10.
+        resume: Continue the recording at ``path`` (a resumed run) instead of
+            starting a new one (which replaces it). Its data is kept, and
+            :attr:`logged_iterations` tells which iterations it holds.
+        drop_from: With ``resume``: drop the old data of iterations ≥
+            ``drop_from`` (logged after the checkpoint the run resumes from).
         commit_interval: Metrics and events are committed to ``path`` at least
             this often [s] (and with every trial and on close).
         geom_groups: Geom groups drawn in 3D (see :func:`scene_geoms`).
 
     Raises:
-        RecordingError: the folder cannot be written, or ``resume_from`` is given
-            and the existing recording cannot be read.
+        RecordingError: the folder cannot be written, or ``resume`` is set and
+            the existing recording cannot be read.
 
     Use it in a ``with`` block or call :meth:`close` in a ``finally``: the
     recording then ends complete even on Ctrl-C.
@@ -524,7 +566,9 @@ class Recorder:
         log_every: int | None = 10,
         iterations: int | None = None,
         metric_views: Mapping[str, Sequence[str]] = DEFAULT_METRIC_VIEWS,
-        resume_from: int | None = None,
+        log_views: Collection[str] = DEFAULT_LOG_VIEWS,
+        resume: bool = False,
+        drop_from: int | None = None,
         commit_interval: float = 1.0,
         geom_groups: Collection[int] = (0, 1, 2),
     ) -> None:
@@ -545,6 +589,10 @@ class Recorder:
         self.log_every = log_every
         self.iterations = iterations
         self.metric_views = {k: tuple(v) for k, v in metric_views.items()}
+        self.log_views = tuple(log_views)
+        self._log_metrics = {
+            entity_part(m, m) for t in self.log_views for m in self.metric_views.get(t, ())
+        }
         self.commit_interval = float(commit_interval)
         self.geom_groups = tuple(geom_groups)
         self._files = _files(self.path)
@@ -568,8 +616,10 @@ class Recorder:
 
         old_chunks: list[Any] = []
         recording_id = uuid.uuid4().hex
-        if resume_from is not None and self.path.exists():
-            recording_id, old_chunks = self._read_for_resume(resume_from)
+        self.logged_iterations: set[int] = set()
+        """Iterations with metrics in the recording (kept from a resumed one, or logged)."""
+        if resume and self.path.exists():
+            recording_id, old_chunks = self._read_for_resume(drop_from)
         try:
             if self._files.folder.exists():
                 shutil.rmtree(self._files.folder)
@@ -596,6 +646,7 @@ class Recorder:
             default_blueprint(
                 self.joint_names,
                 self.metric_views,
+                log_views=self.log_views,
                 eye=eye_for(model) if model is not None else None,
             ),
             make_active=True,
@@ -608,8 +659,8 @@ class Recorder:
 
     # ------------------------------------------------------------------ resume
 
-    def _read_for_resume(self, resume_from: int) -> tuple[str, list[Any]]:
-        """Recording id and the chunks of iterations < resume_from of the old file."""
+    def _read_for_resume(self, drop_from: int | None) -> tuple[str, list[Any]]:
+        """Recording id and the chunks of the old file, without iterations ≥ drop_from."""
         import pyarrow as pa
         import pyarrow.compute as pc
         from rerun.chunk import Chunk, RrdReader
@@ -630,13 +681,12 @@ class Recorder:
         for chunk in chunks:
             path = chunk.entity_path.strip("/")
             parts = path.split("/")
-            if parts[0] == "trial":
-                m = _ITER_PART.match(parts[-1])
-                if m and int(m.group(1)) >= resume_from:
-                    continue
-            if "iteration" in chunk.timeline_names:
+            m = _ITER_PART.match(parts[-1]) if parts[0] == "trial" else None
+            if m and drop_from is not None and int(m.group(1)) >= drop_from:
+                continue
+            if "iteration" in chunk.timeline_names and drop_from is not None:
                 batch = chunk.to_record_batch()
-                mask = pc.less(batch.column("iteration"), pa.scalar(resume_from, pa.int64()))
+                mask = pc.less(batch.column("iteration"), pa.scalar(drop_from, pa.int64()))
                 n = pc.sum(mask).as_py() or 0
                 if n == 0:
                     continue
@@ -647,13 +697,16 @@ class Recorder:
         return entries[0].recording_id, kept
 
     def _note_existing(self, chunk: Any, parts: list[str]) -> None:
-        """Remember what a resumed recording already holds (scene, desired, limits)."""
+        """Remember what a resumed recording holds (scene, iterations, desired, limits)."""
         if parts[0] == "scene" and chunk.is_static and len(parts) >= 3:
             self._scene = []  # geometry present: log_scene_static only poses the bodies
+        if parts[0] == "metrics" and parts[1:2] != ["markers"] and not chunk.is_static:
+            its = chunk.to_record_batch().column("iteration").to_pylist()
+            self.logged_iterations.update(int(v) for v in its)
         if parts[0] != "trial" or "step" not in chunk.timeline_names:
             return
         last = int(max(chunk.to_record_batch().column("step").to_pylist())) + 1
-        if parts[-1] == "desired":
+        if parts[-1] == "reference":
             self._desired_steps = max(self._desired_steps, last)
         elif parts[-1] == "limit":
             self._limit_steps = max(self._limit_steps, last)
@@ -838,6 +891,7 @@ class Recorder:
         for name, value in metrics.items():
             part = entity_part(name, "metric")
             self._pending_metrics.setdefault(part, []).append((int(i), float(value)))
+        self.logged_iterations.add(int(i))
         if primary is not None:
             self._last_values[int(i)] = float(metrics[primary])
         self._maybe_commit()
@@ -863,14 +917,23 @@ class Recorder:
             if path not in self._styled:
                 rec.log(path, rr.SeriesLines(names=part, widths=2.0), static=True)
                 self._styled.add(path)
-            rec.send_columns(
-                path,
-                indexes=[
-                    rr.TimeColumn("iteration", sequence=its),
-                    rr.TimeColumn("step", sequence=its),
-                ],
-                columns=rr.Scalars.columns(scalars=vals),
-            )
+            idx = [rr.TimeColumn("iteration", sequence=its), rr.TimeColumn("step", sequence=its)]
+            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
+            if part in self._log_metrics:
+                ok = np.isfinite(vals) & (vals > 0)
+                if np.any(ok):
+                    log_path = f"metrics/log10/{part}"
+                    if log_path not in self._styled:
+                        rec.log(log_path, rr.SeriesLines(names=part, widths=2.0), static=True)
+                        self._styled.add(log_path)
+                    rec.send_columns(
+                        log_path,
+                        indexes=[
+                            rr.TimeColumn("iteration", sequence=its[ok]),
+                            rr.TimeColumn("step", sequence=its[ok]),
+                        ],
+                        columns=rr.Scalars.columns(scalars=np.log10(vals[ok])),
+                    )
         self._pending_metrics = {}
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
         for ev in self._pending_events:
@@ -898,10 +961,14 @@ class Recorder:
                 )
                 self._styled.add(marker)
             known = sorted(self._last_values)
+            first_is_log = next(iter(self.metric_views), None) in self.log_views
             ys = []
             for it in its:
                 before = [k for k in known if k <= it]
-                ys.append(self._last_values[before[-1]] if before else 0.0)
+                y = self._last_values[before[-1]] if before else 0.0
+                if first_is_log:
+                    y = math.log10(y) if y > 0 and math.isfinite(y) else 0.0
+                ys.append(y)
             rec.send_columns(
                 marker,
                 indexes=[
@@ -979,18 +1046,19 @@ class Recorder:
         idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
         it = f"it{int(i)}"
         label = f"iteration {int(i)}"
+        color = iteration_color(int(i), self.iterations)
         blue = iteration_color(int(i), self.iterations, "blue")
 
         for j, part in enumerate(self.joint_parts):
             base = f"trial/q/{part}"
             if K > self._desired_steps:
                 k0 = self._desired_steps
-                self._style(f"{base}/desired", "desired", (255, 255, 255), 2.5)
-                self._series(f"{base}/desired", _cols(steps[k0:], times[k0:]), q_des[k0:, j])
-            self._style(f"{base}/{it}", label, blue, 1.5)
+                self._style(f"{base}/reference", "q_d", (255, 255, 255), 1.5)
+                self._series(f"{base}/reference", _cols(steps[k0:], times[k0:]), q_des[k0:, j])
+            self._style(f"{base}/{it}", label, color, 2.0)
             self._series(f"{base}/{it}", idx, q[:, j])
             tb = f"trial/torque/{part}"
-            self._style(f"{tb}/{it}", label, blue, 1.5)
+            self._style(f"{tb}/{it}", label, color, 1.5)
             self._series(f"{tb}/{it}", idx, torque[:, j])
         self._desired_steps = max(self._desired_steps, K)
 
@@ -1118,3 +1186,195 @@ def _cols(steps: np.ndarray, times: np.ndarray) -> list[Any]:
         rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64)),
         rr.TimeColumn("sim_time", duration=np.asarray(times, dtype=np.float64)),
     ]
+
+
+# --------------------------------------------------------------------------- the runner's recording
+
+
+def iteration_metrics(record: Any) -> dict[str, float]:
+    """The scalars of one trial's figures (an :class:`~itnn_mujoco.result.IterationRecord`).
+
+    NaN figures (the box error of a trial that did not run to the end) are left out.
+    """
+    names = {
+        "rms_joint_error": "rms_joint_error",
+        "max_joint_error": "max_joint_error",
+        "tool_error": "tool_error",
+        "box_error": "box_error",
+        "horizon": "horizon",
+        "reached": "reached",
+        "instants_updated": "updated",
+        "instants_modified": "modified",
+        "saturated": "saturated",
+        "peak_torque_ratio": "peak_torque_ratio",
+        "wall_time": "wall_time",
+    }
+    out = {}
+    for metric, attr in names.items():
+        value = getattr(record, attr, None)
+        if value is not None and math.isfinite(float(value)):
+            out[metric] = float(value)
+    return out
+
+
+def _pad(values: np.ndarray | None, rows: int) -> np.ndarray | None:
+    """``values`` (K, …) padded with NaN to ``rows`` rows (per-step data of K+1 samples)."""
+    if values is None:
+        return None
+    arr = np.asarray(values, dtype=float)
+    if arr.shape[0] >= rows:
+        return arr[:rows]
+    pad = np.full((rows - arr.shape[0], *arr.shape[1:]), np.nan)
+    return np.concatenate([arr, pad])
+
+
+class RunRecording:
+    """The recording of one :func:`itnn_mujoco.runner.train` run: one call per trial.
+
+    Args:
+        recorder: Where it goes.
+        torque_limit: τ_max per joint [N·m], (n,).
+        threshold: The modification threshold T (None: not drawn).
+        target: The place target [m], (3,), or None.
+    """
+
+    def __init__(
+        self,
+        recorder: Recorder,
+        *,
+        torque_limit: np.ndarray,
+        threshold: float | None = None,
+        target: np.ndarray | None = None,
+    ) -> None:
+        self.recorder = recorder
+        self.torque_limit = np.array(torque_limit, dtype=float)
+        self.threshold = threshold
+        self.target = None if target is None else np.array(target, dtype=float)
+        self._converged = False  # the previous trial reported "converged"
+
+    def log_metrics(self, record: Any) -> None:
+        """The per-iteration scalars of an :class:`~itnn_mujoco.result.IterationRecord`."""
+        self.recorder.log_iteration(int(record.iteration), iteration_metrics(record))
+
+    def log_trial_result(self, record: Any, report: Any, capture: Any | None) -> None:
+        """Log one finished trial: its figures, its events and, with a capture, the trial.
+
+        A ``converged`` event is logged when a streak of converged trials starts.
+
+        Args:
+            record: The trial's :class:`~itnn_mujoco.result.IterationRecord`.
+            report: The controller's :class:`~itnn_mujoco.controller.TrialReport`
+                (segmentation events, modification diagnostics per step).
+            capture: The runner's :class:`~itnn_mujoco.runner.TrialCapture`
+                (K+1 samples), or None for a trial not recorded in full.
+        """
+        i = int(record.iteration)
+        rec = self.recorder
+        self.log_metrics(record)
+        events = list(getattr(report, "events", ()) or ())
+        converged = any(ev.kind == "converged" for ev in events)
+        for ev in events:
+            if ev.kind == "converged" and self._converged:
+                continue  # repeated by every trial after convergence: once is enough
+            rec.log_event(i, int(ev.at), str(ev.kind), ev.describe())
+        self._converged = converged
+        if getattr(record, "fault", ""):
+            rec.log_event(i, int(record.reached), "fault", str(record.fault))
+        if capture is None:
+            return
+        rows = len(capture.t)
+        box = np.asarray(capture.box, dtype=float)
+        target = (
+            self.target if self.target is not None and np.all(np.isfinite(self.target)) else None
+        )
+        rec.log_trial(
+            i,
+            np.asarray(capture.t, dtype=float),
+            capture.q_des,
+            capture.q,
+            _pad(capture.torque, rows),
+            torque_limit=self.torque_limit,
+            body_xpos=capture.xpos,
+            body_xquat=capture.xquat,
+            tool_pos=capture.tool,
+            tool_des=capture.tool_des,
+            box_pos=box if np.any(np.isfinite(box)) else None,
+            target_pos=target,
+            sigma_min=_pad(getattr(report, "sigma_min", None), rows),
+            threshold=self.threshold,
+            bound=_pad(getattr(report, "bound", None), rows),
+            absdet=_pad(getattr(report, "absdet", None), rows),
+            p=_pad(getattr(report, "p", None), rows),
+        )
+
+    def close(self) -> None:
+        """Finish the recording (see :meth:`Recorder.close`)."""
+        self.recorder.close()
+
+    def __enter__(self) -> RunRecording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _short_joint_names(names: Sequence[str]) -> tuple[str, ...]:
+    """Joint names without composer prefixes (``jaco_arm/joint_1`` → ``joint_1``) if unique."""
+    short = tuple(n.rsplit("/", 1)[-1] for n in names)
+    return short if len(set(short)) == len(short) else tuple(names)
+
+
+def open_run_recording(
+    path: str | Path,
+    *,
+    env: Any,
+    task: Any,
+    config: Any,
+    resume: bool = False,
+) -> RunRecording:
+    """The recording of a training run in ``path`` (``runs/<name>/recording.rrd``).
+
+    Used by :func:`itnn_mujoco.runner.train`. ``env`` gives the model, the
+    trajectory (joint names, τ), the torque limits and the target; ``config``
+    the threshold T. With ``resume`` the recording is continued: the
+    checkpoint beside it tells where the run resumes, later data is dropped,
+    and the iterations the recording lacks (lost in a crash between a
+    checkpoint and a commit) are filled in from the checkpoint's figures.
+    """
+    path = Path(path)
+    records: list[Any] = []
+    drop_from = None
+    iterations = None
+    ckpt = path.with_name("checkpoint.npz")
+    if resume and ckpt.is_file():
+        from itnn_mujoco.checkpoint import load_checkpoint
+        from itnn_mujoco.result import TrainingResult
+
+        _, meta = load_checkpoint(ckpt)
+        records = list(TrainingResult.from_mapping(meta["result"]).records)
+        drop_from = len(records)
+        iterations = (meta.get("settings") or {}).get("iterations")
+    traj = env.trajectory
+    name = getattr(task, "name", None)
+    recorder = Recorder(
+        path,
+        run_name=f"{name} ({path.parent.name})" if name else path.parent.name,
+        joint_names=_short_joint_names(traj.joint_names),
+        tau=float(traj.tau),
+        model=env.model,
+        log_every=None,
+        iterations=iterations,
+        resume=resume,
+        drop_from=drop_from,
+    )
+    target = env.target_position() if hasattr(env, "target_position") else None
+    run = RunRecording(
+        recorder,
+        torque_limit=np.asarray(env.torque_limits, dtype=float),
+        threshold=float(config.threshold) if getattr(config, "modification", True) else None,
+        target=target,
+    )
+    for record in records:
+        if int(record.iteration) not in recorder.logged_iterations:
+            run.log_metrics(record)
+    return run

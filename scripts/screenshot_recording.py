@@ -1,12 +1,12 @@
 """Draw a Rerun recording with the real viewer, headless, into a PNG.
 
     python scripts/screenshot_recording.py runs/<name>/recording.rrd shot.png
-        [--size 1600x900] [--step K] [--settle 3]
+        [--size 1600x900] [--timeline step] [--time K] [--settle 3]
 
 Starts ``rerun --headless --renderer vulkan`` on a free port, opens the
 recording through :class:`rerun.experimental.ViewerClient`, waits until the
-viewer has loaded it, moves the time cursor (``step`` timeline: ``--step``,
-by default the middle of the trials) and pauses playback, waits ``--settle``
+viewer has loaded it, selects a timeline (``step`` by default) and moves its
+cursor to ``--time`` (by default the middle of the timeline), pauses playback, waits ``--settle``
 seconds for the views to fetch their data, and saves the picture.
 
 Needs a Vulkan driver; without a GPU Mesa's software rasterizer does
@@ -72,7 +72,8 @@ def screenshot(
     out: Path,
     *,
     size: str = "1600x900",
-    step: int | None = None,
+    timeline: str = "step",
+    at: int | None = None,
     settle: float = 3.0,
     timeout: float = 60.0,
 ) -> list[str]:
@@ -118,10 +119,17 @@ def screenshot(
                 raise SystemExit(f"{recording}: still loading after {timeout} s")
             time.sleep(0.25)
         timelines = {t.name: t for t in rec.timelines}
-        if "step" in timelines:
-            t = timelines["step"]
-            k = step if step is not None else ((t.start or 0) + (t.end or 0)) // 2
-            client.set_time("step", sequence=int(k), play_state="paused")
+        if timeline in timelines:
+            t = timelines[timeline]
+            k = at if at is not None else ((t.start or 0) + (t.end or 0)) // 2
+            if t.time_type == "sequence":
+                client.set_time(timeline, sequence=int(k), play_state="paused")
+            else:  # duration or timestamp, in ns
+                client.set_time(timeline, duration=float(k) * 1e-9, play_state="paused")
+        elif at is not None:
+            raise SystemExit(
+                f"{recording}: no timeline {timeline!r}: expected one of {list(timelines)}"
+            )
         time.sleep(settle)
         client.save_screenshot(str(out.resolve()))
         reports = [
@@ -140,14 +148,22 @@ def main() -> None:
     ap.add_argument("recording", type=Path)
     ap.add_argument("out", type=Path)
     ap.add_argument("--size", default="1600x900", help="window size in points, WxH")
-    ap.add_argument("--step", type=int, default=None, help="time cursor on the step timeline")
+    ap.add_argument(
+        "--timeline", default="step", help="timeline to show (step, sim_time, iteration)"
+    )
+    ap.add_argument("--time", type=int, default=None, help="cursor position (ns for sim_time)")
     ap.add_argument("--settle", type=float, default=3.0, help="seconds to wait before the shot")
     args = ap.parse_args()
     if not args.recording.is_file():
         raise SystemExit(f"{args.recording}: no such file")
     t0 = time.perf_counter()
     reports = screenshot(
-        args.recording, args.out, size=args.size, step=args.step, settle=args.settle
+        args.recording,
+        args.out,
+        size=args.size,
+        timeline=args.timeline,
+        at=args.time,
+        settle=args.settle,
     )
     for line in reports:
         print("view report:", line)

@@ -192,7 +192,7 @@ def test_recording_reads_back(tmp_path: Path, model: mujoco.MjModel) -> None:
         "/metrics/rms_joint_error",
         "/metrics/markers/split",
         "/events/split",
-        "/trial/q/j1/desired",
+        "/trial/q/j1/reference",
         "/trial/q/j2/it4",
         "/trial/torque/j1/limit",
         "/trial/modification/sigma_min/it0",
@@ -210,7 +210,7 @@ def test_recording_reads_back(tmp_path: Path, model: mujoco.MjModel) -> None:
             temporal[chunk.entity_path] = temporal.get(chunk.entity_path, 0) + chunk.num_rows
     assert trials_in(temporal) == [0, 2, 4, 5]
     assert temporal["/trial/q/j1/it2"] == K
-    assert temporal["/trial/q/j1/desired"] == K  # logged once
+    assert temporal["/trial/q/j1/reference"] == K  # logged once
     assert temporal["/metrics/rms_joint_error"] == 6
     assert temporal["/scene/arm.link1"] == 1 + 4 * K  # initial pose + four trials
     assert "/scene/base" in static and "/scene/base" not in temporal  # welded: static pose
@@ -227,7 +227,10 @@ sys.path.insert(0, {tests!r})
 from test_recording import XML, fake_trial, new_recorder
 from pathlib import Path
 model = mujoco.MjModel.from_xml_string(XML)
-rec = new_recorder(Path({path!r}), model, iterations=1000, resume_from={resume})
+resume = {resume}
+rec = new_recorder(
+    Path({path!r}), model, iterations=1000, resume=resume is not None, drop_from=resume
+)
 mode = {mode!r}
 start = {start}
 try:
@@ -300,7 +303,7 @@ def test_sigkill_mid_trial_leaves_finished_trials_then_resume(tmp_path: Path) ->
     assert trials_in(rows) == [0, 1, 2, 3]
     assert rows["/trial/q/j2/it2"] == K  # not twice
     assert rows["/metrics/rms_joint_error"] == 4
-    assert rows["/trial/q/j1/desired"] == K
+    assert rows["/trial/q/j1/reference"] == K
 
 
 def test_sigkill_while_logging_never_corrupts(tmp_path: Path) -> None:
@@ -346,7 +349,8 @@ def test_resume_drops_what_follows_the_checkpoint(tmp_path: Path, model: mujoco.
             rec.log_iteration(i, {"rms_joint_error": 1.0})
             if rec.wants_trial(i):
                 rec.log_trial(**fake_trial(model, i))
-    with new_recorder(path, model, log_every=2, resume_from=3) as rec:
+    with new_recorder(path, model, log_every=2, resume=True, drop_from=3) as rec:
+        assert rec.logged_iterations == {0, 1, 2}
         rec.log_iteration(3, {"rms_joint_error": 0.5})
         rec.log_trial(**fake_trial(model, 3))
     assert has_footer(path)
@@ -367,3 +371,93 @@ def test_recorder_without_model_or_trials(tmp_path: Path) -> None:
     rec.close()  # idempotent
     assert has_footer(path)
     assert os.listdir(path.parent) == ["recording.rrd"]
+
+
+# --------------------------------------------------------------------------- the runner's adapter
+
+
+class FakeEvent:
+    def __init__(self, kind: str, at: int) -> None:
+        self.kind, self.at = kind, at
+
+    def describe(self) -> str:
+        return f"{self.kind} at {self.at}"
+
+
+def fake_run_objects(model: mujoco.MjModel):
+    """Duck-typed env, task and config with what open_run_recording reads."""
+    from types import SimpleNamespace
+
+    traj = SimpleNamespace(joint_names=("arm/j1", "arm/j2"), tau=TAU)
+    env = SimpleNamespace(
+        model=model,
+        trajectory=traj,
+        torque_limits=np.array([2.0, 1.0]),
+        target_position=lambda: np.array([0.3, 0.0, 0.2]),
+    )
+    return env, SimpleNamespace(name="fake"), SimpleNamespace(threshold=0.4, modification=True)
+
+
+def fake_result(model: mujoco.MjModel, i: int, *, capture: bool, events=()):
+    from types import SimpleNamespace
+
+    from itnn_mujoco.result import IterationRecord
+
+    t = fake_trial(model, i)
+    record = IterationRecord(
+        iteration=i, horizon=K - 1, reached=K - 1, full=True, rms_joint_error=0.1 / (i + 1),
+        max_joint_error=0.2 / (i + 1), tool_error=0.01, box_error=float("nan"),
+        peak_torque_ratio=0.5, saturated=0, updated=10, modified=3, fault="", wall_time=0.1,
+        sim_time=K * TAU,
+    )  # fmt: skip
+    report = SimpleNamespace(
+        events=list(events),
+        sigma_min=t["sigma_min"][:-1],
+        bound=t["bound"][:-1],
+        absdet=t["absdet"][:-1],
+        p=np.full(K - 1, 2.0),
+    )
+    cap = None
+    if capture:
+        cap = SimpleNamespace(
+            t=np.arange(K) * TAU, q_des=t["q_des"], q=t["q"], torque=t["torque"][:-1],
+            tool=t["tool_pos"], tool_des=t["tool_des"], box=np.full((K, 3), np.nan),
+            xpos=t["body_xpos"], xquat=t["body_xquat"],
+        )  # fmt: skip
+    return record, report, cap
+
+
+def test_run_recording_and_resume_backfill(tmp_path: Path, model: mujoco.MjModel) -> None:
+    from itnn_mujoco.checkpoint import save_checkpoint
+    from itnn_mujoco.recording import open_run_recording
+    from itnn_mujoco.result import TrainingResult
+
+    path = tmp_path / "run" / "recording.rrd"
+    path.parent.mkdir()
+    env, task, config = fake_run_objects(model)
+    result = TrainingResult("fake", "tuned", {}, 0.005)
+    with open_run_recording(path, env=env, task=task, config=config) as run:
+        for i in range(4):
+            events = [FakeEvent("split", 20)] if i == 1 else [FakeEvent("converged", K - 1)]
+            record, report, cap = fake_result(model, i, capture=i in (0, 3), events=events)
+            result.records.append(record)
+            run.log_trial_result(record, report, cap)
+    rows = read_rows(path)
+    assert trials_in(rows) == [0, 3]
+    assert rows["/trial/q/j1/it3"] == K and rows["/trial/torque/j1/it3"] == K  # NaN-padded
+    assert "/metrics/box_error" not in rows  # NaN figures are left out
+    assert rows["/metrics/log10/rms_joint_error"] == 4
+    assert rows["/events/converged"] == 2  # trial 0 and trial 2 (after the split of trial 1)
+    assert "/scene/paths/box" not in rows  # no box in this task
+
+    # a crash lost iteration 4's metrics but its checkpoint was written: resume fills it in
+    record, _, _ = fake_result(model, 4, capture=False)
+    result.records.append(record)
+    save_checkpoint(path.with_name("checkpoint.npz"), {}, {"result": result.to_mapping()})
+    with open_run_recording(path, env=env, task=task, config=config, resume=True) as run:
+        assert run.recorder.logged_iterations == {0, 1, 2, 3, 4}
+        record, report, cap = fake_result(model, 5, capture=True)
+        run.log_trial_result(record, report, cap)
+    rows = read_rows(path)
+    assert rows["/metrics/rms_joint_error"] == 6
+    assert trials_in(rows) == [0, 3, 5]
