@@ -41,7 +41,13 @@ def test_paper_scheme_has_no_departures():
     assert ControllerConfig.paper().departures == ()
     cfg = load({"scheme": "paper", "c": 0.3})
     assert cfg.departures == () and cfg.c == 0.3
-    assert set(ControllerConfig(init="neighbour", window=2).departures) == {"init", "window"}
+    assert set(ControllerConfig.paper(init="neighbour", window=2).departures) == {"init", "window"}
+    assert set(ControllerConfig().departures) == {
+        "init",
+        "window",
+        "position_learning",
+        "position_leakage",
+    }
 
 
 def test_round_trip_and_scalars():
