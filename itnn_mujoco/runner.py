@@ -86,6 +86,7 @@ def run_trial(
     capture: bool = False,
     sensor: Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
     disturbance: Callable[[int], np.ndarray] | None = None,
+    initial_offset: np.ndarray | None = None,
 ) -> tuple[TrialReport, IterationRecord, TrialCapture | None]:
     """One trial of ``ctrl`` on ``env`` from the identical reset.
 
@@ -98,12 +99,16 @@ def run_trial(
             measures at sample k (sensor noise); it learns from the same.
         disturbance: optional ``k → torque (n,)`` added to the applied torque
             (a disturbance the controller does not know of).
+        initial_offset: optional (n,) rad added to the joint positions at reset
+            (an initial-state error: breaks the identical-reset condition).
 
     Returns:
         (controller report, figures of the trial, capture or None).
     """
     t0 = time.perf_counter()
     env.reset()
+    if initial_offset is not None:
+        env.perturb_initial_state(initial_offset)
     traj = env.trajectory
     N, n = traj.q.shape[0] - 1, traj.q.shape[1]
     lim = np.asarray(env.torque_limits, float)
