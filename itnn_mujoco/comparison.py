@@ -1,0 +1,610 @@
+"""Better than what? Every baseline and the NN controller on the same task, in one run.
+
+:func:`compare` runs, on one environment with the identical reset between
+trials, the same number of trials of
+
+* ``nn_tuned``   — the iterative NN controller, law (25), the task's settings;
+* ``nn_paper``   — the same with the paper's plain scheme (``ControllerConfig.paper``);
+* ``law11``      — the unmodified law (11) from zero weights (it cannot start);
+* ``law11_warm`` — law (11) from the weights ``nn_tuned`` had when it first
+  tracked the full horizon within Ω_D, for the remaining trials;
+* ``pd_gravity``, ``computed_torque`` — model-based, non-learning;
+* ``arimoto_ilc``, ``adaptive_rbf`` — model-free learning baselines
+  (:mod:`itnn_mujoco.baselines`),
+
+and returns a :class:`ComparisonResult` holding a
+:class:`~itnn_mujoco.result.TrainingResult` per controller. It writes itself
+as a markdown table (``comparison.md``), a figure (``comparison.png``) and
+the records (``comparison.json``)::
+
+    itnn compare tasks/jaco_pick_place.toml --iterations 150 --out docs/compare/jaco_pick_place
+
+The non-learning controllers give the same trial every time (the reset is
+identical and MuJoCo deterministic): they run ``constant_trials`` trials,
+checked equal, and the last is replicated to the full count; their wall time
+is the measured mean times the count. The table says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from itnn_mujoco.baselines import BASELINES, law11_controller, make_baseline
+from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.result import IterationRecord, TrainingResult
+
+__all__ = [
+    "CONTROLLERS",
+    "ComparisonResult",
+    "ControllerRun",
+    "add_compare_parser",
+    "compare",
+]
+
+CONTROLLERS: dict[str, str] = {
+    "nn_tuned": "NN, law (25), tuned",
+    "nn_paper": "NN, law (25), paper scheme",
+    "law11": "NN, law (11), zero weights",
+    "law11_warm": "NN, law (11), from trained (25)",
+    "pd_gravity": "PD + gravity",
+    "computed_torque": "computed torque (exact model)",
+    "arimoto_ilc": "Arimoto PD-type ILC",
+    "adaptive_rbf": "adaptive RBF (Slotine–Li)",
+}
+"""The controllers :func:`compare` knows, by key, with their labels."""
+
+_NN = ("nn_tuned", "nn_paper", "law11", "law11_warm")
+
+
+@dataclasses.dataclass
+class ControllerRun:
+    """One controller's trials in a comparison.
+
+    Attributes:
+        key: the controller's key (see :data:`CONTROLLERS`).
+        label: its name in tables and plots.
+        result: every trial's figures.
+        learns: it changes from trial to trial.
+        measured_trials: trials actually simulated (the rest replicated).
+        note: how it was run, what went wrong.
+        gains: its gains or configuration (a plain mapping).
+    """
+
+    key: str
+    label: str
+    result: TrainingResult
+    learns: bool
+    measured_trials: int
+    note: str = ""
+    gains: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def records(self) -> list[IterationRecord]:
+        return self.result.records
+
+    @property
+    def final(self) -> IterationRecord | None:
+        return self.records[-1] if self.records else None
+
+    @property
+    def wall_time(self) -> float:
+        """s, simulated and replicated trials (replicated ones at the measured mean)."""
+        return float(sum(r.wall_time for r in self.records))
+
+    def to_mapping(self) -> dict[str, Any]:
+        return {
+            "key": self.key,
+            "label": self.label,
+            "learns": self.learns,
+            "measured_trials": self.measured_trials,
+            "note": self.note,
+            "gains": self.gains,
+            "result": self.result.to_mapping(),
+        }
+
+
+_STYLE: dict[str, dict[str, str]] = {
+    "nn_tuned": {"color": "tab:blue", "marker": "o"},
+    "nn_paper": {"color": "tab:cyan", "marker": "o"},
+    "law11": {"color": "tab:gray"},
+    "law11_warm": {"color": "tab:purple"},
+    "pd_gravity": {"color": "tab:red"},
+    "computed_torque": {"color": "black"},
+    "arimoto_ilc": {"color": "tab:green", "marker": "s"},
+    "adaptive_rbf": {"color": "tab:orange", "marker": "^"},
+}
+
+
+def _fmt(v: float | None, spec: str = ".3g") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    return format(v, spec)
+
+
+@dataclasses.dataclass
+class ComparisonResult:
+    """Every controller's trials on one task (same trajectory, same reset).
+
+    Attributes:
+        task: task name.
+        iterations: trials per controller.
+        omega_d: Ω_D (rad), the precision of ``converged_iteration``.
+        N: instants of the trajectory.
+        runs: one :class:`ControllerRun` per controller, in run order.
+    """
+
+    task: str
+    iterations: int
+    omega_d: float
+    N: int
+    runs: list[ControllerRun] = dataclasses.field(default_factory=list)
+
+    def __getitem__(self, key: str) -> ControllerRun:
+        for r in self.runs:
+            if r.key == key:
+                return r
+        raise KeyError(f"{key!r}: not in this comparison ({', '.join(self.keys())})")
+
+    def keys(self) -> list[str]:
+        return [r.key for r in self.runs]
+
+    def final_rms(self, key: str) -> float:
+        """RMS joint error (rad) of the last trial; NaN unless it ran the full horizon."""
+        f = self[key].final
+        return f.rms_joint_error if f is not None and f.full else float("nan")
+
+    # ------------------------------------------------------------ table
+    def rows(self) -> list[dict[str, Any]]:
+        """One mapping of figures per controller (the table's content)."""
+        out = []
+        for run in self.runs:
+            f = run.final
+            full = f is not None and f.full
+            first = run.records[0] if run.records else None
+            out.append(
+                {
+                    "key": run.key,
+                    "controller": run.label,
+                    "trials": len(run.records),
+                    "rms_trial0": first.rms_joint_error if first and first.full else None,
+                    "final_rms": f.rms_joint_error if full else None,
+                    "final_max": f.max_joint_error if full else None,
+                    "final_reached": f.reached if f else 0,
+                    "converged_iteration": run.result.converged_iteration,
+                    "peak_torque_ratio": f.peak_torque_ratio if full else None,
+                    "box_error": f.box_error if full else None,
+                    "saturated_steps": int(sum(r.saturated for r in run.records)),
+                    "faults": sum(1 for r in run.records if r.fault),
+                    "wall_time": run.wall_time,
+                    "learns": run.learns,
+                    "measured_trials": run.measured_trials,
+                    "note": run.note,
+                }
+            )
+        return out
+
+    def table_markdown(self) -> str:
+        """The comparison table alone (GitHub markdown)."""
+        head = (
+            "| controller | RMS trial 0 (rad) | final RMS (rad) | final max (rad) | "
+            "converged_iteration | peak torque ratio | box-to-target (m) | "
+            "saturated steps | wall time (s) | notes |"
+        )
+        lines = [head, "|" + "---|" * 10]
+        for row in self.rows():
+            conv = row["converged_iteration"]
+            if conv is None:
+                conv_s = "never"
+            else:
+                conv_s = str(conv) + ("" if row["learns"] else " †")
+            final_rms = _fmt(row["final_rms"])
+            if row["final_rms"] is None:
+                final_rms = f"— (reached {row['final_reached']}/{self.N})"
+            wall = _fmt(row["wall_time"], ".1f")
+            if row["measured_trials"] < row["trials"]:
+                wall += " ‡"
+            notes = row["note"]
+            if row["faults"]:
+                notes = (notes + "; " if notes else "") + f"{row['faults']} faulted trials"
+            lines.append(
+                f"| {row['controller']} | {_fmt(row['rms_trial0'])} | {final_rms} | "
+                f"{_fmt(row['final_max'])} | {conv_s} | {_fmt(row['peak_torque_ratio'], '.2f')} | "
+                f"{_fmt(row['box_error'], '.2g')} | {row['saturated_steps']} | {wall} | {notes} |"
+            )
+        return "\n".join(lines) + "\n"
+
+    def to_markdown(self) -> str:
+        """The comparison table (GitHub markdown) with its explanation and notes."""
+        lines = [
+            f"# Comparison on `{self.task}`",
+            "",
+            f"{self.iterations} trials per controller, the same trajectory ({self.N} "
+            "instants) and the same identical reset. *final* = the last trial; `—` where it "
+            "did not run the full horizon. converged_iteration: the first trial i ≥ 1 from "
+            f"which every trial runs the full horizon with max |q_d − q| ≤ Ω_D = "
+            f"{self.omega_d:g} rad (`never`: not reached). Peak torque ratio: "
+            "max_j |u_j| / u_j,max in the last trial; saturated steps: over all trials.",
+            "",
+            self.table_markdown(),
+            "",
+            "† non-learning: every trial equals trial 0, so 1 (the earliest the definition "
+            "counts) means trial 0 is already within Ω_D.",
+            "‡ non-learning: "
+            + ", ".join(
+                f"{r.label} simulated {r.measured_trials} trials (identical)"
+                for r in self.runs
+                if r.measured_trials < len(r.records)
+            )
+            + "; the rest replicated, their wall time the measured mean per trial.",
+            "",
+            "Gains and settings:",
+            "",
+        ]
+        for run in self.runs:
+            if run.gains:
+                g = ", ".join(f"{k} = {v}" for k, v in run.gains.items())
+                lines.append(f"- {run.label}: {g}")
+        return "\n".join(lines) + "\n"
+
+    # ------------------------------------------------------------ plot
+    def plot(self, path: str | Path, *, title: str | None = None) -> Path:
+        """RMS joint error against iteration for every controller (log y), and horizon reached."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, (ax, axh) = plt.subplots(
+            2, 1, figsize=(13, 7.5), sharex=True, height_ratios=(3, 1), constrained_layout=True
+        )
+        for run in self.runs:
+            res = run.result
+            if not res.records:
+                continue
+            style = _STYLE.get(run.key, {"color": None})
+            c = style["color"]
+            # law (11) from trained weights can coincide with (25): draw it wide, beneath
+            lw, z = (4.0, 2) if run.key == "law11_warm" else (1.6, 3)
+            alpha = 0.45 if run.key == "law11_warm" else 1.0
+            it = res.array("iteration")
+            rms = res.array("rms_joint_error")
+            full = np.array([r.full for r in res.records])
+            label = run.label
+            if not full.any():
+                reason = next((r.fault for r in res.records if r.fault), "")
+                label += f": {reason or 'never ran the full horizon'}"
+                ax.plot([], [], color=c, lw=lw, label=label)
+            else:
+                ax.semilogy(
+                    it,
+                    np.where(full, rms, np.nan),
+                    ls="-" if run.learns else "--",
+                    marker=style.get("marker", "") if run.learns else "",
+                    ms=3,
+                    color=c,
+                    lw=lw,
+                    alpha=alpha,
+                    zorder=z,
+                    label=label,
+                )
+                part = (~full) & (res.array("reached") > 0)
+                if part.any():
+                    ax.semilogy(it[part], rms[part], "x", ms=4, color=c, alpha=0.4, zorder=z)
+            axh.step(
+                it,
+                res.array("reached") / self.N,
+                where="post",
+                color=c,
+                lw=lw,
+                alpha=alpha,
+                zorder=z,
+            )
+        ax.axhline(self.omega_d, color="k", ls=":", lw=0.9)
+        ax.annotate(
+            "Ω_D (bound on the max error)",
+            (0.995, self.omega_d),
+            xycoords=("axes fraction", "data"),
+            ha="right",
+            va="bottom",
+            fontsize=9,
+        )
+        ax.set_yscale("log")
+        ax.set_ylabel("RMS joint error of q_d − q (rad)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, framealpha=0.9)
+        ax.set_title(
+            title
+            or f"{self.task}: RMS joint error per trial, {self.iterations} trials per controller",
+            fontsize=12,
+        )
+        ax.text(
+            0.0,
+            -0.02,
+            "lines: full-horizon trials (dashed: non-learning);  ×: trials stopped early "
+            "(segmented training), RMS over the part they ran",
+            transform=ax.transAxes,
+            fontsize=8,
+            va="top",
+        )
+        axh.set_ylabel("horizon\nreached (÷ N)")
+        axh.set_ylim(-0.05, 1.1)
+        axh.set_xlabel("iteration (trial)")
+        axh.grid(True, alpha=0.3)
+        path = Path(path)
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+        return path
+
+    # ------------------------------------------------------------ files
+    def to_mapping(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "iterations": self.iterations,
+            "omega_d": self.omega_d,
+            "N": self.N,
+            "rows": self.rows(),
+            "runs": [r.to_mapping() for r in self.runs],
+        }
+
+    def write(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write ``comparison.md``, ``comparison.png`` and ``comparison.json`` into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        md = out / "comparison.md"
+        png = out / "comparison.png"
+        js = out / "comparison.json"
+        body = self.to_markdown()
+        body = body.replace(
+            "Gains and settings:",
+            "![RMS joint error against iteration](comparison.png)\n\nGains and settings:",
+        )
+        md.write_text(body)
+        self.plot(png)
+        js.write_text(json.dumps(_json_safe(self.to_mapping()), indent=1, allow_nan=False) + "\n")
+        return {"markdown": md, "plot": png, "json": js}
+
+
+def _json_safe(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, np.generic):
+        return _json_safe(v.item())
+    return v
+
+
+# ------------------------------------------------------------------ running
+def _run_trials(
+    env: Any,
+    ctrl: Any,
+    result: TrainingResult,
+    until: int,
+    on_trial: Callable[[Any, Any], None] | None = None,
+) -> None:
+    from itnn_mujoco.runner import run_trial
+
+    while ctrl.iteration < until:
+        report, rec, _ = run_trial(env, ctrl)
+        result.records.append(rec)
+        if on_trial is not None:
+            on_trial(report, rec)
+
+
+def _same_trial(a: IterationRecord, b: IterationRecord) -> bool:
+    keys = ("reached", "rms_joint_error", "max_joint_error", "peak_torque_ratio", "fault")
+    return all(getattr(a, k) == getattr(b, k) for k in keys)
+
+
+def compare(
+    task: Any,
+    iterations: int = 150,
+    *,
+    controllers: Sequence[str] | None = None,
+    constant_trials: int = 2,
+    baseline_gains: dict[str, dict[str, Any]] | None = None,
+    env: Any = None,
+    log: Callable[[str], None] | None = None,
+) -> ComparisonResult:
+    """Run the NN controller and every baseline on one task, ``iterations`` trials each.
+
+    Args:
+        task: a :class:`~itnn_mujoco.task.TaskSpec` (or a file / shipped name).
+        iterations: trials per controller.
+        controllers: keys of :data:`CONTROLLERS` to run (default: all);
+            ``law11_warm`` needs ``nn_tuned``.
+        constant_trials: trials actually simulated for a non-learning controller.
+        baseline_gains: gains overriding a baseline's defaults, by key.
+        env: an environment of ``task`` to reuse (default: built).
+        log: called with one line per finished controller (e.g. ``print``).
+
+    Raises:
+        ConfigError: an unknown controller key or gain, iterations < 1.
+    """
+    from itnn_mujoco.cli import _controller_config
+    from itnn_mujoco.environment import make_environment
+    from itnn_mujoco.runner import make_controller
+    from itnn_mujoco.task import TaskSpec, load_task
+
+    if not isinstance(task, TaskSpec):
+        task = load_task(task)
+    if iterations < 1:
+        raise ConfigError("iterations", iterations, "an integer ≥ 1")
+    if constant_trials < 1:
+        raise ConfigError("constant_trials", constant_trials, "an integer ≥ 1")
+    keys = list(CONTROLLERS) if controllers is None else list(controllers)
+    for k in keys:
+        if k not in CONTROLLERS:
+            raise ConfigError("controller", k, "one of " + ", ".join(CONTROLLERS))
+    if "law11_warm" in keys and "nn_tuned" not in keys:
+        raise ConfigError(
+            "controller", "law11_warm", "nn_tuned as well (it starts from its weights)"
+        )
+    gains_for = dict(baseline_gains or {})
+    for k in gains_for:
+        if k not in BASELINES:
+            raise ConfigError("baseline_gains", k, "one of " + ", ".join(BASELINES))
+    env = env if env is not None else make_environment(task)
+    N = env.trajectory.N
+    tuned_cfg = _controller_config(task, "tuned")
+    paper_cfg = _controller_config(task, "paper")
+    omega_d = tuned_cfg.segments.omega_d
+    out = ComparisonResult(task.name, iterations, omega_d, N)
+    warm_state: dict[str, Any] = {}
+
+    def say(run: ControllerRun, t0: float) -> None:
+        if log is None:
+            return
+        f = run.final
+        fig = (
+            f"final RMS {f.rms_joint_error:.3g} rad"
+            if f is not None and f.full
+            else f"final trial reached {f.reached if f else 0}/{N}"
+        )
+        log(
+            f"  {run.label:<34} {fig}, converged {run.result.converged_iteration}, "
+            f"{time.perf_counter() - t0:.1f} s"
+        )
+
+    for key in keys:
+        t0 = time.perf_counter()
+        label = CONTROLLERS[key]
+        if key in _NN:
+            cfg = paper_cfg if key == "nn_paper" else tuned_cfg
+            if key == "nn_paper" and paper_cfg == tuned_cfg and "nn_tuned" in out.keys():
+                src = out["nn_tuned"]
+                result = TrainingResult(task.name, "paper", cfg.to_mapping(), omega_d)
+                result.records = list(src.records)
+                run = ControllerRun(
+                    key,
+                    label,
+                    result,
+                    True,
+                    src.measured_trials,
+                    "the task's settings are the paper scheme: same run as tuned",
+                    _nn_gains(cfg),
+                )
+                out.runs.append(run)
+                say(run, t0)
+                continue
+            scheme = {"nn_tuned": "tuned", "nn_paper": "paper"}.get(key, key)
+            result = TrainingResult(task.name, scheme, cfg.to_mapping(), omega_d)
+            note = ""
+            if key == "law11_warm":
+                if "state" not in warm_state:
+                    note = "nn_tuned never tracked the full horizon within Ω_D: not run"
+                    run = ControllerRun(key, label, result, True, 0, note, {})
+                    out.runs.append(run)
+                    say(run, t0)
+                    continue
+                ctrl = law11_controller(env, cfg, warm_state["state"])
+                note = f"from the weights of nn_tuned after trial {warm_state['at']}"
+            elif key == "law11":
+                ctrl = law11_controller(env, cfg)
+            else:
+                ctrl = make_controller(env, cfg)
+            on_trial = None
+            if key == "nn_tuned" and "law11_warm" in keys:
+
+                def on_trial(report: Any, rec: IterationRecord, ctrl: Any = ctrl) -> None:
+                    if "state" not in warm_state and any(
+                        ev.kind == "converged" for ev in report.events
+                    ):
+                        warm_state["state"] = {
+                            k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()
+                        }
+                        warm_state["at"] = rec.iteration
+
+            _run_trials(env, ctrl, result, iterations, on_trial)
+            measured = len(result.records)
+            if key == "law11" and all(r.fault for r in result.records):
+                note = f"every trial: {result.records[0].fault}"
+            run = ControllerRun(key, label, result, True, measured, note, _nn_gains(cfg))
+        else:
+            ctrl = make_baseline(key, env, **gains_for.get(key, {}))
+            result = TrainingResult(task.name, key, ctrl.gains(), omega_d)
+            if not ctrl.learns:
+                _run_trials(env, ctrl, result, min(constant_trials, iterations))
+                measured = len(result.records)
+                if not all(_same_trial(result.records[0], r) for r in result.records):
+                    raise RuntimeError(f"{key}: trials of a constant controller differ")
+                mean_wall = float(np.mean([r.wall_time for r in result.records]))
+                last = result.records[-1]
+                for i in range(measured, iterations):
+                    result.records.append(
+                        dataclasses.replace(last, iteration=i, wall_time=mean_wall)
+                    )
+                run = ControllerRun(key, label, result, False, measured, "", ctrl.gains())
+            else:
+                _run_trials(env, ctrl, result, iterations)
+                run = ControllerRun(key, label, result, True, iterations, "", ctrl.gains())
+        out.runs.append(run)
+        say(run, t0)
+    return out
+
+
+def _nn_gains(cfg: Any) -> dict[str, Any]:
+    keys = ("gamma", "c", "threshold", "gain", "Lambda", "modification", "init", "window")
+    out = {k: getattr(cfg, k) for k in keys if hasattr(cfg, k)}
+    out["basis"] = cfg.basis.kind
+    out["omega"], out["omega_d"] = cfg.segments.omega, cfg.segments.omega_d
+    return out
+
+
+# ------------------------------------------------------------------ command line
+def cmd_compare(args: Any) -> int:
+    from itnn_mujoco.task import load_task
+
+    task = load_task(args.task)
+    out_dir = Path(args.out) if args.out else Path("runs") / "compare" / task.name
+    keys = args.controllers.split(",") if args.controllers else None
+    print(
+        f"itnn compare: task {task.name} ({task.source}), {args.iterations} trials per "
+        f"controller -> {out_dir}"
+    )
+    result = compare(
+        task,
+        args.iterations,
+        controllers=keys,
+        log=None if args.quiet else lambda s: print(s, flush=True),
+    )
+    paths = result.write(out_dir)
+    print()
+    print(result.table_markdown())
+    print(f"\n  wrote {paths['markdown']}, {paths['plot']}, {paths['json']}")
+    return 0
+
+
+def add_compare_parser(subparsers: Any) -> Any:
+    """Add ``itnn compare [TASK.toml] [--iterations N] [--out DIR]`` to the CLI."""
+    c = subparsers.add_parser(
+        "compare",
+        help="the NN controller against every baseline on one task (table + plot)",
+        description=(
+            "Run the iterative NN controller (tuned and paper scheme, law (11)) and the "
+            "baselines (PD + gravity, computed torque, Arimoto ILC, adaptive RBF) on the "
+            "same task; write comparison.md, comparison.png and comparison.json."
+        ),
+    )
+    c.add_argument("task", nargs="?", help="task file (TOML) or shipped task name")
+    c.add_argument(
+        "--iterations", type=int, default=150, help="trials per controller (default 150)"
+    )
+    c.add_argument("--out", help="output folder (default: runs/compare/TASK)")
+    c.add_argument(
+        "--controllers",
+        help="comma-separated subset of: " + ", ".join(CONTROLLERS) + " (default: all)",
+    )
+    c.add_argument("--quiet", action="store_true", help="no per-controller lines")
+    c.set_defaults(func=cmd_compare)
+    return c
