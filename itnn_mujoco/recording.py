@@ -123,6 +123,7 @@ _PLANE, _HFIELD, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = range(8
 _INFINITE_PLANE_HALF_SIZE = 2.0  # [m] drawn half-size of a plane declared infinite (size 0)
 
 _FOLDER_SUFFIX = ".work"
+_LOCK = "lock"
 _ITER_PART = re.compile(r"^it(\d+)$")
 _LEVELS = {"fault": "ERROR", "error": "ERROR", "warning": "WARN", "warn": "WARN"}
 
@@ -520,8 +521,8 @@ class Recorder:
 
     Args:
         path: The recording, e.g. ``runs/<name>/recording.rrd``. A folder
-            ``recording.rrd.work`` beside it holds the files in progress and is
-            removed by :meth:`close`.
+            ``recording.rrd.work`` beside it holds the files in progress and a
+            lock (one writer per recording); :meth:`close` removes it.
         run_name: Shown as the recording's name in the viewer.
         joint_names: The n controlled joints, in the order of the columns of
             ``q``, ``q_des`` and ``torque``.
@@ -547,8 +548,9 @@ class Recorder:
         geom_groups: Geom groups drawn in 3D (see :func:`scene_geoms`).
 
     Raises:
-        RecordingError: the folder cannot be written, or ``resume`` is set and
-            the existing recording cannot be read.
+        RecordingError: the folder cannot be written, another process writes
+            the same recording, or ``resume`` is set and the existing
+            recording cannot be read.
 
     Use it in a ``with`` block or call :meth:`close` in a ``finally``: the
     recording then ends complete even on Ctrl-C.
@@ -618,22 +620,29 @@ class Recorder:
         recording_id = uuid.uuid4().hex
         self.logged_iterations: set[int] = set()
         """Iterations with metrics in the recording (kept from a resumed one, or logged)."""
-        if resume and self.path.exists():
-            recording_id, old_chunks = self._read_for_resume(drop_from)
+        self._lock_fd = self._lock_folder()
         try:
-            if self._files.folder.exists():
-                shutil.rmtree(self._files.folder)
-            self._files.folder.mkdir(parents=True)
+            if resume and self.path.exists():
+                recording_id, old_chunks = self._read_for_resume(drop_from)
+            for stale in self._files.folder.iterdir():  # left by a crashed run
+                if stale.name != _LOCK:
+                    stale.unlink()
             for c in self._files.copies:
                 c.touch()
-        except OSError as exc:
-            raise RecordingError(
-                f"{self._files.folder}: cannot prepare the recording: {exc}"
-            ) from exc
+        except BaseException:
+            os.close(self._lock_fd)
+            raise
 
         self._rec = rr.RecordingStream(
             application_id, recording_id=recording_id, send_properties=not old_chunks
         )
+        if not self._rec.is_enabled():
+            shutil.rmtree(self._files.folder, ignore_errors=True)
+            os.close(self._lock_fd)
+            raise RecordingError(
+                f"{self.path}: Rerun logging is disabled (environment variable RERUN="
+                f"{os.environ.get('RERUN')!r}): expected it on, or no recording asked for"
+            )
         self._rec.set_log_time_enabled(False)
         self._rec.set_log_tick_enabled(False)
         self._rec.save(self._files.live)
@@ -656,6 +665,28 @@ class Recorder:
         atexit.register(_close_at_exit, weakref.ref(self))
         if model is not None:
             self.log_scene_static(model)
+
+    def _lock_folder(self) -> int:
+        """Create the work folder and hold its lock: one writer per recording."""
+        folder = self._files.folder
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(folder / _LOCK, os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as exc:
+            raise RecordingError(f"{folder}: cannot prepare the recording: {exc}") from exc
+        try:
+            import fcntl
+
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # no flock on this platform: no guard
+            pass
+        except OSError:
+            os.close(fd)
+            raise RecordingError(
+                f"{self.path}: another process is writing this recording "
+                f"({folder / _LOCK} is locked): expected one run per run folder"
+            ) from None
+        return fd
 
     # ------------------------------------------------------------------ resume
 
@@ -769,6 +800,7 @@ class Recorder:
             if f.live.exists():
                 os.replace(f.live, f.published)
             shutil.rmtree(f.folder, ignore_errors=True)
+            os.close(self._lock_fd)
 
     def __enter__(self) -> Recorder:
         return self

@@ -362,6 +362,14 @@ def test_resume_drops_what_follows_the_checkpoint(tmp_path: Path, model: mujoco.
     assert static["/scene/arm.link2/tet"] == 2  # geometry not logged again (transform + mesh)
 
 
+def test_one_writer_per_recording(tmp_path: Path) -> None:
+    path = tmp_path / "recording.rrd"
+    with Recorder(path, run_name="a", joint_names=JOINTS, tau=TAU):
+        with pytest.raises(RecordingError, match="another process is writing"):
+            Recorder(path, run_name="b", joint_names=JOINTS, tau=TAU, resume=True)
+    Recorder(path, run_name="c", joint_names=JOINTS, tau=TAU, resume=True).close()  # free again
+
+
 def test_recorder_without_model_or_trials(tmp_path: Path) -> None:
     path = tmp_path / "nested" / "recording.rrd"
     rec = Recorder(path, run_name="bare", joint_names=JOINTS, tau=TAU, commit_interval=0.0)
