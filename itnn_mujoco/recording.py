@@ -28,14 +28,13 @@ entity                                  timelines                   what
 ``trial/modification/threshold``        ``step``, ``sim_time``      the threshold T
 ======================================  ==========================  ==========================
 
-Why these paths. Every logged trial keeps its own entities (``…/it<i>``), so
-the joint views overlay the logged iterations on one ``step`` axis, coloured
-from dim (early) to bright (late) with the reference in white on top: the
-learning is visible at a glance. The
-3D scene cannot be duplicated per iteration, so the body poses share one path
-per body; on the ``step`` timeline the viewer shows the latest logged trial,
-on the ``iteration`` timeline the final pose of the trial logged last before
-the selected iteration.
+Why these paths. Every logged trial keeps its own entities (``…/it<i>``),
+so the joint views overlay the logged iterations on one ``step`` axis,
+coloured from dim (early) to bright (late), the reference in white on top:
+the learning shows at a glance. The 3D scene cannot be duplicated per
+iteration, so the body poses share one path per body: on the ``step``
+timeline the viewer shows the latest logged trial, on the ``iteration``
+timeline the final pose of the last trial logged up to that iteration.
 
 Rerun 0.41 plots every view against the one timeline selected in the time
 panel (a view has no timeline of its own). The default blueprint selects
@@ -45,18 +44,25 @@ traces without touching anything, its x-axis reading iterations. On the
 ``iteration`` timeline the same curve shows too; the trial views stay empty
 there (they carry no ``iteration`` column, so they do not pile up).
 
-Crash safety. Rerun writes its footer only when the stream is closed, and a
-file whose last message was cut short is unreadable (both the viewer and
-:class:`rerun.chunk.RrdReader` reject it). So rerun's file sink writes a
-hidden *live* file, and after every commit the Recorder publishes a copy:
-the new bytes are appended to the older of two copies, which then becomes
-``recording.rrd`` by an atomic rename of a hard link. The published file is
-never written to, so after a ``kill -9`` ``recording.rrd`` is the state of the
-last commit: a valid RRD without footer, which the viewer and
-``RrdReader(path).stream()`` read (``.store()`` needs the footer). The cost
-of a commit is proportional to the data logged since the commit before the
-last one. :meth:`Recorder.close` (also on Ctrl-C, from a ``finally``) writes
-the footer and renames the live file over ``recording.rrd``.
+Crash safety. Rerun writes the footer only when the stream is closed, and a
+file whose last message was cut short is unreadable (the viewer and
+:class:`rerun.chunk.RrdReader` both reject it). So rerun's file sink writes a
+hidden *live* file (``recording.rrd.work/live.rrd``), and every commit
+publishes a copy: the bytes logged since are appended to the older of two
+copies, which then becomes ``recording.rrd`` by an atomic rename of a hard
+link. The published file is not written while it is published, so after a
+``kill -9`` ``recording.rrd`` is the state of the last commit: a valid RRD
+without footer, which the viewer and ``RrdReader(path).stream()`` read
+(``.store()`` needs the footer). A commit costs the bytes logged since the
+commit before it (a few ms per trial), not the size of the file.
+:meth:`Recorder.close` (from a ``finally``: also on Ctrl-C) writes the footer
+and renames the live file over ``recording.rrd``. A trial is committed when
+:meth:`Recorder.log_trial` returns; metrics and events at least every
+``commit_interval`` seconds.
+
+Resume. ``Recorder(..., resume=True)`` reads the old recording, drops what
+follows the checkpoint (``drop_from``), and writes it again at the start of
+a new live file, then goes on: iterations continue in the same file.
 """
 
 from __future__ import annotations
