@@ -147,6 +147,11 @@ class ComparisonResult:
     N: int
     runs: list[ControllerRun] = dataclasses.field(default_factory=list)
 
+    @property
+    def tail_trials(self) -> int:
+        """Trials of the tail statistics: the last 10 % (at least 1)."""
+        return max(1, math.ceil(self.iterations / 10))
+
     def __getitem__(self, key: str) -> ControllerRun:
         for r in self.runs:
             if r.key == key:
@@ -169,6 +174,8 @@ class ComparisonResult:
             f = run.final
             full = f is not None and f.full
             first = run.records[0] if run.records else None
+            tail = run.records[-self.tail_trials :]
+            tail_rms = [r.rms_joint_error for r in tail if r.full]
             out.append(
                 {
                     "key": run.key,
@@ -177,6 +184,9 @@ class ComparisonResult:
                     "rms_trial0": first.rms_joint_error if first and first.full else None,
                     "final_rms": f.rms_joint_error if full else None,
                     "final_max": f.max_joint_error if full else None,
+                    "tail_median_rms": float(np.median(tail_rms)) if tail_rms else None,
+                    "tail_max_rms": max(tail_rms) if tail_rms else None,
+                    "tail_not_full": len(tail) - len(tail_rms),
                     "final_reached": f.reached if f else 0,
                     "converged_iteration": run.result.converged_iteration,
                     "peak_torque_ratio": f.peak_torque_ratio if full else None,
@@ -195,10 +205,11 @@ class ComparisonResult:
         """The comparison table alone (GitHub markdown)."""
         head = (
             "| controller | RMS trial 0 (rad) | final RMS (rad) | final max (rad) | "
+            f"RMS last {self.tail_trials} trials: median [max] (rad) | "
             "converged_iteration | peak torque ratio | box-to-target (m) | "
             "saturated steps | wall time (s) | notes |"
         )
-        lines = [head, "|" + "---|" * 10]
+        lines = [head, "|" + "---|" * 11]
         for row in self.rows():
             conv = row["converged_iteration"]
             if conv is None:
@@ -209,14 +220,20 @@ class ComparisonResult:
             if row["final_rms"] is None:
                 final_rms = f"— (reached {row['final_reached']}/{self.N})"
             wall = _fmt(row["wall_time"], ".1f")
-            if row["measured_trials"] < row["trials"]:
+            if not row["learns"] and row["measured_trials"] < row["trials"]:
                 wall += " ‡"
+            tail = "—"
+            if row["tail_median_rms"] is not None:
+                tail = f"{_fmt(row['tail_median_rms'])} [{_fmt(row['tail_max_rms'])}]"
+            if row["tail_not_full"]:
+                tail += f" ({row['tail_not_full']} not full)"
             notes = row["note"]
             if row["faults"]:
                 notes = (notes + "; " if notes else "") + f"{row['faults']} faulted trials"
             lines.append(
                 f"| {row['controller']} | {_fmt(row['rms_trial0'])} | {final_rms} | "
-                f"{_fmt(row['final_max'])} | {conv_s} | {_fmt(row['peak_torque_ratio'], '.2f')} | "
+                f"{_fmt(row['final_max'])} | {tail} | {conv_s} | "
+                f"{_fmt(row['peak_torque_ratio'], '.2f')} | "
                 f"{_fmt(row['box_error'], '.2g')} | {row['saturated_steps']} | {wall} | {notes} |"
             )
         return "\n".join(lines) + "\n"
@@ -231,19 +248,25 @@ class ComparisonResult:
             "did not run the full horizon. converged_iteration: the first trial i ≥ 1 from "
             f"which every trial runs the full horizon with max |q_d − q| ≤ Ω_D = "
             f"{self.omega_d:g} rad (`never`: not reached). Peak torque ratio: "
-            "max_j |u_j| / u_j,max in the last trial; saturated steps: over all trials.",
+            "max_j |u_j| / u_j,max in the last trial; saturated steps: over all trials. "
+            f"The median and max of the RMS over the last {self.tail_trials} trials show "
+            "whether the last trial is typical.",
             "",
             self.table_markdown(),
             "",
             "† non-learning: every trial equals trial 0, so 1 (the earliest the definition "
             "counts) means trial 0 is already within Ω_D.",
-            "‡ non-learning: "
-            + ", ".join(
-                f"{r.label} simulated {r.measured_trials} trials (identical)"
-                for r in self.runs
-                if r.measured_trials < len(r.records)
+        ]
+        replicated = [r for r in self.runs if not r.learns and r.measured_trials < len(r.records)]
+        if replicated:
+            lines.append("")
+            lines.append(
+                "‡ "
+                + ", ".join(f"{r.label}: {r.measured_trials} trials simulated" for r in replicated)
+                + " (checked identical), the rest replicated; wall time = the measured mean "
+                "per trial × the trials."
             )
-            + "; the rest replicated, their wall time the measured mean per trial.",
+        lines += [
             "",
             "Gains and settings:",
             "",
@@ -288,7 +311,8 @@ class ComparisonResult:
                     np.where(full, rms, np.nan),
                     ls="-" if run.learns else "--",
                     marker=style.get("marker", "") if run.learns else "",
-                    ms=3,
+                    markevery=max(1, len(it) // 40),
+                    ms=3.5,
                     color=c,
                     lw=lw,
                     alpha=alpha,
@@ -433,7 +457,6 @@ def compare(
     """
     from itnn_mujoco.cli import _controller_config
     from itnn_mujoco.environment import make_environment
-    from itnn_mujoco.runner import make_controller
     from itnn_mujoco.task import TaskSpec, load_task
 
     if not isinstance(task, TaskSpec):
@@ -478,83 +501,127 @@ def compare(
 
     for key in keys:
         t0 = time.perf_counter()
-        label = CONTROLLERS[key]
-        if key in _NN:
+        if key == "nn_paper" and paper_cfg == tuned_cfg and "nn_tuned" in out.keys():
+            src = out["nn_tuned"]
+            result = TrainingResult(task.name, "paper", paper_cfg.to_mapping(), omega_d)
+            result.records = list(src.records)
+            note = "the task's settings are the paper scheme: the same run as tuned"
+            run = ControllerRun(key, CONTROLLERS[key], result, True, 0, note, _nn_gains(paper_cfg))
+        elif key in _NN:
             cfg = paper_cfg if key == "nn_paper" else tuned_cfg
-            if key == "nn_paper" and paper_cfg == tuned_cfg and "nn_tuned" in out.keys():
-                src = out["nn_tuned"]
-                result = TrainingResult(task.name, "paper", cfg.to_mapping(), omega_d)
-                result.records = list(src.records)
-                run = ControllerRun(
-                    key,
-                    label,
-                    result,
-                    True,
-                    src.measured_trials,
-                    "the task's settings are the paper scheme: same run as tuned",
-                    _nn_gains(cfg),
-                )
-                out.runs.append(run)
-                say(run, t0)
-                continue
-            scheme = {"nn_tuned": "tuned", "nn_paper": "paper"}.get(key, key)
-            result = TrainingResult(task.name, scheme, cfg.to_mapping(), omega_d)
-            note = ""
-            if key == "law11_warm":
-                if "state" not in warm_state:
-                    note = "nn_tuned never tracked the full horizon within Ω_D: not run"
-                    run = ControllerRun(key, label, result, True, 0, note, {})
-                    out.runs.append(run)
-                    say(run, t0)
-                    continue
-                ctrl = law11_controller(env, cfg, warm_state["state"])
-                note = f"from the weights of nn_tuned after trial {warm_state['at']}"
-            elif key == "law11":
-                ctrl = law11_controller(env, cfg)
-            else:
-                ctrl = make_controller(env, cfg)
-            on_trial = None
-            if key == "nn_tuned" and "law11_warm" in keys:
-
-                def on_trial(report: Any, rec: IterationRecord, ctrl: Any = ctrl) -> None:
-                    if "state" not in warm_state and any(
-                        ev.kind == "converged" for ev in report.events
-                    ):
-                        warm_state["state"] = {
-                            k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()
-                        }
-                        warm_state["at"] = rec.iteration
-
-            _run_trials(env, ctrl, result, iterations, on_trial)
-            measured = len(result.records)
-            if key == "law11" and all(r.fault for r in result.records):
-                note = f"every trial: {result.records[0].fault}"
-            run = ControllerRun(key, label, result, True, measured, note, _nn_gains(cfg))
+            run = _run_nn(key, env, cfg, iterations, task.name, omega_d, warm_state, keys)
         else:
-            ctrl = make_baseline(key, env, **gains_for.get(key, {}))
-            result = TrainingResult(task.name, key, ctrl.gains(), omega_d)
-            if not ctrl.learns:
-                _run_trials(env, ctrl, result, min(constant_trials, iterations))
-                measured = len(result.records)
-                if not all(_same_trial(result.records[0], r) for r in result.records):
-                    raise RuntimeError(f"{key}: trials of a constant controller differ")
-                mean_wall = float(np.mean([r.wall_time for r in result.records]))
-                last = result.records[-1]
-                for i in range(measured, iterations):
-                    result.records.append(
-                        dataclasses.replace(last, iteration=i, wall_time=mean_wall)
-                    )
-                run = ControllerRun(key, label, result, False, measured, "", ctrl.gains())
-            else:
-                _run_trials(env, ctrl, result, iterations)
-                run = ControllerRun(key, label, result, True, iterations, "", ctrl.gains())
+            run = _run_baseline(
+                key, env, gains_for.get(key, {}), iterations, constant_trials, task.name, omega_d
+            )
         out.runs.append(run)
         say(run, t0)
     return out
 
 
+def _run_nn(
+    key: str,
+    env: Any,
+    cfg: Any,
+    iterations: int,
+    task_name: str,
+    omega_d: float,
+    warm_state: dict[str, Any],
+    keys: Sequence[str],
+) -> ControllerRun:
+    """Trials of the NN controller (law (25) or (11)); nn_tuned leaves its weights
+    in ``warm_state`` at the first trial that tracks the full horizon within Ω_D."""
+    from itnn_mujoco.network import coupling
+    from itnn_mujoco.runner import make_controller
+
+    N = env.trajectory.N
+    label = CONTROLLERS[key]
+    scheme = {"nn_tuned": "tuned", "nn_paper": "paper"}.get(key, key)
+    note = ""
+    if key == "law11_warm":
+        if "state" not in warm_state:
+            note = "nn_tuned never tracked the full horizon within Ω_D: not run"
+            return ControllerRun(
+                key, label, TrainingResult(task_name, scheme, {}, omega_d), True, 0, note
+            )
+        ctrl = law11_controller(env, cfg, warm_state["state"])
+        note = (
+            f"from the weights of nn_tuned after trial {warm_state['at']}, in which "
+            f"(25) modified {warm_state['modified']} of {N} steps"
+        )
+    elif key == "law11":
+        ctrl = law11_controller(env, cfg)
+    else:
+        ctrl = make_controller(env, cfg)
+    result = TrainingResult(task_name, scheme, ctrl.config.to_mapping(), omega_d)
+    on_trial = None
+    if key == "nn_tuned" and "law11_warm" in keys:
+
+        def on_trial(report: Any, rec: IterationRecord) -> None:
+            if "state" not in warm_state and any(ev.kind == "converged" for ev in report.events):
+                warm_state["state"] = {
+                    k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()
+                }
+                warm_state["at"] = rec.iteration
+                warm_state["modified"] = rec.modified
+
+    _run_trials(env, ctrl, result, iterations, on_trial)
+    faults = {r.fault for r in result.records}
+    if key.startswith("law11") and len(faults) == 1 and "" not in faults:
+        # why (11) cannot start: the rank of Ĝ(0) = W_g(0)ᵀ Φ at x = x_d(0)
+        phi = ctrl.basis(np.zeros(ctrl.problem.m))
+        sigma = np.linalg.svd(coupling(ctrl.networks.W[0], phi), compute_uv=False)
+        rank = int(np.count_nonzero(sigma > sigma[0] * 1e-12)) if sigma[0] > 0 else 0
+        n = ctrl.problem.n
+        note = (note + "; " if note else "") + (
+            f"every trial: {faults.pop()} (Ĝ(0) has rank {rank} of {n})"
+        )
+    return ControllerRun(
+        key, label, result, True, len(result.records), note, _nn_gains(ctrl.config)
+    )
+
+
+def _run_baseline(
+    key: str,
+    env: Any,
+    gains: dict[str, Any],
+    iterations: int,
+    constant_trials: int,
+    task_name: str,
+    omega_d: float,
+) -> ControllerRun:
+    """Trials of a baseline; a non-learning one runs ``constant_trials``, replicated."""
+    ctrl = make_baseline(key, env, **gains)
+    result = TrainingResult(task_name, key, ctrl.gains(), omega_d)
+    label = CONTROLLERS[key]
+    if ctrl.learns:
+        _run_trials(env, ctrl, result, iterations)
+        return ControllerRun(key, label, result, True, iterations, "", ctrl.gains())
+    _run_trials(env, ctrl, result, min(constant_trials, iterations))
+    measured = len(result.records)
+    if not all(_same_trial(result.records[0], r) for r in result.records):
+        raise RuntimeError(f"{key}: trials of a constant controller differ")
+    mean_wall = float(np.mean([r.wall_time for r in result.records]))
+    last = result.records[-1]
+    for i in range(measured, iterations):
+        result.records.append(dataclasses.replace(last, iteration=i, wall_time=mean_wall))
+    return ControllerRun(key, label, result, False, measured, "", ctrl.gains())
+
+
 def _nn_gains(cfg: Any) -> dict[str, Any]:
-    keys = ("gamma", "c", "threshold", "gain", "Lambda", "modification", "init", "window")
+    keys = (
+        "modification",
+        "gamma",
+        "c",
+        "threshold",
+        "gain",
+        "Lambda",
+        "init",
+        "window",
+        "forgetting",
+        "position_learning",
+        "position_leakage",
+    )
     out = {k: getattr(cfg, k) for k in keys if hasattr(cfg, k)}
     out["basis"] = cfg.basis.kind
     out["omega"], out["omega_d"] = cfg.segments.omega, cfg.segments.omega_d
