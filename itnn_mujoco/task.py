@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
@@ -32,17 +34,23 @@ __all__ = [
     "DEFAULT_TASK",
     "MODELS_DIR",
     "TASKS_DIR",
+    "DisturbanceSpec",
     "GripperSpec",
+    "InitialErrorSpec",
+    "PayloadChangeSpec",
     "PayloadSpec",
     "PlaceSpec",
     "RobotSpec",
+    "SensorNoiseSpec",
     "TaskSpec",
+    "TorqueDisturbanceSpec",
     "WaypointSpec",
     "default_task_path",
     "load_task",
     "resolve_model",
     "schema_markdown",
     "shipped_tasks",
+    "task_from_mapping",
 ]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -54,6 +62,8 @@ DEFAULT_TASK = "jaco_pick_place"
 """Name of the default task (the Jaco pick-and-place)."""
 
 _TIME_TOL = 1e-9
+JACO_ARM_JOINTS = 6
+"""Controlled joints of the Jaco (its arm; the fingers follow their servos)."""
 
 
 def _is_multiple(value: float, step: float) -> bool:
@@ -199,6 +209,137 @@ class WaypointSpec:
         check(self.hold >= 0, "hold", self.hold, "a duration ≥ 0 (s)")
 
 
+def _std_ok(v: tuple[float, ...]) -> bool:
+    return all(x >= 0 for x in v)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SensorNoiseSpec:
+    """Joint sensor noise: what the controller measures is q + n_q, q̇ + n_q̇.
+
+    Gaussian, zero mean, independent per joint and sample, drawn anew every
+    trial (not repeatable: iterative learning cannot learn it away).
+    """
+
+    q_std: tuple[float, ...] = doc((0.0,), "rad: std of n_q; one value or one per joint")
+    qd_std: tuple[float, ...] = doc((0.0,), "rad/s: std of n_q̇; one value or one per joint")
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.q_std), "q_std", self.q_std, "standard deviations ≥ 0 (rad)")
+        check(_std_ok(self.qd_std), "qd_std", self.qd_std, "standard deviations ≥ 0 (rad/s)")
+
+    @property
+    def active(self) -> bool:
+        return any(self.q_std) or any(self.qd_std)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TorqueDisturbanceSpec:
+    """Random joint torques the controller does not know of, added to its own.
+
+    ``white``: independent every control step (held for τ); ``lowpass``: white
+    noise through a first-order low-pass of corner ``cutoff``, scaled so its
+    stationary std is ``std``; ``constant``: one draw per trial, held for the
+    whole trial. Drawn anew every trial. The sum is clipped to the motors'
+    limits like the controller's torque.
+    """
+
+    std: tuple[float, ...] = doc((0.0,), "N·m: std of the torque; one value or one per joint")
+    kind: Literal["white", "lowpass", "constant"] = doc(
+        "white", "white (every step), lowpass (first-order, `cutoff`) or constant (per trial)"
+    )
+    cutoff: float = doc(1.0, "Hz: corner frequency of `lowpass`, below 1/(2τ)")
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (N·m)")
+        check(self.cutoff > 0, "cutoff", self.cutoff, "a positive frequency (Hz)")
+
+    @property
+    def active(self) -> bool:
+        return any(self.std)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class InitialErrorSpec:
+    """An error of the initial state: q(0) = q_d(0) + offset + n, n ~ N(0, std²).
+
+    Breaks the identical-reset condition of iterative learning. ``offset`` is
+    the same every trial, ``n`` is drawn anew every trial; q̇(0) stays 0.
+    """
+
+    std: tuple[float, ...] = doc((0.0,), "rad: std of the random part, one value or one per joint")
+    offset: tuple[float, ...] = doc(
+        (0.0,), "rad: the fixed part, one value (every joint) or one per joint"
+    )
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (rad)")
+        check(
+            all(abs(x) <= 0.5 for x in self.offset),
+            "offset",
+            self.offset,
+            "offsets within ±0.5 rad",
+        )
+
+    @property
+    def active(self) -> bool:
+        return any(self.std) or any(self.offset)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PayloadChangeSpec:
+    """A payload mass other than the one in ``[payload]`` (the one trained with).
+
+    ``mass`` from training trial ``from_iteration`` on (a mass change during
+    training); ``eval_mass`` in the evaluation trials with frozen networks
+    (a test mass).
+    """
+
+    mass: float | None = doc(None, "kg: the box's mass from trial `from_iteration` on")
+    from_iteration: int = doc(0, "the first training trial (0-based) with `mass`")
+    eval_mass: float | None = doc(
+        None, "kg: the box's mass in evaluation trials (absent: that of the last trial)"
+    )
+
+    def __post_init__(self) -> None:
+        for key in ("mass", "eval_mass"):
+            v = getattr(self, key)
+            if v is not None:
+                check(0 < v <= 2.0, key, v, "a mass in (0, 2] kg")
+        check(self.from_iteration >= 0, "from_iteration", self.from_iteration, "an integer ≥ 0")
+
+    @property
+    def active(self) -> bool:
+        return self.mass is not None or self.eval_mass is not None
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class DisturbanceSpec:
+    """Robustness studies: what the real robot adds to the simulation. All off by default.
+
+    The draws come from the run's random generator (seeded by the run's
+    ``seed``): repeatable run to run, different trial to trial.
+    """
+
+    sensor: SensorNoiseSpec = doc(default_factory=SensorNoiseSpec, text="joint sensor noise")
+    torque: TorqueDisturbanceSpec = doc(
+        default_factory=TorqueDisturbanceSpec, text="random disturbance torques"
+    )
+    initial: InitialErrorSpec = doc(
+        default_factory=InitialErrorSpec, text="initial-state error at reset"
+    )
+    payload: PayloadChangeSpec = doc(
+        default_factory=PayloadChangeSpec, text="a payload mass other than the trained one"
+    )
+
+    @property
+    def active(self) -> bool:
+        """Whether any disturbance is on."""
+        return (
+            self.sensor.active or self.torque.active or self.initial.active or self.payload.active
+        )
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class TaskSpec:
     """A pick-and-place task, as read from a task file.
@@ -217,6 +358,9 @@ class TaskSpec:
     gripper: GripperSpec | None = doc(None, "finger servos (jaco only; absent: jaco defaults)")
     waypoints: tuple[WaypointSpec, ...] = doc(text="tool waypoints, the first is the start")
     controller: ControllerConfig = doc(default_factory=ControllerConfig, text="controller settings")
+    disturbances: DisturbanceSpec = doc(
+        default_factory=DisturbanceSpec, text="robustness studies (all off by default)"
+    )
     source: Path | None = dataclasses.field(default=None, init=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -275,12 +419,49 @@ class TaskSpec:
                         "changes",
                     )
                 state = wp.gripper
+        self._check_disturbances()
+
+    def _check_disturbances(self) -> None:
+        d = self.disturbances
+        n = self.n_joints
+        for key, v in (
+            ("sensor.q_std", d.sensor.q_std),
+            ("sensor.qd_std", d.sensor.qd_std),
+            ("torque.std", d.torque.std),
+            ("initial.std", d.initial.std),
+            ("initial.offset", d.initial.offset),
+        ):
+            check(
+                len(v) in (1, n),
+                f"disturbances.{key}",
+                list(v),
+                f"one value or {n} (one per controlled joint)",
+            )
+        nyquist = 0.5 / self.tau
+        check(
+            d.torque.cutoff < nyquist,
+            "disturbances.torque.cutoff",
+            d.torque.cutoff,
+            f"a frequency below 1/(2 tau) = {nyquist:g} Hz",
+        )
+        if d.payload.active:
+            check(
+                self.payload is not None,
+                "disturbances.payload",
+                "table",
+                "a [payload] table as well (there is no box to change)",
+            )
 
     # -- derived -----------------------------------------------------------
     @property
     def substeps(self) -> int:
         """Physics steps per control step, τ/h."""
         return round(self.tau / self.physics_step)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of controlled joints (jaco: its 6 arm joints)."""
+        return JACO_ARM_JOINTS if self.robot.kind == "jaco" else len(self.robot.joints)
 
     @property
     def label(self) -> str:
@@ -332,13 +513,38 @@ def default_task_path() -> Path:
     return TASKS_DIR / f"{DEFAULT_TASK}.toml"
 
 
+def _expand(path: str | Path, key: str, source: Path | None = None) -> Path:
+    """``Path(path).expanduser()``; an unknown ``~user`` is a ConfigError, not a RuntimeError."""
+    try:
+        return Path(path).expanduser()
+    except RuntimeError:
+        raise ConfigError(key, str(path), "a path (the ~user in it is unknown)", source) from None
+
+
+def _is_file(p: Path) -> bool:
+    """``p.is_file()``, False for a path the OS refuses (too long, NUL byte)."""
+    try:
+        return p.is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def _is_dir(p: Path) -> bool:
+    try:
+        return p.is_dir()
+    except (OSError, ValueError):
+        return False
+
+
 def _find_task_file(path: str | Path) -> Path:
-    p = Path(path).expanduser()
-    if p.is_file():
+    p = _expand(path, "task")
+    if _is_file(p):
         return p
     shipped = shipped_tasks()
     if p.suffix == "" and len(p.parts) == 1 and p.name in shipped:
         return shipped[p.name]
+    if _is_dir(p):
+        raise ConfigError("task", str(path), "a task file (TOML), not a folder")
     raise ConfigError(
         "task",
         str(path),
@@ -352,14 +558,14 @@ def resolve_model(model: str, source: Path | None) -> Path:
     Raises:
         ConfigError: ``robot.model`` names no existing file.
     """
-    p = Path(model).expanduser()
+    p = _expand(model, "robot.model", source)
     candidates = [p] if p.is_absolute() else []
     if not p.is_absolute():
         if source is not None:
             candidates.append(source.parent / p)
         candidates.append(MODELS_DIR / p)
     for c in candidates:
-        if c.is_file():
+        if _is_file(c):
             return c.resolve()
     looked = ", ".join(str(c) for c in candidates)
     shipped = ", ".join(sorted(m.name for m in MODELS_DIR.glob("*.xml")))
@@ -383,26 +589,65 @@ def load_task(path: str | Path | None = None) -> TaskSpec:
         ``mjcf`` robot) resolved to an absolute path.
 
     Raises:
-        ConfigError: Unreadable file, bad TOML, or a bad key (the message names
-            the file, the key, the value and what was expected).
+        ConfigError: A missing or unreadable file, a TOML syntax error (the
+            message names the file, the line and what is wrong there), or a
+            bad key (the message names the file, the key, the value and what
+            was expected).
     """
     file = default_task_path() if path is None else _find_task_file(path)
     try:
-        with open(file, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("<file>", str(file), f"valid TOML ({exc})", file) from None
+        raw = file.read_bytes()
     except OSError as exc:
         raise ConfigError("<file>", str(file), f"a readable file ({exc.strerror})", file) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            f"line {line}", _line(raw.decode("utf-8", "replace"), line), "UTF-8 text", file
+        ) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise _toml_error(exc, text, file) from None
     return task_from_mapping(data, source=file)
 
 
-def task_from_mapping(data: dict[str, Any], *, source: str | Path | None = None) -> TaskSpec:
+_TOML_WHERE = re.compile(
+    r"^(?P<reason>.*) \(at (?:line (?P<line>\d+), column (?P<col>\d+)|(?P<end>end of document))\)$"
+)
+
+
+def _line(text: str, line: int) -> str:
+    lines = text.splitlines()
+    return lines[line - 1] if 0 < line <= len(lines) else ""
+
+
+def _toml_error(exc: tomllib.TOMLDecodeError, text: str, file: Path) -> ConfigError:
+    """A TOML syntax error as ``file: line L = '<the line>': expected valid TOML (...)``."""
+    m = _TOML_WHERE.match(str(exc))
+    if m is None:
+        return ConfigError("<file>", str(file), f"valid TOML ({exc})", file)
+    reason = m["reason"][:1].lower() + m["reason"][1:]
+    if m["end"]:
+        line = max(1, len(text.splitlines()))
+        return ConfigError(
+            f"line {line}", _line(text, line), f"valid TOML ({reason} at the end of the file)", file
+        )
+    line = int(m["line"])
+    return ConfigError(
+        f"line {line}", _line(text, line), f"valid TOML ({reason} at column {m['col']})", file
+    )
+
+
+def task_from_mapping(data: Mapping[str, Any], *, source: str | Path | None = None) -> TaskSpec:
     """Build a :class:`TaskSpec` from a mapping (a parsed task file).
 
     ``source`` names the file in messages and anchors relative model paths.
     """
     src = Path(source) if source is not None else None
+    if not isinstance(data, Mapping):
+        raise ConfigError("<top>", data, "a table", src)
     data = dict(data)
     controller = data.pop("controller", {})
     if not isinstance(controller, dict):
@@ -432,6 +677,10 @@ _TABLES = (
     ("[place]", PlaceSpec),
     ("[gripper]", GripperSpec),
     ("[[waypoints]] (one table per waypoint, in order)", WaypointSpec),
+    ("[disturbances.sensor]", SensorNoiseSpec),
+    ("[disturbances.torque]", TorqueDisturbanceSpec),
+    ("[disturbances.initial]", InitialErrorSpec),
+    ("[disturbances.payload]", PayloadChangeSpec),
 )
 
 
@@ -474,6 +723,10 @@ a file saved beside the shipped ones is also found by its bare name. Every key
 is validated: a mistake is reported with the file, the dotted key, the value
 and what was expected. An unreachable waypoint or a move shorter than the
 joint limits allow is reported the same way when the trajectory is planned.
+
+The `[disturbances]` tables (all off by default) turn a task into a
+robustness study: sensor noise, random torques, an initial-state error, a
+payload mass other than the trained one (`itnn_mujoco.robustness`).
 
 Units: m, s, rad; `yaw` in degrees. This page is generated from the code
 (`python -c "from itnn_mujoco.task import schema_markdown; print(schema_markdown())"`).
