@@ -87,6 +87,10 @@ def _convert(tp: Any, value: Any, key: str, source: str | None) -> Any:
                 return _convert(arg, value, key, source)
             except ConfigError as exc:
                 errors.append(exc)
+        # an error inside a table (a nested key) says more than "a table or none"
+        deeper = [e for e in errors if e.key != key]
+        if deeper:
+            raise deeper[0]
         raise ConfigError(key, value, _type_name(tp), source)
     if origin is typing.Literal:
         if value in get_args(tp) and type(value) in {type(a) for a in get_args(tp)}:
@@ -117,9 +121,13 @@ def _convert(tp: Any, value: Any, key: str, source: str | None) -> Any:
         raise ConfigError(key, value, "an integer", source)
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(float(value)):
+            try:
+                number = float(value)
+            except OverflowError:  # an integer beyond the float range
+                number = math.inf
+            if not math.isfinite(number):
                 raise ConfigError(key, value, "a finite number", source)
-            return float(value)
+            return number
         raise ConfigError(key, value, "a number", source)
     if tp is str:
         if isinstance(value, str):
