@@ -469,6 +469,41 @@ class PickPlaceEnvironment(composer.Environment):
             cf.body_inertia[b] = m.body_inertia[b]
             mujoco.mj_setConst(cf, mujoco.MjData(cf))
 
+    @property
+    def payload_mass(self) -> float | None:
+        """kg, the box's current mass (None without a box)."""
+        b = self.index.box_body
+        return float(self._m.body_mass[b]) if b >= 0 else None
+
+    def perturb_initial_state(self, offset: np.ndarray) -> None:
+        """Add ``offset`` (n,) rad to the controlled joints' positions, right after a reset.
+
+        An initial-state error for robustness studies: q(0) = q_d(0) + offset;
+        everything else of the identical reset stays as it was (q̇ = 0, the
+        fingers, the box, the controls, the solver's warm start), then
+        mj_forward makes the derived quantities (poses, contacts) match. The
+        offset is not clipped to the joint ranges.
+
+        Raises:
+            ConfigError: ``offset`` is not (n,) finite numbers.
+            RuntimeError: called after the episode's first step.
+        """
+        off = np.asarray(offset, dtype=float)
+        if off.shape != (self.n,) or not np.all(np.isfinite(off)):
+            raise ConfigError(
+                "initial_offset",
+                offset,
+                f"{self.n} finite joint offsets (rad)",
+                self.spec.source,
+            )
+        if self.k != 0:
+            raise RuntimeError(f"perturb_initial_state after {self.k} steps: call it after reset")
+        m, d = self._m, self._d
+        warm = d.qacc_warmstart.copy()
+        d.qpos[self._pp._qpos] += off
+        mujoco.mj_forward(m, d)
+        d.qacc_warmstart[:] = warm
+
     def physics_state(self) -> np.ndarray:
         """The full integration state (mjSTATE_INTEGRATION): equal states, equal futures."""
         return _get_state(self._m, self._d)
