@@ -392,7 +392,7 @@ class ComparisonResult:
         )
         md.write_text(body)
         self.plot(png)
-        js.write_text(json.dumps(_json_safe(self.to_mapping()), indent=1, allow_nan=False) + "\n")
+        js.write_text(json.dumps(_json_safe(self.to_mapping()), allow_nan=False) + "\n")
         return {"markdown": md, "plot": png, "json": js}
 
 
