@@ -73,7 +73,7 @@ class BaselineController(abc.ABC):
     """The runner's controller protocol for a torque-driven arm along its trajectory.
 
     Subclasses give the torque (:meth:`torque`) and, if they learn, what a
-    finished trial teaches them (:meth:`_learn`). Trials always run the full
+    finished trial teaches them (:meth:`_finish`). Trials always run the full
     horizon N: there is no segmentation, nothing stops a trial but a fault
     the runner detects (NaN, MuJoCo instability).
 
@@ -187,7 +187,7 @@ class PDGravityBaseline(BaselineController):
 
     Default ω = 60 rad/s, ζ = 1 (ωτ = 0.6 at τ = 10 ms, K_d τ / m_j = 1.2): on
     the Jaco K_p ≈ 1.6e4 N·m/rad and K_d ≈ 5.2e2 N·m·s/rad on the large
-    joints (2.2e2 on the small), on the two-link 8.1e2 / 2.5e2 N·m/rad. The
+    joints (2.4e2 on the small), on the two-link K_p = 8.1e2 / 2.5e2 N·m/rad. The
     sweep ω ∈ {10, 15, 20, 30, 40, 60, 80, 100, 120, 150} (one trial each)
     showed the error falling ≈ 1/ω² up to 60 on both tasks (Jaco RMS 1.5e-3
     rad at 20, 1.7e-4 at 60; two-link 8.1e-3, 9.1e-4); at 80 the two-link
@@ -285,10 +285,11 @@ class ArimotoILC(BaselineController):
     tasks, 50–60 trials): with ω = 20 ρ = 1 diverges and ρ ≤ 0.5 converges;
     with ω = 60 ρ ≤ 1.5 converges and ρ = 2 leaves a 4× larger error with
     torque chatter on the two-link, so ρ = 1 keeps a margin of 2. f_c ∈ {5,
-    10, 20, 40} Hz barely matters: the error floor (two-link ≈ 2.7e-4 rad,
-    Jaco ≈ 4.2e-5 rad RMS) is set by λ_L, not by Q. Zeroing ė + λ_L e at the
-    samples leaves an error ≈ τ² q⃛_d / λ_L from the torque being held
-    constant over τ while the desired acceleration moves; λ_L = 30 with ρ =
+    10, 20, 40, 49} Hz barely matters: the error floor (two-link ≈ 2.7e-4
+    rad, Jaco ≈ 4.2e-5 rad RMS) is set by λ_L, not by Q. At the floor
+    ė ≈ −λ_L e at the samples: the learning zeroes ė + λ_L e there, and what
+    is left is consistent with an error ≈ τ² q⃛_d / λ_L from the torque being
+    held constant over τ while the desired acceleration moves; λ_L = 30 with ρ =
     0.25 (ω = 20) reached 1.1e-4 / 1.6e-5 rad but only after 40–60 trials,
     and λ_L ≥ 30 with ρ ≥ 0.5 diverged. λ_L = 10 equals the NN's Λ: both learn
     on the same filtered error.
