@@ -11,6 +11,7 @@ e(k+1, i) = −τK e(k+1, i−1): along the iteration axis it converges for
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from itnn_mujoco.errors import SingularCouplingError
 
@@ -58,7 +59,7 @@ def control(
     rhs = (z_d_next - z) / tau - f + K * e_prev_next
     if sigma is not None and singular(sigma):
         raise SingularCouplingError(k, sigma)
-    try:
-        return np.linalg.solve(G, rhs)
-    except np.linalg.LinAlgError:
-        raise SingularCouplingError(k, np.linalg.svd(G, compute_uv=False)) from None
+    _, _, u, info = lapack.dgesv(G, rhs)  # LU solve (as numpy.linalg.solve)
+    if info != 0:  # an exactly zero pivot
+        raise SingularCouplingError(k, np.linalg.svd(G, compute_uv=False))
+    return u

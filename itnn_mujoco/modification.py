@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg import lapack
 
 from itnn_mujoco.network import coupling, drift
 
@@ -86,7 +87,7 @@ def modify(
     d, n = W.shape
     G = coupling(W, phi)  # (n, n)   Ĝ = W_gᵀ Φ
     f = drift(W, phi)  # (n,)   f̂ = W_fᵀ φ
-    U1, sigma, V1t = np.linalg.svd(G)
+    U1, sigma, V1t = svd(G)
     p = int(np.count_nonzero(sigma > threshold))
     if p == n:
         return Modified(
@@ -103,14 +104,30 @@ def modify(
     # F[:, L:] Φ : (d, n); column j = F[:, L + jL : L + (j+1)L] φ   (= F_nLᵀ Φ, F symmetric)
     FPhi = F[:, L:].reshape(d, n, L) @ phi
     M = FPhi @ V1t[p:].T  # (d, n−p)   = F_nLᵀ Φ V1n
-    U2, sp, V2t = np.linalg.svd(M, full_matrices=False)
+    U2, sp, V2t = svd(M, thin=True)
     beta = (c * (U2 @ V2t)) @ U1[:, p:].T  # (d, n): c [0 λ] U1ᵀ with λ = U2 V2ᵀ (17, 20)
     G_bar = G + beta.T @ FPhi
     f_bar = f + beta.T @ (F[:, :L] @ phi)
     W_bar = W + F @ beta if with_W_bar else W
-    absdet = abs(float(np.linalg.det(G_bar)))
+    absdet = abs_det(G_bar)
     bound = theorem1_bound(c, threshold, p, n, float(sp[-1]))
     return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, absdet, beta)
+
+
+def svd(A: np.ndarray, *, thin: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """U, σ, Vᵀ of A (LAPACK gesdd, as numpy.linalg.svd, without its per-call overhead)."""
+    U, s, Vt, info = lapack.dgesdd(A, full_matrices=0 if thin else 1)
+    if info != 0:  # not converged (or bad input): numpy's error handling
+        return np.linalg.svd(A, full_matrices=not thin)
+    return U, s, Vt
+
+
+def abs_det(A: np.ndarray) -> float:
+    """|det A| from an LU factorisation (LAPACK getrf)."""
+    lu, _, info = lapack.dgetrf(A)
+    if info < 0:
+        return abs(float(np.linalg.det(A)))
+    return abs(float(np.prod(np.diagonal(lu))))
 
 
 _EMPTY = np.zeros(0)

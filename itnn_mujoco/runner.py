@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import tempfile
 import time
@@ -121,45 +122,52 @@ def run_trial(
     xpos = np.zeros((N + 1, nbody, 3)) if capture else None
     xquat = np.zeros((N + 1, nbody, 4)) if capture else None
     q, qd = env.joint_state()
-    tool[0], box[0] = env.tool_position(), env.box_position()
+    tool_site, box_adr = env.index.tool_site, env.index.box_qpos_adr
+    tool[0] = data.site_xpos[tool_site]
+    if box_adr >= 0:
+        box[0] = data.qpos[box_adr : box_adr + 3]
     if capture:
         xpos[0], xquat[0] = data.xpos, data.xquat
 
     def measure(k: int, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         if sensor is not None:
             q, qd = sensor(k, q, qd)
-        return np.concatenate([q, qd])
+        return np.concatenate((q, qd))
 
     x = measure(0, q, qd)
     q_true = np.zeros((N + 1, n))
     q_true[0] = q
     fault, stopped_at, saturated = "", None, 0
+    lo = -lim
     for k in range(h):
         try:
             u = ctrl.act(k, x)
         except SingularCouplingError as exc:
             fault, stopped_at = f"singular coupling at k={exc.k}", k
             break
-        if not np.all(np.isfinite(u)):
+        if not math.isfinite(u.sum()):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
-        applied = np.clip(u, -lim, lim)
-        saturated += bool(np.any(applied != u))
+        applied = np.minimum(np.maximum(u, lo), lim)
+        if (applied != u).any():
+            saturated += 1
         try:
             env.step_torque(applied if disturbance is None else applied + disturbance(k))
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
         q, qd = env.joint_state()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        x = measure(k + 1, q, qd)
+        if not (math.isfinite(q.sum()) and math.isfinite(qd.sum()) and math.isfinite(x.sum())):
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
         q_true[k + 1] = q
-        tool[k + 1], box[k + 1] = env.tool_position(), env.box_position()
+        tool[k + 1] = data.site_xpos[tool_site]
+        if box_adr >= 0:
+            box[k + 1] = data.qpos[box_adr : box_adr + 3]
         if capture:
             xpos[k + 1], xquat[k + 1] = data.xpos, data.xquat
-        x = measure(k + 1, q, qd)
         if ctrl.observe(k, applied, x):
             break
     report = ctrl.end_trial(learn=learn, reached=stopped_at)

@@ -1,0 +1,163 @@
+"""A full training trial against raw ``mj_step`` of the same trial, side by side.
+
+Target (issue "Training runs"): a full Jaco trial — controller, environment
+and logging included — costs at most 2× the raw ``mj_step`` time of the
+same trial. The controller is first trained for ``--warmup`` trials (so the
+trial runs the whole horizon), then, interleaved ``--repeat`` times
+(machine-load drifts hit all alike), best of each:
+
+* raw       — the trial's applied torques and finger targets written into
+              ``d.ctrl`` by hand, ``mujoco.mj_step(m, d, τ/h)``: the floor;
+* frozen    — :func:`runner.run_trial` with ``learn=False``: law (25) with the
+              modification at every step, the environment's fast path, metrics;
+* learning  — the same plus the batched update (6)–(10) at the end;
+* recorded  — the same plus a full Rerun log of the trial (every step, meshes'
+              poses, joints, torques, modification diagnostics), as
+              ``itnn train`` does for the first, last and every m-th trial.
+
+    python scripts/bench_trial.py [--task jaco_pick_place] [--repeat 5] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from itnn_mujoco.cli import _controller_config
+from itnn_mujoco.environment import make_environment
+from itnn_mujoco.recording import open_run_recording
+from itnn_mujoco.runner import make_controller, run_trial
+from itnn_mujoco.task import load_task
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", default=None, help="task file or shipped name (default: Jaco)")
+    ap.add_argument("--warmup", type=int, default=20, help="training trials before timing")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", help="also write the results here")
+    args = ap.parse_args(argv)
+
+    task = load_task(args.task)
+    cfg = _controller_config(task, "tuned")
+    env = make_environment(task)
+    ctrl = make_controller(env, cfg)
+    for _ in range(args.warmup):
+        run_trial(env, ctrl)
+    report, rec, cap = run_trial(env, ctrl, learn=False, capture=True)
+    if not rec.full:
+        raise SystemExit(f"warm-up did not reach the full horizon (reached {rec.reached})")
+    N, nsub = env.trajectory.N, task.substeps
+    torques = cap.torque
+    m, d, index = env.model, env.data, env.index
+    fingers = env.task.finger_targets
+    state = ctrl.state_dict()
+    frozen_state = {k: np.copy(v) for k, v in state.items()}
+
+    def raw() -> float:
+        env.reset()
+        t = time.perf_counter()
+        for k in range(N):
+            d.ctrl[index.actuator_ids] = torques[k]
+            if fingers is not None:
+                d.ctrl[index.finger_actuator_ids] = fingers[k]
+            mujoco.mj_step(m, d, nsub)
+        return time.perf_counter() - t
+
+    def frozen() -> float:
+        t = time.perf_counter()
+        run_trial(env, ctrl, learn=False)
+        return time.perf_counter() - t
+
+    def learning() -> float:
+        ctrl.load_state_dict(frozen_state)
+        t = time.perf_counter()
+        run_trial(env, ctrl)
+        return time.perf_counter() - t
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-trial-"))
+    recorder = open_run_recording(
+        tmp / "recording.rrd", env=env, task=task, config=cfg, resume=False
+    )
+
+    def recorded() -> float:
+        ctrl.load_state_dict(frozen_state)
+        t = time.perf_counter()
+        rep, r, c = run_trial(env, ctrl, capture=True)
+        recorder.log_trial_result(r, rep, c)
+        return time.perf_counter() - t
+
+    # the controller alone: act + observe on the recorded states, no physics
+    x = report.x
+
+    def controller_only() -> float:
+        ctrl.start_trial()
+        t = time.perf_counter()
+        for k in range(N):
+            ctrl.act(k, x[k])
+            ctrl.observe(k, torques[k], x[k + 1])
+        el = time.perf_counter() - t
+        ctrl.end_trial(learn=False)
+        return el
+
+    def update_only() -> float:
+        ctrl.load_state_dict(frozen_state)
+        ctrl.start_trial()
+        for k in range(N):
+            ctrl.act(k, x[k])
+            ctrl.observe(k, torques[k], x[k + 1])
+        t = time.perf_counter()
+        ctrl.end_trial()
+        return time.perf_counter() - t
+
+    fns = (raw, frozen, learning, recorded, controller_only, update_only)
+    best = {f.__name__: float("inf") for f in fns}
+    for _ in range(args.repeat):
+        for f in fns:
+            best[f.__name__] = min(best[f.__name__], f())
+    recorder.close()
+
+    res = {
+        "task": task.name,
+        "N": N,
+        "substeps": nsub,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "raw_ms": best["raw"] * 1e3,
+        "frozen_ms": best["frozen"] * 1e3,
+        "learning_ms": best["learning"] * 1e3,
+        "recorded_ms": best["recorded"] * 1e3,
+        "ratio_frozen": best["frozen"] / best["raw"],
+        "ratio_learning": best["learning"] / best["raw"],
+        "ratio_recorded": best["recorded"] / best["raw"],
+        "controller_us_per_step": best["controller_only"] / N * 1e6,
+        "update_ms": best["update_only"] * 1e3,
+        "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
+    }
+    print(f"{task.name}: N = {N} control steps × {nsub} physics steps; best of {args.repeat}")
+    print(f"  raw mj_step            {res['raw_ms']:8.1f} ms/trial")
+    for name in ("frozen", "learning", "recorded"):
+        print(
+            f"  {name + ' trial':<22} {res[name + '_ms']:8.1f} ms/trial  "
+            f"{res['ratio_' + name]:.2f}× raw"
+        )
+    print(f"  controller alone       {res['controller_us_per_step']:8.1f} µs/step")
+    print(f"  batched update         {res['update_ms']:8.1f} ms/trial")
+    print(f"  logging (full trial)   {res['logging_ms_per_recorded_trial']:8.1f} ms/trial")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
