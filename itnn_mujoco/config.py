@@ -205,6 +205,24 @@ class ControllerConfig:
             cfg = cls.paper(**given)
         return cfg
 
+    def for_scheme(self, scheme: str) -> ControllerConfig:
+        """This configuration (``"tuned"``) or its plain-paper counterpart (``"paper"``).
+
+        The paper counterpart keeps every value the paper leaves open (γ, c, T,
+        η, μ', ε, K, Λ, basis, segmentation, law) and turns every departure off.
+        """
+        check(scheme in ("tuned", "paper"), "scheme", scheme, "'tuned' or 'paper'")
+        if scheme == "tuned":
+            return self
+        return ControllerConfig.paper(
+            **{
+                f.name: getattr(self, f.name)
+                for f in dataclasses.fields(self)
+                if f.name
+                not in ("init", "window", "forgetting", "position_learning", "position_leakage")
+            }
+        )
+
     def to_mapping(self) -> dict[str, Any]:
         return to_mapping(self)
 

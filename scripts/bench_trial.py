@@ -33,7 +33,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
-from itnn_mujoco.cli import _controller_config
 from itnn_mujoco.environment import make_environment
 from itnn_mujoco.recording import open_run_recording
 from itnn_mujoco.runner import make_controller, run_trial
@@ -49,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     task = load_task(args.task)
-    cfg = _controller_config(task, "tuned")
+    cfg = task.controller.for_scheme("tuned")
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
     for _ in range(args.warmup):

@@ -61,3 +61,12 @@ def test_round_trip_and_scalars():
 def test_config_is_frozen():
     with pytest.raises(AttributeError):
         ControllerConfig().c = 0.1
+
+
+def test_for_scheme_keeps_the_open_values_and_drops_departures():
+    cfg = ControllerConfig(c=0.3, gamma=2.0, init="neighbour", position_learning=0.7)
+    paper = cfg.for_scheme("paper")
+    assert paper.departures == () and paper.c == 0.3 and paper.gamma == 2.0
+    assert cfg.for_scheme("tuned") is cfg
+    with pytest.raises(ConfigError, match="scheme"):
+        cfg.for_scheme("fast")
