@@ -25,7 +25,7 @@ import numpy as np
 
 from itnn_mujoco.basis import Basis, make_basis
 from itnn_mujoco.config import ControllerConfig
-from itnn_mujoco.identification import dead_zone_update, windowed_update
+from itnn_mujoco.identification import Update, dead_zone_update, windowed_update
 from itnn_mujoco.law import control
 from itnn_mujoco.modification import modify
 from itnn_mujoco.network import LocalNetworks, coupling, drift, regressor
@@ -107,6 +107,8 @@ class TrialReport:
         error: (reached+1,) max absolute tracking error per sample (rad).
         p, sigma_min, bound, absdet: (reached,) modification diagnostics per step.
         updated: (reached,) bool, instants the update moved (outside the dead zone).
+        w2, delta2: (reached,) augmented error w² (9) and dead-zone width δ̄² (7)
+            of each instant's (last) sample; zeros for a frozen trial.
         events: segmentation events.
     """
 
@@ -123,6 +125,8 @@ class TrialReport:
     absdet: np.ndarray
     updated: np.ndarray
     events: list[Event]
+    w2: np.ndarray | None = None
+    delta2: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -293,8 +297,10 @@ class IterativeNNController:
             raise RuntimeError("end_trial() without start_trial()")
         K = tr["reached"] if reached is None else min(reached, tr["reached"])
         updated = np.zeros(K, bool)
+        w2 = delta2 = np.zeros(K)
         if learn and K > 0:
-            updated = self._update(tr["x"][: K + 1], tr["u"][:K])
+            res = self._update(tr["x"][: K + 1], tr["u"][:K])
+            updated, w2, delta2 = res.updated, res.w2, res.delta2
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         events: list[Event] = []
@@ -332,6 +338,8 @@ class IterativeNNController:
             bound=tr["bound"][:K].copy(),
             absdet=tr["absdet"][:K].copy(),
             updated=updated,
+            w2=w2,
+            delta2=delta2,
             events=events,
         )
         if learn:
@@ -340,7 +348,7 @@ class IterativeNNController:
         return report
 
     # --------------------------------------------------------------- update
-    def _update(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def _update(self, x: np.ndarray, u: np.ndarray) -> Update:
         """Eqs. (6)–(10) for instants 0 … K−1 with x (K+1, m), u (K, n)."""
         cfg, net, prob = self.config, self.networks, self.problem
         K = u.shape[0]
@@ -373,4 +381,4 @@ class IterativeNNController:
         net.W[:K] = res.W
         net.F[:K] = res.F
         net.trained[:K] |= res.updated
-        return res.updated
+        return res

@@ -336,6 +336,10 @@ def train(
             if result.final_eval is not None:
                 summary["final_eval"] = result.final_eval.to_mapping()
             _write_json(run_path / "summary.json", summary)
+            try:
+                result.plot(run_path / "error_decay.png")
+            except Exception as exc:  # a plot must never lose a run
+                print(f"itnn: warning: error_decay.png not written ({exc})")
     if interrupted:
         raise KeyboardInterrupt
     return result
