@@ -7,9 +7,12 @@
     itnn demo                      (the synthetic plant, no MuJoCo)
 
 Bad input (a task file, an option, a checkpoint) prints one message naming
-the file, the key, the value and what was expected, and exits with 2; a
-failure of the program exits with 1; Ctrl-C exits with 130 after saving what
-the finished trials produced.
+the file, the key, the value and what was expected, and exits with 2
+(:data:`~itnn_mujoco.errors.EXIT_BAD_INPUT`); a failure of the program exits
+with 1 (an internal error prints its traceback, to be reported); Ctrl-C exits
+with 130 after saving what the finished trials produced. A fault during
+training (NaN, MuJoCo instability) is not an error: the trial is cut, a line
+on stderr says so, and the run goes on.
 """
 
 from __future__ import annotations
@@ -20,14 +23,22 @@ import json
 import os
 import sys
 import tomllib
+import traceback
 from pathlib import Path
 from typing import Any
 
-from itnn_mujoco.errors import EXIT_BAD_INPUT, ConfigError, ItnnError
+from itnn_mujoco.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILURE,
+    CheckpointError,
+    ConfigError,
+    ItnnError,
+)
 
-__all__ = ["main"]
+__all__ = ["EXIT_INTERRUPTED", "main"]
 
 EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C (128 + SIGINT)."""
 
 
 def _parse_value(text: str) -> Any:
@@ -107,35 +118,110 @@ def _print_summary(summary: dict, run_dir: Path | None) -> None:
         print(f"  run folder: {run_dir}  (open {run_dir / 'recording.rrd'} with `rerun`)")
 
 
+def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
+    """(arrays, meta, task, controller config) of a run folder's checkpoint.
+
+    Raises:
+        CheckpointError: no checkpoint, or one that lacks what a run needs.
+    """
+    from itnn_mujoco.checkpoint import load_checkpoint
+    from itnn_mujoco.config import ControllerConfig
+    from itnn_mujoco.task import task_from_mapping
+
+    ckpt = run_dir / "checkpoint.npz"
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ConfigError("run folder", str(run_dir), "a folder written by itnn train")
+    arrays, meta = load_checkpoint(ckpt)
+    try:
+        task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
+        cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise CheckpointError(f"{ckpt}: incomplete checkpoint (no {exc})") from None
+    return arrays, meta, task, cfg
+
+
+def _fault_logger(quiet: bool) -> Any:
+    """``on_trial`` callback: one line on stderr for each trial cut by a fault."""
+
+    def on_trial(rec: Any) -> None:
+        if not rec.fault:
+            return
+        msg = (
+            f"itnn train: trial {rec.iteration}: fault at k={rec.reached}: {rec.fault}; "
+            f"its samples from k={rec.reached} on are not learned, the run goes on"
+        )
+        if quiet:
+            print(msg, file=sys.stderr)
+        else:
+            from tqdm import tqdm
+
+            tqdm.write(msg, file=sys.stderr)
+
+    return on_trial
+
+
+def _check_run_name(name: str) -> None:
+    if not name or name in (".", "..") or Path(name).name != name or "\\" in name:
+        raise ConfigError("--name", name, "a folder name (no '/', not '.' or '..')")
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from itnn_mujoco.runner import RunSettings, train
-    from itnn_mujoco.task import load_task, task_from_mapping
+    from itnn_mujoco.task import load_task
 
     if args.resume:
+        given = [
+            opt
+            for opt, value in (
+                ("TASK", args.task),
+                ("--set", args.set),
+                ("--scheme", args.scheme),
+                ("--seed", args.seed),
+                ("--name", args.name),
+                ("--record-every", args.record_every),
+                ("--no-record", args.no_record or None),
+                ("--overwrite", args.overwrite or None),
+            )
+            if value is not None
+        ]
+        if given:
+            raise ConfigError(
+                "--resume",
+                args.resume,
+                f"no {', '.join(given)}: a resumed run keeps the task and settings of its "
+                "checkpoint (only --iterations may change)",
+            )
         run_dir = Path(args.resume)
-        from itnn_mujoco.checkpoint import load_checkpoint
-
-        _, meta = load_checkpoint(run_dir / "checkpoint.npz")
-        task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        settings = RunSettings(**meta["settings"])
-        if args.iterations is not None:
-            settings = RunSettings(**{**meta["settings"], "iterations": args.iterations})
-        from itnn_mujoco.config import ControllerConfig
-
-        cfg = ControllerConfig.from_mapping(meta["config"], source=run_dir / "checkpoint.npz")
+        _, meta, task, cfg = _load_run(run_dir)
+        try:
+            saved = dict(meta["settings"])
+            if args.iterations is not None:
+                saved["iterations"] = args.iterations
+            settings = RunSettings(**saved)
+        except (KeyError, TypeError) as exc:
+            raise CheckpointError(
+                f"{run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
+            ) from None
     else:
+        scheme = args.scheme or "tuned"
         task = apply_overrides(load_task(args.task), args.set or [])
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
-            scheme=args.scheme,
-            seed=args.seed,
+            scheme=scheme,
+            seed=args.seed if args.seed is not None else 0,
             record=not args.no_record,
-            record_every=args.record_every,
+            record_every=args.record_every if args.record_every is not None else 10,
         )
-        cfg = _controller_config(task, args.scheme)
+        cfg = _controller_config(task, scheme)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        name = args.name or f"{task.name}-{args.scheme}-{stamp}"
-        run_dir = Path(args.runs) / name
+        name = args.name or f"{task.name}-{scheme}-{stamp}"
+        _check_run_name(name)
+        runs = Path(args.runs)
+        if runs.exists() and not runs.is_dir():
+            raise ConfigError("--runs", args.runs, "a folder for the run folders (this is a file)")
+        run_dir = runs / name
+        if run_dir.exists() and not run_dir.is_dir():
+            raise ConfigError("--name", name, f"a new run name ({run_dir} is a file)")
         if (run_dir / "checkpoint.npz").exists() and not args.overwrite:
             raise ConfigError(
                 "--name",
@@ -147,9 +233,17 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"itnn train: task {task.name} ({task.source}), scheme {settings.scheme}, "
         f"{settings.iterations} trials -> {run_dir}"
     )
+    if task.disturbances.active:
+        print(f"  disturbances: {task.disturbances.describe()}")
     try:
         result = train(
-            task, cfg, settings, run_dir=run_dir, resume=bool(args.resume), progress=not args.quiet
+            task,
+            cfg,
+            settings,
+            run_dir=run_dir,
+            resume=bool(args.resume),
+            progress=not args.quiet,
+            on_trial=_fault_logger(args.quiet),
         )
     except KeyboardInterrupt:
         print(
@@ -165,19 +259,19 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from itnn_mujoco.checkpoint import load_checkpoint
-    from itnn_mujoco.config import ControllerConfig
     from itnn_mujoco.environment import make_environment
     from itnn_mujoco.runner import make_controller, run_trial
-    from itnn_mujoco.task import task_from_mapping
 
     run_dir = Path(args.run)
-    arrays, meta = load_checkpoint(run_dir / "checkpoint.npz")
-    task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-    cfg = ControllerConfig.from_mapping(meta["config"], source=run_dir / "checkpoint.npz")
+    arrays, _, task, cfg = _load_run(run_dir)
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
-    ctrl.load_state_dict(arrays)
+    try:
+        ctrl.load_state_dict(arrays)
+    except (KeyError, ValueError) as exc:
+        raise CheckpointError(
+            f"{run_dir / 'checkpoint.npz'}: does not fit its task ({exc})"
+        ) from None
     _, rec, _ = run_trial(env, ctrl, learn=False)
     doc = rec.to_mapping()
     doc["trained_iterations"] = int(arrays["iteration"])
@@ -237,8 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--scheme",
         choices=("tuned", "paper"),
-        default="tuned",
-        help="tuned defaults or the paper's plain scheme",
+        help="tuned defaults (the default) or the paper's plain scheme",
     )
     t.add_argument("--name", help="run folder name (default: TASK-SCHEME-TIME)")
     t.add_argument("--runs", default="runs", help="folder of run folders (default: runs)")
@@ -248,14 +341,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a task setting, e.g. controller.c=0.4 (repeatable)",
     )
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument(
+        "--seed", type=int, help="seed of the run's random draws (disturbances; default 0)"
+    )
     t.add_argument("--resume", metavar="RUN_DIR", help="continue a run bit-for-bit")
     t.add_argument("--no-record", action="store_true", help="no Rerun recording")
     t.add_argument(
         "--record-every",
         type=int,
-        default=10,
-        help="record every m-th trial in full (and the first and last)",
+        help="record every m-th trial in full (and the first and last; default 10)",
     )
     t.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -279,22 +373,50 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    parser = build_parser()
+def _parse(parser: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     for name in ("iterations", "record_every"):
         v = getattr(args, name, None)
         if v is not None and v < 1:
             parser.error(f"--{name.replace('_', '-')} {v}: expected an integer ≥ 1")
+    seed = getattr(args, "seed", None)
+    if seed is not None and seed < 0:
+        parser.error(f"--seed {seed}: expected an integer ≥ 0")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0, 1, 2 or 130), never raises.
+
+    Exit codes: 0 done; 2 bad input (argparse's own usage errors too); 1 a
+    failure of the program; 130 interrupted by Ctrl-C.
+    """
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    command = "itnn"
     try:
+        parser = build_parser()
+        try:
+            args = _parse(parser, argv)
+        except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+            return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+        command = f"itnn {args.command}"
         return int(args.func(args) or 0)
     except ItnnError as exc:
-        print(f"itnn {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:  # disk full, permissions: not the input, not a bug
+        print(f"{command}: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except Exception:
+        print(
+            f"{command}: internal error (a bug: please report it with this traceback)",
+            file=sys.stderr,
+        )
+        traceback.print_exc()
+        return EXIT_FAILURE
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
-from itnn_mujoco.errors import ConfigError, SimulationError
+from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
 from itnn_mujoco.scene import Scene, SceneIndex, build_scene
 from itnn_mujoco.task import TaskSpec, load_task
 from itnn_mujoco.trajectory import Trajectory, plan_trajectory
@@ -258,6 +258,22 @@ def _slice_or_index(ids: np.ndarray) -> slice | np.ndarray:
     return ids
 
 
+def _compile_error(exc: ValueError) -> str | None:
+    """The compiler's own line of a MuJoCo compile error, or None if ``exc`` is another error."""
+    lines = str(exc).splitlines()
+    if not any(line.startswith(("Error", "Compile error")) for line in lines):
+        return None
+    errors = [line for line in lines if line.startswith("Error")]
+    return "; ".join(e.removeprefix("Error: ") for e in errors) or lines[0]
+
+
+def _model_where(spec: TaskSpec) -> str:
+    where = f"{spec.where()}: "
+    if spec.robot.kind == "mjcf":
+        where += f"robot.model = {spec.robot.model!r}: "
+    return where
+
+
 class PickPlaceEnvironment(composer.Environment):
     """The task's composer environment, with a fast path for controller loops.
 
@@ -273,13 +289,21 @@ class PickPlaceEnvironment(composer.Environment):
         if not isinstance(spec, TaskSpec):
             spec = load_task(spec)
         task = PickPlaceTask(spec, trajectory=trajectory)
-        super().__init__(
-            task,
-            recompile_mjcf_every_episode=False,
-            fixed_initial_state=True,
-            strip_singleton_obs_buffer_dim=True,
-            raise_exception_on_physics_error=True,
-        )
+        try:
+            super().__init__(
+                task,
+                recompile_mjcf_every_episode=False,
+                fixed_initial_state=True,
+                strip_singleton_obs_buffer_dim=True,
+                raise_exception_on_physics_error=True,
+            )
+        except ItnnError:
+            raise
+        except ValueError as exc:  # MuJoCo's compiler: "Error: mesh 'x' not found in geom 1"
+            error = _compile_error(exc)
+            if error is None:
+                raise
+            raise ModelError(_model_where(spec) + f"the model does not compile: {error}") from exc
         # The constructor compiled and ran after_compile already: a second
         # compile at the first reset would only cost time.
         self._mjcf_never_compiled = False

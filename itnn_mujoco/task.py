@@ -339,6 +339,27 @@ class DisturbanceSpec:
             self.sensor.active or self.torque.active or self.initial.active or self.payload.active
         )
 
+    def describe(self) -> str:
+        """One line naming the disturbances that are on (``"none"`` if none is)."""
+
+        def v(values: tuple[float, ...]) -> str:
+            return ", ".join(f"{x:g}" for x in values)
+
+        parts = []
+        s, t, i, p = self.sensor, self.torque, self.initial, self.payload
+        if s.active:
+            parts.append(f"sensor noise std q [{v(s.q_std)}] rad, q̇ [{v(s.qd_std)}] rad/s")
+        if t.active:
+            kind = f"lowpass {t.cutoff:g} Hz" if t.kind == "lowpass" else t.kind
+            parts.append(f"{kind} torque std [{v(t.std)}] N·m")
+        if i.active:
+            parts.append(f"initial error [{v(i.offset)}] rad + std [{v(i.std)}] rad")
+        if p.mass is not None:
+            parts.append(f"payload {p.mass:g} kg from trial {p.from_iteration}")
+        if p.eval_mass is not None:
+            parts.append(f"evaluation payload {p.eval_mass:g} kg")
+        return "; ".join(parts) or "none"
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class TaskSpec:

@@ -1,0 +1,347 @@
+"""The ``itnn`` command line: bad input is one message and exit 2, never a traceback.
+
+Exit codes: 0 done, 2 bad input (task file, option, checkpoint; argparse's
+usage errors too), 1 a failure of the program, 130 Ctrl-C. Messages name
+the file, the key, the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from itnn_mujoco import cli
+from itnn_mujoco.checkpoint import save_checkpoint
+from itnn_mujoco.cli import EXIT_INTERRUPTED, main
+from itnn_mujoco.errors import EXIT_BAD_INPUT, EXIT_FAILURE
+from itnn_mujoco.task import MODELS_DIR, shipped_tasks
+
+TWO_LINK = shipped_tasks()["two_link"].read_text()
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def bad_input(capsys, *argv: str) -> str:
+    """Run, check exit 2 and no traceback, return stderr."""
+    code, _, err = run(capsys, *argv)
+    assert code == EXIT_BAD_INPUT, err
+    assert "Traceback" not in err
+    return err
+
+
+def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# -- task files -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "change,message",
+    [
+        (
+            ("gamma = 10.0", "gamma = 10.0\nc = 1.5"),
+            "controller.c = 1.5: expected a number in (0, 1)",
+        ),
+        (
+            ("gamma = 10.0", "gamma = 10.0\nthreshold = 0"),
+            "controller.threshold = 0.0: expected a positive number (T > 0)",
+        ),
+        (
+            ("gamma = 10.0", "gamma = 10.0\nsegments = { omega = 0.1, omega_d = 0.2 }"),
+            "controller.segments.omega_d = 0.2: expected a number in (0, omega = 0.1)",
+        ),
+        (
+            ("tau = 0.01 ", "tau = 0.015 "),
+            "tau = 0.015: expected a multiple of physics_step = 0.002 s",
+        ),
+        (
+            ('tool_site = "tip"', 'tool_site = "tip"\ncolour = "red"'),
+            "robot.colour = 'red': expected one of the keys: base, joints, kind,",
+        ),
+        (("gamma = 10.0", 'gamma = "big"'), "controller.gamma = 'big': expected a number"),
+        (
+            ('model = "two_link.xml"', 'model = "no_such_arm.xml"'),
+            "robot.model = 'no_such_arm.xml': expected an existing MJCF file",
+        ),
+        (("tau = 0.01 ", "tau = = 0.01 "), "line 5 = 'tau = = 0.01"),
+    ],
+)
+def test_bad_task_file(tmp_path, capsys, change, message):
+    assert change[0] in TWO_LINK
+    p = write(tmp_path, TWO_LINK.replace(*change, 1))
+    err = bad_input(capsys, "train", p, "--runs", tmp_path / "runs", "--quiet")
+    assert err.startswith(f"itnn train: error: {p}: {message}"), err
+    assert not (tmp_path / "runs").exists()  # nothing written for bad input
+
+
+def test_negative_payload_mass(tmp_path, capsys):
+    text = shipped_tasks()["jaco_pick_place"].read_text().replace("mass = 0.3", "mass = -0.3")
+    p = write(tmp_path, text)
+    err = bad_input(capsys, "train", p, "--quiet")
+    assert f"{p}: payload.mass = -0.3: expected a mass in (0, 2] kg" in err
+
+
+def test_missing_task_file(tmp_path, capsys):
+    err = bad_input(capsys, "train", tmp_path / "nowhere.toml")
+    assert f"task = '{tmp_path / 'nowhere.toml'}': expected an existing task file" in err
+    assert "jaco_pick_place, two_link" in err
+
+
+def test_task_file_that_is_a_folder(tmp_path, capsys):
+    err = bad_input(capsys, "train", tmp_path)
+    assert "expected a task file (TOML), not a folder" in err
+
+
+def _mjcf_task(tmp_path: Path, xml: str) -> Path:
+    (tmp_path / "arm.xml").write_text(xml)
+    return write(tmp_path, TWO_LINK.replace('model = "two_link.xml"', 'model = "arm.xml"'))
+
+
+def test_mjcf_that_does_not_compile(tmp_path, capsys):
+    xml = (MODELS_DIR / "two_link.xml").read_text()
+    xml = xml.replace("<worldbody>", '<worldbody><geom type="mesh" mesh="no_such_mesh"/>', 1)
+    p = _mjcf_task(tmp_path, xml)
+    err = bad_input(capsys, "train", p, "--runs", tmp_path / "runs", "--quiet")
+    assert f"{p}: robot.model = '{tmp_path / 'arm.xml'}': the model does not compile: " in err
+    assert "no_such_mesh' not found" in err
+
+
+def test_mjcf_that_is_not_xml(tmp_path, capsys):
+    p = _mjcf_task(tmp_path, "<mujoco><worldbody>")
+    err = bad_input(capsys, "train", p, "--quiet")
+    assert f"{p}: robot.model = '{tmp_path / 'arm.xml'}': expected a valid MJCF file" in err
+
+
+# -- command-line options -------------------------------------------------------------
+@pytest.mark.parametrize(
+    "sets,message",
+    [
+        (["controller.c=1.5"], "controller.c = 1.5: expected a number in (0, 1)"),
+        (["controller.c=0"], "controller.c = 0.0: expected a number in (0, 1)"),
+        (["controller.threshold=-1"], "controller.threshold = -1.0: expected a positive number"),
+        (["controller.segments.omega_d=0.3"], "controller.segments.omega_d = 0.3: expected a"),
+        (["tau=0.015"], "tau = 0.015: expected a multiple of physics_step = 0.002 s"),
+        (["tau=0"], "tau = 0.0: expected a positive period (s)"),
+        (["controller.colour=3"], "controller.colour = 3: expected one of the keys:"),
+        (["controller.gamma=big"], "controller.gamma = 'big': expected a number"),
+        (["disturbances.torque.kind=pink"], "disturbances.torque.kind = 'pink': expected one of"),
+        (["disturbances.sensor.q_std=-1"], "disturbances.sensor.q_std = (-1.0,): expected"),
+    ],
+)
+def test_bad_set_option(capsys, sets, message):
+    argv = ["train", "two_link", "--quiet"]
+    for s in sets:
+        argv += ["--set", s]
+    err = bad_input(capsys, *argv)
+    assert f"with --set {' '.join(sets)}: {message}" in err, err
+
+
+def test_set_payload_mass_negative(capsys):
+    err = bad_input(capsys, "train", "--set", "payload.mass=-1", "--quiet")
+    assert "payload.mass = -1.0: expected a mass in (0, 2] kg" in err
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["--set", "controller.c"], "--set = 'controller.c': expected KEY=VALUE"),
+        (["--set", "tau.x=1"], "--set tau.x = '1': expected a key inside a table"),
+        (["--name", "a/b"], "--name = 'a/b': expected a folder name (no '/', not '.' or '..')"),
+        (["--name", ".."], "--name = '..': expected a folder name"),
+    ],
+)
+def test_bad_train_option(capsys, argv, message):
+    err = bad_input(capsys, "train", "two_link", "--quiet", *argv)
+    assert f"itnn train: error: {message}" in err, err
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["train", "--iterations", "0"], "--iterations 0: expected an integer ≥ 1"),
+        (["train", "--record-every", "0"], "--record-every 0: expected an integer ≥ 1"),
+        (["train", "--seed", "-1"], "--seed -1: expected an integer ≥ 0"),
+        (["train", "--iterations", "many"], "argument --iterations: invalid int value: 'many'"),
+        (["train", "--scheme", "fast"], "argument --scheme: invalid choice: 'fast'"),
+        (["juggle"], "argument command: invalid choice: 'juggle'"),
+        ([], "the following arguments are required: command"),
+    ],
+)
+def test_usage_errors_exit_2(capsys, argv, message):
+    err = bad_input(capsys, *argv)
+    assert "usage: itnn" in err and message in err, err
+
+
+def test_help_exits_0(capsys):
+    code, out, _ = run(capsys, "train", "--help")
+    assert code == 0 and "--resume" in out
+
+
+def test_runs_folder_that_is_a_file(tmp_path, capsys):
+    f = tmp_path / "runs"
+    f.write_text("")
+    err = bad_input(capsys, "train", "two_link", "--runs", f, "--quiet")
+    assert f"--runs = '{f}': expected a folder for the run folders (this is a file)" in err
+
+
+# -- run folders and checkpoints --------------------------------------------------------
+@pytest.fixture(scope="module")
+def done_run(tmp_path_factory) -> Path:
+    """A finished 2-trial run (no recording)."""
+    runs = tmp_path_factory.mktemp("runs")
+    argv = ["train", "two_link", "--runs", str(runs), "--name", "a", "--iterations", "2"]
+    assert main([*argv, "--quiet", "--no-record"]) == 0
+    return runs / "a"
+
+
+def test_existing_run_name(capsys, done_run):
+    err = bad_input(capsys, "train", "two_link", "--runs", done_run.parent, "--name", "a")
+    assert f"--name = 'a': expected a new run name ({done_run} exists: use --resume" in err
+
+
+def test_resume_refuses_a_task_or_settings(capsys, done_run):
+    err = bad_input(capsys, "train", "two_link", "--resume", done_run, "--set", "tau=0.02")
+    assert f"--resume = '{done_run}': expected no TASK, --set: a resumed run keeps" in err
+    err = bad_input(capsys, "train", "--resume", done_run, "--seed", "3")
+    assert "expected no --seed:" in err
+
+
+def test_resume_or_eval_without_a_checkpoint(tmp_path, capsys):
+    for argv in (["train", "--resume", tmp_path / "nope"], ["eval", tmp_path / "nope"]):
+        err = bad_input(capsys, *argv)
+        assert f"{tmp_path / 'nope' / 'checkpoint.npz'}: no checkpoint here" in err
+
+
+def test_corrupt_and_incomplete_checkpoints(tmp_path, capsys):
+    run_dir = tmp_path / "r"
+    run_dir.mkdir()
+    (run_dir / "checkpoint.npz").write_bytes(b"not a zip file")
+    err = bad_input(capsys, "eval", run_dir)
+    assert "unreadable checkpoint" in err
+    save_checkpoint(run_dir / "checkpoint.npz", {"W": np.zeros(1)}, {"task": "x"})
+    for argv in (["eval", run_dir], ["train", "--resume", run_dir]):
+        err = bad_input(capsys, *argv)
+        assert f"{run_dir / 'checkpoint.npz'}: incomplete checkpoint (no 'task_spec')" in err
+
+
+def test_checkpoint_of_another_shape(capsys, done_run, tmp_path):
+    from itnn_mujoco.checkpoint import load_checkpoint
+
+    arrays, meta = load_checkpoint(done_run / "checkpoint.npz")
+    arrays["W"] = arrays["W"][:5]
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    save_checkpoint(bad / "checkpoint.npz", arrays, meta)
+    err = bad_input(capsys, "eval", bad)
+    assert "does not fit its task (W: shape" in err
+
+
+def test_eval_of_a_run(capsys, done_run):
+    code, out, _ = run(capsys, "eval", done_run)
+    assert code == 0 and "networks after 2 trials, frozen" in out
+
+
+# -- failures, Ctrl-C, faults ---------------------------------------------------------------
+def test_a_bug_exits_1_with_its_traceback(capsys, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr("itnn_mujoco.runner.train", broken)
+    code, _, err = run(capsys, "train", "two_link", "--quiet", "--runs", "/nonexistent-unused")
+    assert code == EXIT_FAILURE
+    assert "itnn train: internal error (a bug" in err and "RuntimeError: boom" in err
+
+
+def test_an_os_failure_exits_1_without_traceback(capsys, monkeypatch):
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("itnn_mujoco.runner.train", full)
+    code, _, err = run(capsys, "train", "two_link", "--quiet")
+    assert code == EXIT_FAILURE and "Traceback" not in err
+    assert "itnn train: failed: [Errno 28] No space left on device" in err
+
+
+def test_ctrl_c_exits_130(capsys, monkeypatch, tmp_path):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("itnn_mujoco.runner.train", interrupted)
+    code, _, err = run(capsys, "train", "two_link", "--quiet", "--runs", tmp_path)
+    assert code == EXIT_INTERRUPTED and "continue with `itnn train --resume" in err
+    monkeypatch.setattr("itnn_mujoco.task.load_task", interrupted)
+    code, _, err = run(capsys, "train", "two_link", "--quiet")
+    assert code == EXIT_INTERRUPTED and "interrupted" in err
+
+
+def test_faults_are_reported_on_stderr_and_the_run_goes_on(capsys, monkeypatch, tmp_path):
+    from itnn_mujoco import runner
+
+    real_train = runner.train
+
+    def train_with_a_fault(*args, on_trial=None, **kwargs):
+        def hook(rec):
+            if rec.iteration == 1:
+                rec = dataclasses.replace(rec, fault="non-finite torque at k=7")
+            on_trial(rec)
+
+        return real_train(*args, on_trial=hook, **kwargs)
+
+    monkeypatch.setattr(runner, "train", train_with_a_fault)
+    code, _, err = run(
+        capsys, "train", "two_link", "--runs", tmp_path, "--iterations", "3", "--quiet"
+    )
+    assert code == 0
+    assert "itnn train: trial 1: fault at k=" in err and "non-finite torque at k=7" in err
+    assert "the run goes on" in err
+
+
+def test_disturbances_are_announced(capsys, tmp_path):
+    code, out, _ = run(
+        capsys,
+        "train",
+        "two_link",
+        "--runs",
+        tmp_path,
+        "--iterations",
+        "1",
+        "--quiet",
+        "--no-record",
+        "--set",
+        "disturbances.sensor.q_std=0.001",
+    )
+    assert code == 0
+    assert "disturbances: sensor noise std q [0.001] rad" in out
+
+
+# -- a real process ---------------------------------------------------------------------------
+def test_subprocess_bad_input_exit_2_no_traceback(tmp_path):
+    p = write(tmp_path, TWO_LINK.replace("gamma = 10.0", "gamma = 10.0\nc = 1.5", 1))
+    env = dict(os.environ, MUJOCO_GL="egl")
+    for argv in (["train", str(p)], ["train", "two_link", "--iterations", "0"]):
+        proc = subprocess.run(
+            [sys.executable, "-m", "itnn_mujoco.cli", *argv],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+            cwd=tmp_path,
+        )
+        assert proc.returncode == EXIT_BAD_INPUT, proc.stderr
+        assert "Traceback" not in proc.stderr
+    assert "expected an integer ≥ 1" in proc.stderr
+
+
+def test_module_exports():
+    assert cli.EXIT_INTERRUPTED == 130
