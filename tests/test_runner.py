@@ -100,3 +100,24 @@ def test_frozen_eval_does_not_change_weights(two_link):
     _, rec_b, _ = run_trial(env, ctrl, learn=False)
     np.testing.assert_array_equal(W, ctrl.networks.W)
     assert rec_a.rms_joint_error == rec_b.rms_joint_error  # identical reset, same weights
+
+
+def test_jaco_pick_place_learns_from_zero_weights():
+    """Regression test on error decay for the main task (CI-sized: 40 trials).
+
+    Full-size figures (150 trials) are in the README; this guards the decay:
+    converged by trial 20, RMS joint error of the last 5 trials below 0.1 mrad
+    (the issue's figure for trial 150), box placed by the fingers within 5 mm.
+    """
+    task = load_task("jaco_pick_place")
+    cfg = task.controller.for_scheme("tuned")
+    assert cfg.segments.omega <= 0.2 and cfg.segments.omega_d <= 0.005
+    res = train(task, cfg, RunSettings(iterations=40, record=False, final_eval=False))
+    assert res.converged_iteration is not None and 1 <= res.converged_iteration <= 20
+    last = res.records[-1]
+    tail = [r.rms_joint_error for r in res.records[-5:]]
+    assert all(r.full for r in res.records[-5:]) and np.median(tail) < 1e-4, tail
+    assert last.box_error < 0.005
+    assert last.peak_torque_ratio <= 1.0
+    first_full_after_learning = next(r for r in res.records[1:] if r.full)
+    assert last.rms_joint_error < 0.2 * first_full_after_learning.rms_joint_error
