@@ -121,3 +121,49 @@ def test_jaco_pick_place_learns_from_zero_weights():
     assert last.peak_torque_ratio <= 1.0
     first_full_after_learning = next(r for r in res.records[1:] if r.full)
     assert last.rms_joint_error < 0.2 * first_full_after_learning.rms_joint_error
+
+
+def test_training_run_writes_a_readable_recording(tmp_path, two_link):
+    """`itnn train`'s recording of a real run, read back with rerun.chunk.RrdReader."""
+    from rerun.chunk import RrdReader
+
+    from itnn_mujoco.recording import read_rows
+
+    cfg = two_link.controller.for_scheme("tuned")
+    res = train(
+        two_link, cfg, RunSettings(iterations=6, record_every=5, final_eval=False), run_dir=tmp_path
+    )
+    path = tmp_path / "recording.rrd"
+    store = RrdReader(path).store()  # a closed recording has its footer
+    paths = set(store.schema().entity_paths())
+    joints = ("shoulder", "elbow")
+    for i in (0, 5):  # first, every 5th, last
+        for j in joints:
+            assert any(
+                p.startswith("/trial/q/") and p.endswith(f"/it{i}") and j in p for p in paths
+            ), (i, j, sorted(paths)[:20])
+    assert not any(p.endswith("/it3") for p in paths)  # not logged in full
+    rows = read_rows(path)
+    reached = res.records[0].reached
+    q_rows = {p: r for p, r in rows.items() if p.startswith("/trial/q/") and p.endswith("/it0")}
+    assert q_rows and all(r == reached + 1 for r in q_rows.values())
+    metric = next(p for p in rows if p.endswith("rms_joint_error") and "log10" not in p)
+    assert rows[metric] >= len(res.records)  # one row per iteration (also stamped on `step`)
+    static = read_rows(path, static=True)
+    assert any(p.startswith("/scene/") for p in static)  # the arm's geoms, logged once
+
+
+def test_cli_eval_prints_the_frozen_trial(tmp_path, two_link, capsys):
+    from itnn_mujoco.cli import main
+
+    cfg = two_link.controller.for_scheme("tuned")
+    train(
+        two_link,
+        cfg,
+        RunSettings(iterations=4, record=False, final_eval=False),
+        run_dir=tmp_path / "run",
+    )
+    assert main(["eval", str(tmp_path / "run"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["trained_iterations"] == 4 and doc["reached"] >= 1
+    assert set(doc) >= {"rms_joint_error", "max_joint_error", "box_error", "peak_torque_ratio"}
