@@ -408,8 +408,9 @@ class PickPlaceEnvironment(composer.Environment):
         w = self._warnings
         if w[0].number or w[1].number or w[2].number or w[3].number:
             raise SimulationError(
-                f"{self.spec.where()}: the simulation became invalid at instant k={task.k} "
-                "(a torque or the state was NaN, infinite or diverging: MuJoCo reset it)"
+                f"{self.spec.where()}: the simulation became invalid in the step of instant "
+                f"k={task.k - 1} (a torque or the state was NaN, infinite or diverging: MuJoCo "
+                "reset it)"
             )
         self._reset_next_step = task.k >= self.trajectory.N
         return applied

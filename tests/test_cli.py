@@ -137,6 +137,8 @@ def test_mjcf_that_is_not_xml(tmp_path, capsys):
         (["controller.gamma=big"], "controller.gamma = 'big': expected a number"),
         (["disturbances.torque.kind=pink"], "disturbances.torque.kind = 'pink': expected one of"),
         (["disturbances.sensor.q_std=-1"], "disturbances.sensor.q_std = (-1.0,): expected"),
+        (["waypoints[1].hold=-1"], "waypoints[1].hold = -1.0: expected a duration ≥ 0 (s)"),
+        (["controller.c=0.4", "tau=-1"], "tau = -1.0: expected a positive period (s)"),
     ],
 )
 def test_bad_set_option(capsys, sets, message):
@@ -157,6 +159,9 @@ def test_set_payload_mass_negative(capsys):
     [
         (["--set", "controller.c"], "--set = 'controller.c': expected KEY=VALUE"),
         (["--set", "tau.x=1"], "--set tau.x = '1': expected a key inside a table"),
+        (["--set", "waypoints[9].hold=1"], "--set waypoints[9].hold = '1': expected an index"),
+        (["--set", "tau[0]=1"], "--set tau[0] = '1': expected an index only into an array"),
+        (["--set", "a-b=1"], "--set a-b = '1': expected KEY=VALUE with a KEY like controller.c"),
         (["--name", "a/b"], "--name = 'a/b': expected a folder name (no '/', not '.' or '..')"),
         (["--name", ".."], "--name = '..': expected a folder name"),
     ],
@@ -345,3 +350,10 @@ def test_subprocess_bad_input_exit_2_no_traceback(tmp_path):
 
 def test_module_exports():
     assert cli.EXIT_INTERRUPTED == 130
+
+
+def test_set_reaches_into_arrays_of_tables():
+    from itnn_mujoco.task import load_task
+
+    task = cli.apply_overrides(load_task("two_link"), ["waypoints[1].hold=0.3", "controller.c=0.4"])
+    assert task.waypoints[1].hold == 0.3 and task.controller.c == 0.4

@@ -124,7 +124,7 @@ def test_mujoco_instability_stops_the_trial(env, task):
     ctrl = trained(env, task)
     before, h = snapshot(ctrl), ctrl.segmenter.horizon
     report, rec, _ = run_trial(env, ctrl, disturbance=diverge_at(env, K_FAULT))
-    assert f"k={K_FAULT + 1}" in rec.fault and "MuJoCo reset it" in rec.fault
+    assert f"in the step of instant k={K_FAULT} " in rec.fault and "MuJoCo reset it" in rec.fault
     check_fault_isolated(ctrl, before, report, rec, K_FAULT, task.controller.window)
     check_next_trial_normal(env, ctrl, h)
 
@@ -155,12 +155,8 @@ def test_non_finite_state_stops_the_trial(env, task):
     check_next_trial_normal(env, ctrl, h)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner.run_trial checks the true state, not the measured one: a NaN from the "
-    "sensor hook reaches the weights (runner.py, after `x = measure(k + 1, q, qd)`)",
-)
 def test_nan_measurement_stops_the_trial(env, task):
+    """A sensor fault (NaN measured, the true state fine) is a fault like a NaN state."""
     ctrl = trained(env, task)
     before = snapshot(ctrl)
 
@@ -168,7 +164,9 @@ def test_nan_measurement_stops_the_trial(env, task):
         return (np.full_like(q, np.nan), qd) if k == K_FAULT + 1 else (q, qd)
 
     report, rec, _ = run_trial(env, ctrl, sensor=sensor)
+    assert rec.fault == f"non-finite state at k={K_FAULT + 1}"
     check_fault_isolated(ctrl, before, report, rec, K_FAULT, task.controller.window)
+    check_next_trial_normal(env, ctrl, ctrl.segmenter.horizon)
 
 
 @pytest.mark.xfail(

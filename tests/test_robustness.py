@@ -204,3 +204,24 @@ def test_payload_mass_property_follows_set_payload_mass():
     env.set_payload_mass(0.6)
     assert env.payload_mass == pytest.approx(0.6)
     assert make_environment(load_task("two_link")).payload_mass is None
+
+
+# -- scripts/robustness.py (smoke test, CI-sized) ------------------------------------------
+def test_robustness_script_writes_the_table(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "robustness.py"
+    spec = importlib.util.spec_from_file_location("robustness_script", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    out = tmp_path / "robustness.md"
+    argv = ["--task", "two_link", "--iterations", "3", "--eval", "1", "--only", "white,fixed"]
+    assert script.main([*argv, "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text == capsys.readouterr().out
+    assert "| disturbance | level | converged |" in text
+    rows = [line for line in text.splitlines() if line.startswith("| torque, white |")]
+    assert len(rows) == 4 and "| 0.3 N·m |" in rows[1]  # 3 levels + the growth row
+    assert "| initial error, fixed | 0.01 rad |" in text
+    assert "## How the error grows with the level" in text
