@@ -69,6 +69,9 @@ def bench_act(n: int, N: int, kind: str, rng) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", help="also write the results to this file")
+    ap.add_argument(
+        "--sweep", action="store_true", help="also time the batched update against N and L (n = 6)"
+    )
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     res = {
@@ -86,6 +89,15 @@ def main() -> None:
     width = max(map(len, res))
     for k, v in res.items():
         print(f"{k:<{width}}  {v:.1f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    if args.sweep:
+        Ns, Ls = (250, 500, 1000, 2000), (1, 4, 13)
+        sweep = {f"N{N}_L{L}": 1e3 * bench_update(N, 6, L, rng) for L in Ls for N in Ns}
+        res["update_ms_sweep_n6"] = sweep
+        print("\nbatched update (ms), n = 6, d = 7L:")
+        print("| L \\ N | " + " | ".join(str(N) for N in Ns) + " |")
+        print("|---" * (len(Ns) + 1) + "|")
+        for L in Ls:
+            print(f"| {L} | " + " | ".join(f"{sweep[f'N{N}_L{L}']:.1f}" for N in Ns) + " |")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=2)
