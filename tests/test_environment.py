@@ -159,7 +159,7 @@ def test_model_quantities_for_a_controller(env):
 
 def test_nan_torque_raises_a_simulation_error(env):
     env.reset()
-    with pytest.raises(SimulationError, match="invalid at instant k=1"):
+    with pytest.raises(SimulationError, match="invalid in the step of instant k=0"):
         env.step_torque(np.full(env.n, np.nan))
     env.reset()  # and the environment recovers
     env.step_torque(env.bias_forces())
