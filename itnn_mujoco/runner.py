@@ -151,8 +151,14 @@ def run_trial(
         applied = np.minimum(np.maximum(u, lo), lim)
         if (applied != u).any():
             saturated += 1
+        total = applied
+        if disturbance is not None:
+            total = applied + disturbance(k)
+            if not math.isfinite(total.sum()):
+                fault, stopped_at = f"non-finite disturbance torque at k={k}", k
+                break
         try:
-            env.step_torque(applied if disturbance is None else applied + disturbance(k))
+            env.step_torque(total)
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break

@@ -169,11 +169,6 @@ def test_nan_measurement_stops_the_trial(env, task):
     check_next_trial_normal(env, ctrl, ctrl.segmenter.horizon)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner.run_trial checks the controller's torque for finiteness but not "
-    "torque + disturbance: an infinite disturbance is clipped to the limit silently",
-)
 def test_infinite_disturbance_torque_stops_the_trial(env, task):
     ctrl = trained(env, task)
     _, rec, _ = run_trial(
