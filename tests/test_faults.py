@@ -103,7 +103,7 @@ def test_nan_torque_stops_the_trial_and_never_reaches_the_weights(env, task):
     before, h = snapshot(ctrl), ctrl.segmenter.horizon
     assert h > K_FAULT
     report, rec, _ = run_trial(env, ctrl, disturbance=nan_torque_at(K_FAULT))
-    assert "simulation became invalid" in rec.fault
+    assert rec.fault == f"non-finite disturbance torque at k={K_FAULT}"
     check_fault_isolated(ctrl, before, report, rec, K_FAULT, task.controller.window)
     assert ctrl.segmenter.horizon == h  # a fault is not a split: the horizon stays
     check_next_trial_normal(env, ctrl, h)
