@@ -440,6 +440,13 @@ class TaskSpec:
                         "changes",
                     )
                 state = wp.gripper
+        gain = self.controller.gain
+        check(
+            all(abs(self.tau * g) < 1 for g in gain),
+            "controller.gain",
+            list(gain),
+            f"|tau K| < 1: gains below 1/tau = {1 / self.tau:g} in magnitude",
+        )
         self._check_disturbances()
 
     def _check_disturbances(self) -> None:

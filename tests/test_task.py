@@ -135,6 +135,10 @@ def test_missing_model_file(tmp_path):
         (("tau = 0.01", ""), "tau is missing: expected a number"),
         (("tau = 0.01", "tau = 0.01\n[controller]\nc = 1.5"), "controller.c = 1.5"),
         (("tau = 0.01", "tau = 0.01\ncolour = 1"), "colour = 1: expected one of the keys:"),
+        (
+            ("tau = 0.01", "tau = 0.01\n[controller]\ngain = [0, 150]"),
+            "controller.gain = [0.0, 150.0]: expected |tau K| < 1: gains below 1/tau = 100 in",
+        ),
         (("tau = 0.01", "tau = 1" + "0" * 400), "tau = 1000000000000000000000000000000000000"),
         (("tau = 0.01", "tau = 1" + "0" * 400), "...: expected a finite number"),
         (("two_link.xml", "a" * 300), "robot.model = 'aaaa"),
