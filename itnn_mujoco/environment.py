@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import collections
 import copy
+import time
 
 import dm_env
 import mujoco
@@ -528,6 +529,23 @@ class PickPlaceEnvironment(composer.Environment):
         d.qpos[self._pp._qpos] += off
         mujoco.mj_forward(m, d)
         d.qacc_warmstart[:] = warm
+
+    def replay_raw(self, torques: np.ndarray) -> float:
+        """Seconds to replay ``torques`` (N, n) from reset with bare ``mujoco.mj_step``.
+
+        The benchmark floor: the arm's ctrl and the finger targets written by
+        hand, τ/h physics steps per instant, nothing else.
+        """
+        self.reset()
+        m, d, index = self._m, self._d, self.index
+        fingers, nsub = self.task.finger_targets, self._nsub
+        t = time.perf_counter()
+        for k in range(len(torques)):
+            d.ctrl[index.actuator_ids] = torques[k]
+            if fingers is not None:
+                d.ctrl[index.finger_actuator_ids] = fingers[k]
+            mujoco.mj_step(m, d, nsub)
+        return time.perf_counter() - t
 
     def physics_state(self) -> np.ndarray:
         """The full integration state (mjSTATE_INTEGRATION): equal states, equal futures."""

@@ -15,8 +15,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import mujoco
-
 from itnn_mujoco.environment import make_environment
 from itnn_mujoco.reference import ComputedTorque, run_reference
 
@@ -31,18 +29,9 @@ def main(argv: list[str] | None = None) -> int:
     tr = env.trajectory
     N, nsub = tr.N, env.spec.substeps
     torques = run_reference(env, ComputedTorque(env))["u"]
-    m, d, index = env.model, env.data, env.index
-    fingers = env.task.finger_targets  # the gripper schedule, as the task applies it
 
     def raw() -> float:
-        env.reset()
-        t = time.perf_counter()
-        for k in range(N):
-            d.ctrl[index.actuator_ids] = torques[k]
-            if fingers is not None:
-                d.ctrl[index.finger_actuator_ids] = fingers[k]
-            mujoco.mj_step(m, d, nsub)
-        return time.perf_counter() - t
+        return env.replay_raw(torques)
 
     def fast() -> float:
         env.reset()

@@ -58,20 +58,11 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"warm-up did not reach the full horizon (reached {rec.reached})")
     N, nsub = env.trajectory.N, task.substeps
     torques = cap.torque
-    m, d, index = env.model, env.data, env.index
-    fingers = env.task.finger_targets
     state = ctrl.state_dict()
     frozen_state = {k: np.copy(v) for k, v in state.items()}
 
     def raw() -> float:
-        env.reset()
-        t = time.perf_counter()
-        for k in range(N):
-            d.ctrl[index.actuator_ids] = torques[k]
-            if fingers is not None:
-                d.ctrl[index.finger_actuator_ids] = fingers[k]
-            mujoco.mj_step(m, d, nsub)
-        return time.perf_counter() - t
+        return env.replay_raw(torques)
 
     def frozen() -> float:
         t = time.perf_counter()
