@@ -172,6 +172,12 @@ class ControllerConfig:
             self.position_learning,
             "a number in [0, 1]",
         )
+        check(
+            0 <= self.position_leakage < 1,
+            "position_leakage",
+            self.position_leakage,
+            "a number in [0, 1)",
+        )
 
     # -- construction -----------------------------------------------------
     @classmethod

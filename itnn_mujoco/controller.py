@@ -195,16 +195,20 @@ class IterativeNNController:
         }
 
     def load_state_dict(self, state: dict) -> None:
+        if self.config.position_learning == 0 and np.any(state.get("z_offset", 0)):
+            raise ValueError("z_offset: a target correction, but position_learning = 0")
         net = self.networks
-        for key, arr in (
+        targets = (
             ("W", net.W),
             ("F", net.F),
             ("trained", net.trained),
             ("e_prev", self.e_prev),
             ("z_offset", self.z_offset),
-        ):
+        )
+        for key, arr in targets:  # check everything before changing anything
             if np.shape(state[key]) != arr.shape:
                 raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
+        for key, arr in targets:
             arr[...] = state[key]
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
@@ -305,7 +309,8 @@ class IterativeNNController:
         max_err = float(err[1:].max()) if K else 0.0
         events: list[Event] = []
         if learn:
-            # the error of the previous trial e(k, i) for the K term
+            # the error of this trial, e(k, i), for the next trial's K term; samples
+            # it did not reach (past a split or a fault) count as 0, like e(·, 0)
             self.e_prev[:] = 0.0
             self.e_prev[: K + 1] = self._z_d[: K + 1] - tr["x"][: K + 1] @ self.problem.C.T
             beta = self.config.position_learning

@@ -115,6 +115,7 @@ def dead_zone_update(
             tr = np.trace(F_new, axis1=1, axis2=2)
             shrink = np.minimum(1.0, trace_limit / tr)
             F_new *= shrink[:, None, None]
+            FnY *= shrink[:, None]  # Ŵ moves with the F that is stored: F(k, i) Ȳ
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
 

@@ -70,3 +70,20 @@ def test_for_scheme_keeps_the_open_values_and_drops_departures():
     assert cfg.for_scheme("tuned") is cfg
     with pytest.raises(ConfigError, match="scheme"):
         cfg.for_scheme("fast")
+
+
+@pytest.mark.parametrize(
+    "data,message",
+    [
+        (
+            {"position_leakage": 5.0},
+            "controller.position_leakage = 5.0: expected a number in [0, 1)",
+        ),
+        ({"position_learning": -0.1}, "controller.position_learning = -0.1"),
+        ({"forgetting": 0.0}, "controller.forgetting = 0.0: expected a number in (0, 1]"),
+    ],
+)
+def test_departure_settings_are_validated(data, message):
+    with pytest.raises(ConfigError) as exc:
+        load(data)
+    assert message in str(exc.value)

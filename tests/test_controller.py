@@ -120,3 +120,36 @@ def test_every_basis_runs_and_learns(kind):
     _, reports = train(plant, cfg, 40)
     assert reports[-1].reached == plant.N
     assert reports[-1].max_error < SEG.omega_d
+
+
+def test_error_memory_after_a_split_is_zero_past_the_exit():
+    """e(k, i) for the next trial's K term: samples a stopped trial did not reach count as 0."""
+    plant = SyntheticPlant(n=2, N=200)
+    cfg = ControllerConfig.paper(gamma=4.0, c=0.5, threshold=0.2, gain=(20.0,), segments=SEG)
+    ctrl = IterativeNNController(plant.problem(), cfg)
+    for _ in range(30):
+        r = run_trial(plant, ctrl)
+        if r.stopped:
+            break
+    assert r.stopped
+    k_star = r.reached
+    np.testing.assert_array_equal(ctrl.e_prev[k_star + 1 :], 0.0)
+    np.testing.assert_allclose(
+        ctrl.e_prev[1 : k_star + 1], plant.desired()[1 : k_star + 1] - r.x[1 : k_star + 1]
+    )
+    assert np.abs(ctrl.e_prev[1 : k_star + 1]).max() > 0
+
+
+def test_state_dict_of_another_scheme_is_refused():
+    plant = SyntheticPlant(n=2, N=50)
+    tuned = IterativeNNController(plant.problem(), ControllerConfig(gamma=4.0, segments=SEG))
+    tuned.z_offset[5] = 1e-3
+    paper = IterativeNNController(plant.problem(), ControllerConfig.paper(gamma=4.0, segments=SEG))
+    with pytest.raises(ValueError, match="position_learning"):
+        paper.load_state_dict(tuned.state_dict())
+    state = tuned.state_dict()
+    state["W"] = state["W"][:10]
+    W0 = tuned.networks.W.copy()
+    with pytest.raises(ValueError, match="W: shape"):
+        tuned.load_state_dict(state)
+    np.testing.assert_array_equal(tuned.networks.W, W0)
