@@ -147,6 +147,11 @@ class ControllerConfig:
     position_leakage: float = doc(
         0.05, "ℓ in [0, 1): the target correction decays by (1 − ℓ) per trial (robustness)"
     )
+    svd_alignment: bool = doc(
+        False,
+        "tie-break the SVD of Ĝ where it is not unique (zero singular values): "
+        "left null vectors aligned with the right ones (false: as LAPACK returns them)",
+    )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
@@ -184,7 +189,12 @@ class ControllerConfig:
     def paper(cls, **overrides: Any) -> ControllerConfig:
         """The paper's plain scheme: every departure off."""
         base = dict(
-            init="zero", window=0, forgetting=1.0, position_learning=0.0, position_leakage=0.0
+            init="zero",
+            window=0,
+            forgetting=1.0,
+            position_learning=0.0,
+            position_leakage=0.0,
+            svd_alignment=False,
         )
         base.update(overrides)
         return cls(**base)
@@ -224,8 +234,7 @@ class ControllerConfig:
             **{
                 f.name: getattr(self, f.name)
                 for f in dataclasses.fields(self)
-                if f.name
-                not in ("init", "window", "forgetting", "position_learning", "position_leakage")
+                if f.name not in _DEPARTURES
             }
         )
 
@@ -248,8 +257,18 @@ class ControllerConfig:
     def departures(self) -> tuple[str, ...]:
         """Names of the settings in which this configuration departs from the paper."""
         plain = ControllerConfig.paper()
-        names = ("init", "window", "forgetting", "position_learning", "position_leakage")
+        names = _DEPARTURES
         return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
+
+
+_DEPARTURES = (
+    "init",
+    "window",
+    "forgetting",
+    "position_learning",
+    "position_leakage",
+    "svd_alignment",
+)
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

@@ -247,7 +247,13 @@ class IterativeNNController:
         W = self.networks.W[k]
         if cfg.modification:
             mod = modify(
-                W, self.networks.F[k], phi, threshold=cfg.threshold, c=cfg.c, with_W_bar=False
+                W,
+                self.networks.F[k],
+                phi,
+                threshold=cfg.threshold,
+                c=cfg.c,
+                with_W_bar=False,
+                align=cfg.svd_alignment,
             )
             G, f, p = mod.G_bar, mod.f_bar, mod.p
             tr["smin"][k] = mod.sigma[-1]

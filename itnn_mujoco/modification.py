@@ -68,6 +68,7 @@ def modify(
     threshold: float,
     c: float,
     with_W_bar: bool = True,
+    align: bool = False,
 ) -> Modified:
     """Apply the SVD modification at one instant.
 
@@ -79,6 +80,13 @@ def modify(
         c: 0 < c < 1.
         with_W_bar: also form the full W̄ = Ŵ + Fβ (the control law needs
             only f̄ and Ḡ; skipping W̄ saves a d×d×n product).
+        align: tie-break the SVD where it is not unique. Singular vectors of
+            numerically zero singular values are any orthonormal bases of the
+            two null spaces, and Ḡ depends on that choice (Theorem 1 does not).
+            With ``align`` the left null basis is the one closest to the right
+            one (U₁ₙ = polar((I − U₁ᵣU₁ᵣᵀ)V₁ₙ)), so the modification adds a
+            positive-definite-like term there, as it does from zero weights
+            (Ḡ = cγ‖φ‖ I). Without it: whatever LAPACK returns (the paper).
 
     Returns:
         A :class:`Modified`.
@@ -89,6 +97,8 @@ def modify(
     f = drift(W, phi)  # (n,)   f̂ = W_fᵀ φ
     U1, sigma, V1t = svd(G)
     p = int(np.count_nonzero(sigma > threshold))
+    if align and p < n:
+        U1 = _align_null_space(U1, sigma, V1t)
     if p == n:
         return Modified(
             W.copy() if with_W_bar else W,
@@ -120,6 +130,22 @@ def svd(A: np.ndarray, *, thin: bool = False) -> tuple[np.ndarray, np.ndarray, n
     if info != 0:  # not converged (or bad input): numpy's error handling
         return np.linalg.svd(A, full_matrices=not thin)
     return U, s, Vt
+
+
+def _align_null_space(U1: np.ndarray, sigma: np.ndarray, V1t: np.ndarray) -> np.ndarray:
+    """U₁ with its null-space columns replaced by polar((I − U₁ᵣU₁ᵣᵀ) V₁ₙ)."""
+    r = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), 1e-300)))
+    n = len(sigma)
+    if r == n:
+        return U1
+    Ur = U1[:, :r]
+    A = V1t[r:].T - Ur @ (Ur.T @ V1t[r:].T)  # (n, n−r)
+    Ua, sa, Vat = svd(A, thin=True)
+    if sa[-1] < 1e-8:  # V₁ₙ nearly inside span(U₁ᵣ): keep LAPACK's basis
+        return U1
+    out = U1.copy()
+    out[:, r:] = Ua @ Vat
+    return out
 
 
 def abs_det(A: np.ndarray) -> float:

@@ -110,3 +110,43 @@ def test_no_modification_when_all_singular_values_exceed_T(rng):
     np.testing.assert_array_equal(mod.W_bar, W)
     np.testing.assert_allclose(mod.G_bar, 3.0 * np.eye(n), rtol=1e-12)
     assert mod.bound == pytest.approx(0.15**n)
+
+
+def test_alignment_is_invariant_to_the_svds_free_rotations(rng):
+    """Null-space bases of a rank-deficient Ĝ are free; aligned, β no longer depends on them."""
+    from itnn_mujoco.modification import _align_null_space
+
+    n, L, c = 4, 1, 0.5
+    d = (n + 1) * L
+    phi = np.array([1.3])
+    F = random_spd(rng, d)
+    G = np.outer(rng.normal(size=n), rng.normal(size=n))  # rank 1, like after one update
+    U1, s, V1t = np.linalg.svd(G)
+    FPhi = F[:, L:].reshape(d, n, L) @ phi
+
+    def beta(U, Vt, align):
+        if align:
+            U = _align_null_space(U, s, Vt)
+        M = FPhi @ Vt[1:].T
+        U2, _, V2t = np.linalg.svd(M, full_matrices=False)
+        return c * (U2 @ V2t) @ U[:, 1:].T
+
+    def rotated():
+        R, _ = np.linalg.qr(rng.normal(size=(n - 1, n - 1)))
+        R2, _ = np.linalg.qr(rng.normal(size=(n - 1, n - 1)))
+        U, Vt = U1.copy(), V1t.copy()
+        U[:, 1:] = U1[:, 1:] @ R
+        Vt[1:] = (V1t[1:].T @ R2).T
+        np.testing.assert_allclose(U @ np.diag(s) @ Vt, G, atol=1e-12)  # still an SVD of Ĝ
+        return U, Vt
+
+    ref = beta(U1, V1t, True)
+    raw = [beta(*rotated(), False) for _ in range(5)]
+    for _ in range(5):
+        np.testing.assert_allclose(beta(*rotated(), True), ref, atol=1e-10)
+    assert max(np.abs(b - raw[0]).max() for b in raw[1:]) > 1e-3  # unaligned: it depends
+    # and with alignment the modified coupling still obeys Theorem 1
+    W = np.zeros((d, n))
+    W[L:] = block_basis(phi, n) @ G.T / (phi @ phi)
+    mod = modify(W, F, phi, threshold=0.15, c=c, align=True)
+    assert mod.absdet >= mod.bound * (1 - 1e-9) and mod.absdet > 0
