@@ -53,6 +53,7 @@ class Case(NamedTuple):
     level: float  # the size, in `unit` (0: undisturbed)
     unit: str
     table: dict[str, Any]  # the [disturbances] table
+    omega_d: float | None = None  # rad: Ω_D for this case (None: the task's)
 
 
 def cases(task: TaskSpec, change_at: int) -> list[Case]:
@@ -76,6 +77,11 @@ def cases(task: TaskSpec, change_at: int) -> list[Case]:
         out.append(Case("initial error, random", s, "rad", {"initial": {"std": s}}))
     for s in (0.01, 0.03):
         out.append(Case("initial error, fixed", s, "rad", {"initial": {"offset": s}}))
+    # |e(1)| ≈ the initial error: Ω_D below it stops segmented training from extending
+    for s in (0.002, 0.01, 0.03):
+        out.append(
+            Case("initial error, random, Ω_D = 0.05 rad", s, "rad", {"initial": {"std": s}}, 0.05)
+        )
     if task.payload is not None:
         m0 = task.payload.mass
         for m in (0.5 * m0, 2 * m0, 3 * m0):
@@ -113,12 +119,14 @@ def _train_key(table: dict[str, Any]) -> str:
 def run_case(env: Any, base: TaskSpec, case: Case, args, cache: dict) -> Outcome:
     data = base.to_mapping()
     data["disturbances"] = case.table
+    if case.omega_d is not None:
+        data["controller"].setdefault("segments", {})["omega_d"] = case.omega_d
     task = task_from_mapping(data, source=base.source)
     cfg = task.controller.for_scheme("tuned")
     n, N, tau = env.n, env.trajectory.N, task.tau
     t0 = time.perf_counter()
     nominal = env.payload_mass
-    key = _train_key(case.table)
+    key = _train_key(case.table) + f"|{case.omega_d}"
     ctrl = make_controller(env, cfg)
     rng = np.random.default_rng(args.seed)
     if key in cache:  # the same training (a test mass only): reuse it
@@ -224,47 +232,86 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
             f"{_f(lt['max'])} | {fz['full']}/{len(o.evals)} | {_f(fz['rms'])} | "
             f"{_f(fz['max'])} | {box} | {faults} |"
         )
-    lines += ["", *growth(outcomes), ""]
+    lines += ["", *growth(outcomes, args.change_at), ""]
     return "\n".join(lines)
 
 
-def growth(outcomes: list[Outcome]) -> list[str]:
-    """The late error against the level: log-log slope of the excess over no disturbance."""
-    base = late(outcomes[0])
+def growth(outcomes: list[Outcome], change_at: int) -> list[str]:
+    """The error against the level: log-log slope of the excess over no disturbance."""
+    base, base_frozen = late(outcomes[0]), frozen(outcomes[0])
     lines = [
         "## How the error grows with the level",
         "",
         "Eq. (31) of the paper bounds lim sup ‖e‖ by a multiple of the modelling error, so a "
         "disturbance that adds to it should raise the error in proportion to its level. "
         "Slope: least-squares fit of log(excess) against log(level), where excess is the "
-        "late RMS error (mean over the last "
-        f"{LAST} training trials) minus that of the undisturbed run "
-        f"({_f(base['rms'])} rad); 1 means proportional, — where fewer than two levels "
-        "raise the error above it.",
+        f"late RMS error (mean over the last {LAST} training trials) minus that of the "
+        f"undisturbed run ({_f(base['rms'])} rad); for a test payload, the frozen RMS error "
+        f"minus the undisturbed one ({_f(base_frozen['rms'])} rad) against the size of "
+        "Δm = m − m_trained. "
+        "1 means proportional; — where fewer than two levels raise the error above it, "
+        "or where the late trials do not all reach the full horizon at every level (their "
+        "errors cover different samples).",
         "",
-        "| disturbance | levels | late RMS (rad) | excess (rad) | slope |",
+        "| disturbance | levels | error (rad) | excess (rad) | slope |",
         "|---|---|---|---|---|",
     ]
     groups: dict[str, list[Outcome]] = {}
     for o in outcomes[1:]:
         groups.setdefault(o.case.kind, []).append(o)
+    transients = []
     for kind, group in groups.items():
+        if kind.startswith("payload change"):
+            transients.append(group)
+            continue
+        unit = group[0].case.unit
         if kind.startswith("test payload"):
-            continue  # training is the undisturbed one: no late error to compare
-        levels = np.array([o.case.level for o in group])
-        rms = np.array([late(o)["rms"] for o in group])
-        excess = rms - base["rms"]
+            m0 = float(kind.split("trained ")[1].split(" kg")[0])
+            levels = np.array([abs(o.case.level - m0) for o in group])
+            err = np.array([frozen(o)["rms"] for o in group])
+            excess = err - base_frozen["rms"]
+            comparable = all(frozen(o)["full"] == len(o.evals) for o in group)
+            signed = ", ".join(f"{o.case.level - m0:+g}" for o in group)
+            label = f"Δm = {signed} {unit}"
+        else:
+            levels = np.array([o.case.level for o in group])
+            err = np.array([late(o)["rms"] for o in group])
+            excess = err - base["rms"]
+            comparable = all(late(o)["full"] == min(LAST, len(o.result.records)) for o in group)
+            label = f"{', '.join(f'{v:g}' for v in levels)} {unit}"
         ok = excess > 0
         slope = (
             f"{np.polyfit(np.log(levels[ok]), np.log(excess[ok]), 1)[0]:.2f}"
-            if ok.sum() >= 2
+            if ok.sum() >= 2 and comparable
             else "—"
         )
-        unit = group[0].case.unit
         lines.append(
-            f"| {kind} | {', '.join(f'{v:g}' for v in levels)} {unit} | "
-            f"{', '.join(_f(v) for v in rms)} | {', '.join(_f(v) for v in excess)} | {slope} |"
+            f"| {kind} | {label} | {', '.join(_f(v) for v in err)} | "
+            f"{', '.join(_f(v) for v in excess)} | {slope} |"
         )
+    for group in transients:
+        lines += [
+            "",
+            f"### {group[0].case.kind}: the transient",
+            "",
+            "A repeatable change: iterative learning removes it again. Peak max joint error "
+            f"of the trials from trial {change_at} on, and the first trial from which every "
+            "trial is full and within Ω_D (again).",
+            "",
+            "| new mass | peak max error after the change (rad) | every trial within Ω_D from |",
+            "|---|---|---|",
+        ]
+        for o in group:
+            after = o.result.records[change_at:]
+            peak = max((r.max_joint_error for r in after), default=math.nan)
+            conv = o.result.converged_iteration
+            if conv is None:
+                again = "— (not by the last trial)"
+            elif conv < change_at:
+                again = f"trial {conv}: the change never took the error out of Ω_D"
+            else:
+                again = f"trial {conv}"
+            lines.append(f"| {o.case.level:g} kg | {_f(peak)} | {again} |")
     return lines
 
 
@@ -300,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         outcomes.append(o)
     text = markdown(outcomes, args, task, env.trajectory.N)
+    total = sum(o.wall for o in outcomes)
+    text = text.replace("Made by\n", f"Made in {total / 60:.0f} min (one core) by\n", 1)
     print(text)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -225,3 +225,34 @@ def test_robustness_script_writes_the_table(tmp_path, capsys):
     assert len(rows) == 4 and "| 0.3 N·m |" in rows[1]  # 3 levels + the growth row
     assert "| initial error, fixed | 0.01 rad |" in text
     assert "## How the error grows with the level" in text
+
+
+def test_the_train_recipe_resumes_bit_for_bit(two_link_env):
+    """The wiring proposed for runner.train: per trial, draws from one seeded generator whose
+    state is saved with the controller's; a run resumed from trial 3 equals a straight one."""
+    env = two_link_env
+    data = load_task("two_link").to_mapping()
+    data["disturbances"] = {"sensor": {"q_std": 1e-4}, "torque": {"std": 0.2, "kind": "lowpass"}}
+    task = task_from_mapping(data)
+    n, N, tau = env.n, env.trajectory.N, task.tau
+
+    def trials(ctrl, rng, start, stop):
+        for i in range(start, stop):
+            mass = payload_mass(task, i)
+            if mass is not None and mass != env.payload_mass:
+                env.set_payload_mass(mass)
+            pert = trial_perturbations(task.disturbances, n, N, tau, rng)
+            run_trial(env, ctrl, **pert._asdict())
+
+    straight = make_controller(env, task.controller)
+    trials(straight, np.random.default_rng(7), 0, 6)
+    first = make_controller(env, task.controller)
+    rng = np.random.default_rng(7)
+    trials(first, rng, 0, 3)
+    saved_state = {k: np.array(v, copy=True) for k, v in first.state_dict().items()}
+    saved_rng = json.loads(json.dumps(generator_state(rng)))  # as the checkpoint's meta holds it
+    resumed = make_controller(env, task.controller)
+    resumed.load_state_dict(saved_state)
+    trials(resumed, generator_from_state(saved_rng), 3, 6)
+    for key, value in straight.state_dict().items():
+        np.testing.assert_array_equal(resumed.state_dict()[key], value, err_msg=key)
