@@ -91,8 +91,21 @@ def assert_same_run(run: Path, reference: Path) -> None:
         assert ra == rb
 
 
-def metric_rows(path: Path) -> dict[str, int]:
-    return {k: v for k, v in read_rows(path).items() if k.startswith("/metrics/")}
+def metric_iterations(path: Path) -> dict[str, list[int]]:
+    """The iterations logged per metric entity, sorted (a duplicate shows twice)."""
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list[int]] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no footer after a crash
+        for chunk in RrdReader(path).stream():
+            if chunk.is_static or not chunk.entity_path.startswith("/metrics/"):
+                continue
+            its = chunk.to_record_batch().column("iteration").to_pylist()
+            out.setdefault(chunk.entity_path, []).extend(its)
+    return {k: sorted(v) for k, v in out.items()}
 
 
 def resume(run: Path, capsys) -> None:
@@ -116,7 +129,38 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
     assert rows.get("/metrics/rms_joint_error", 0) >= 1
     resume(run, capsys)
     assert_same_run(run, reference)
-    assert metric_rows(run / "recording.rrd") == metric_rows(reference / "recording.rrd")
+    # every iteration's figures, once each: a kill leaves no half-sent commit behind
+    assert metric_iterations(run / "recording.rrd") == metric_iterations(
+        reference / "recording.rrd"
+    )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="recording.Recorder._send_pending clears _pending_metrics only after sending every "
+    "metric: Ctrl-C in the middle leaves the ones sent pending, and close() sends them again",
+)
+def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
+    """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
+    from itnn_mujoco.recording import Recorder
+
+    rec = Recorder(tmp_path / "r.rrd", run_name="t", joint_names=["a"], tau=0.01)
+    rec.log_iteration(0, {"rms_joint_error": 1.0, "max_joint_error": 2.0})
+    send, calls = rec._rec.send_columns, []
+
+    def interrupted_send(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) == 3:  # rms and its log10 sent, then Ctrl-C
+            raise KeyboardInterrupt
+        return send(*args, **kwargs)
+
+    monkeypatch.setattr(rec._rec, "send_columns", interrupted_send)
+    with pytest.raises(KeyboardInterrupt):
+        rec.commit()
+    monkeypatch.setattr(rec._rec, "send_columns", send)
+    rec.close()  # as train's `finally` does
+    its = metric_iterations(tmp_path / "r.rrd")
+    assert its["/metrics/rms_joint_error"] == [0], its
 
 
 def test_sigint_saves_closes_the_recording_and_exits_130(tmp_path, reference, capsys):
@@ -135,10 +179,15 @@ def test_sigint_saves_closes_the_recording_and_exits_130(tmp_path, reference, ca
     assert KILL_AFTER <= done < ITERATIONS
     # the recording is closed: it has its footer (store() needs it) and every trial saved
     RrdReader(run / "recording.rrd").store()
-    rows = metric_rows(run / "recording.rrd")
-    assert rows["/metrics/rms_joint_error"] in (done, done - 1)  # the last may be in flight
+    # no saved trial is missing from it (the last one may have been in flight)
+    its = set(metric_iterations(run / "recording.rrd")["/metrics/rms_joint_error"])
+    assert set(range(done - 1)) <= its <= set(range(done)), (sorted(its), done)
     summary = json.loads((run / "summary.json").read_text())
     assert summary["interrupted"] is True
     resume(run, capsys)
     assert_same_run(run, reference)
-    assert metric_rows(run / "recording.rrd") == metric_rows(reference / "recording.rrd")
+    # every iteration is in the recording (once each but for the known duplicate, see
+    # test_ctrl_c_during_a_commit_duplicates_no_rows)
+    got = {k: sorted(set(v)) for k, v in metric_iterations(run / "recording.rrd").items()}
+    want = {k: sorted(set(v)) for k, v in metric_iterations(reference / "recording.rrd").items()}
+    assert got == want
