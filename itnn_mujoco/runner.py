@@ -53,6 +53,7 @@ class RunSettings:
     def __post_init__(self) -> None:
         check(self.iterations >= 1, "iterations", self.iterations, "an integer ≥ 1")
         check(self.record_every >= 1, "record_every", self.record_every, "an integer ≥ 1")
+        check(self.seed >= 0, "seed", self.seed, "an integer ≥ 0")
 
 
 @dataclasses.dataclass
@@ -144,6 +145,9 @@ def run_trial(
             u = ctrl.act(k, x)
         except SingularCouplingError as exc:
             fault, stopped_at = f"singular coupling at k={exc.k}", k
+            break
+        except np.linalg.LinAlgError as exc:  # e.g. an SVD that did not converge
+            fault, stopped_at = f"linear algebra failed at k={k} ({exc})", k
             break
         if not math.isfinite(u.sum()):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
@@ -255,9 +259,16 @@ def train(
     then has fewer records than ``settings.iterations``.
     """
     from itnn_mujoco.environment import make_environment
+    from itnn_mujoco.robustness import (
+        generator_from_state,
+        generator_state,
+        payload_mass,
+        trial_perturbations,
+    )
 
     env = env if env is not None else make_environment(task)
     ctrl = make_controller(env, config)
+    rng = np.random.default_rng(settings.seed)  # every random draw of the run comes from here
     result = TrainingResult(
         task.name, settings.scheme, config.to_mapping(), config.segments.omega_d
     )
@@ -269,11 +280,17 @@ def train(
         if ckpt_path is None:
             raise ConfigError("--resume", None, "a run folder")
         arrays, meta = load_checkpoint(ckpt_path)
-        if meta.get("task") != task.name or meta.get("config") != config.to_mapping():
+        if (
+            meta.get("task") != task.name
+            or meta.get("config") != config.to_mapping()
+            or meta.get("task_spec", task.to_mapping()) != task.to_mapping()
+        ):
             raise CheckpointError(
                 f"{ckpt_path}: written for task {meta.get('task')!r} with another "
-                "configuration; resume with the same task file and settings"
+                "task file or configuration; resume with the same task file and settings"
             )
+        if "rng" in meta:
+            rng = generator_from_state(meta["rng"])
         try:
             ctrl.load_state_dict(arrays)
         except (KeyError, ValueError) as exc:
@@ -300,7 +317,11 @@ def train(
             capture = recorder is not None and (
                 i == 0 or i % settings.record_every == 0 or i == settings.iterations - 1
             )
-            report, rec, cap = run_trial(env, ctrl, capture=capture)
+            mass = payload_mass(task, i)
+            if mass is not None and mass != env.payload_mass:
+                env.set_payload_mass(mass)
+            pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
+            report, rec, cap = run_trial(env, ctrl, capture=capture, **pert._asdict())
             result.records.append(rec)
             if ckpt_path is not None:
                 save_checkpoint(
@@ -312,6 +333,7 @@ def train(
                         "task_source": str(task.source) if task.source else None,
                         "config": config.to_mapping(),
                         "settings": dataclasses.asdict(settings),
+                        "rng": generator_state(rng),  # after this trial's draws
                         "result": result.to_mapping(),
                     },
                 )
@@ -327,7 +349,11 @@ def train(
                 )
                 bar.update(1)
         if settings.final_eval and not interrupted:
-            _, rec, _ = run_trial(env, ctrl, learn=False)
+            mass = payload_mass(task, None)
+            if mass is not None and mass != env.payload_mass:
+                env.set_payload_mass(mass)
+            pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
+            _, rec, _ = run_trial(env, ctrl, learn=False, **pert._asdict())
             result.final_eval = rec
     except KeyboardInterrupt:
         interrupted = True
@@ -339,6 +365,8 @@ def train(
         if run_path is not None and result.records:
             summary = result.summary()
             summary["interrupted"] = interrupted
+            if task.disturbances.active:
+                summary["disturbances"] = task.disturbances.describe()
             if result.final_eval is not None:
                 summary["final_eval"] = result.final_eval.to_mapping()
             _write_json(run_path / "summary.json", summary)

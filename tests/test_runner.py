@@ -167,3 +167,39 @@ def test_cli_eval_prints_the_frozen_trial(tmp_path, two_link, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["trained_iterations"] == 4 and doc["reached"] >= 1
     assert set(doc) >= {"rms_joint_error", "max_joint_error", "box_error", "peak_torque_ratio"}
+
+
+def test_disturbed_run_is_a_function_of_the_seed_and_resumes_bit_for_bit(tmp_path, two_link):
+    """`itnn train` with [disturbances]: the seed decides every draw, the checkpoint keeps
+    the generator, so a resumed run ends with the weights of an uninterrupted one."""
+    from itnn_mujoco.cli import apply_overrides
+
+    task = apply_overrides(
+        two_link, ["disturbances.sensor.q_std=2e-4", "disturbances.torque.std=0.05"]
+    )
+    assert task.disturbances.active
+    cfg = task.controller.for_scheme("tuned")
+
+    def run(name, iterations, seed=0, resume=False):
+        return train(
+            task,
+            cfg,
+            RunSettings(iterations=iterations, seed=seed, record=False, final_eval=False),
+            run_dir=tmp_path / name,
+            resume=resume,
+        )
+
+    a = run("a", 8)
+    run("b", 4)
+    b = run("b", 8, resume=True)
+    run("c", 8, seed=1)
+    wa, _ = load_checkpoint(tmp_path / "a" / "checkpoint.npz")
+    wb, _ = load_checkpoint(tmp_path / "b" / "checkpoint.npz")
+    wc, _ = load_checkpoint(tmp_path / "c" / "checkpoint.npz")
+    np.testing.assert_array_equal(wa["W"], wb["W"])
+    assert [r.rms_joint_error for r in a.records] == [r.rms_joint_error for r in b.records]
+    assert not np.array_equal(wa["W"], wc["W"])  # another seed, other draws
+    clean = train(two_link, cfg, RunSettings(iterations=8, record=False, final_eval=False))
+    assert clean.records[-1].rms_joint_error != a.records[-1].rms_joint_error
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert "sensor" in summary["disturbances"]
