@@ -948,7 +948,11 @@ class Recorder:
 
     def _send_pending(self) -> None:
         rec = self._rec
-        for part, rows in self._pending_metrics.items():
+        # each part leaves the queue as soon as it is sent, so a Ctrl-C in the middle
+        # makes close() send only what was not sent yet (no duplicated rows)
+        while self._pending_metrics:
+            part = next(iter(self._pending_metrics))
+            rows = self._pending_metrics[part]
             its = np.asarray([r[0] for r in rows], dtype=np.int64)
             vals = np.asarray([r[1] for r in rows], dtype=np.float64)
             path = f"metrics/{part}"
@@ -957,6 +961,7 @@ class Recorder:
                 self._styled.add(path)
             idx = [rr.TimeColumn("iteration", sequence=its), rr.TimeColumn("step", sequence=its)]
             rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
+            del self._pending_metrics[part]
             if part in self._log_metrics:
                 ok = np.isfinite(vals) & (vals > 0)
                 if np.any(ok):
@@ -972,9 +977,9 @@ class Recorder:
                         ],
                         columns=rr.Scalars.columns(scalars=np.log10(vals[ok])),
                     )
-        self._pending_metrics = {}
+        events, self._pending_events = self._pending_events, []
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
-        for ev in self._pending_events:
+        for ev in events:
             by_kind.setdefault(entity_part(ev[2], "event"), []).append(ev)
         for kind, evs in by_kind.items():
             its = np.asarray([e[0] for e in evs], dtype=np.int64)
@@ -1015,7 +1020,6 @@ class Recorder:
                 ],
                 columns=rr.Scalars.columns(scalars=np.asarray(ys)),
             )
-        self._pending_events = []
 
     # ------------------------------------------------------------------ trials
 

@@ -135,11 +135,6 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="recording.Recorder._send_pending clears _pending_metrics only after sending every "
-    "metric: Ctrl-C in the middle leaves the ones sent pending, and close() sends them again",
-)
 def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
     """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
     from itnn_mujoco.recording import Recorder
