@@ -103,29 +103,8 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
 
 
 def _controller_config(task: Any, scheme: str) -> Any:
-    cfg = task.controller
-    if scheme == "paper":
-        from itnn_mujoco.config import ControllerConfig
-
-        cfg = ControllerConfig.paper(
-            **{
-                k: getattr(cfg, k)
-                for k in (
-                    "gamma",
-                    "c",
-                    "threshold",
-                    "eta",
-                    "mu",
-                    "epsilon",
-                    "gain",
-                    "Lambda",
-                    "modification",
-                    "basis",
-                    "segments",
-                )
-            }
-        )
-    return cfg
+    """The task's controller settings for a scheme (see ControllerConfig.for_scheme)."""
+    return task.controller.for_scheme(scheme)
 
 
 def _print_summary(summary: dict, run_dir: Path | None) -> None:

@@ -455,7 +455,6 @@ def compare(
     Raises:
         ConfigError: an unknown controller key or gain, iterations < 1.
     """
-    from itnn_mujoco.cli import _controller_config
     from itnn_mujoco.environment import make_environment
     from itnn_mujoco.task import TaskSpec, load_task
 
@@ -479,8 +478,8 @@ def compare(
             raise ConfigError("baseline_gains", k, "one of " + ", ".join(BASELINES))
     env = env if env is not None else make_environment(task)
     N = env.trajectory.N
-    tuned_cfg = _controller_config(task, "tuned")
-    paper_cfg = _controller_config(task, "paper")
+    tuned_cfg = task.controller.for_scheme("tuned")
+    paper_cfg = task.controller.for_scheme("paper")
     omega_d = tuned_cfg.segments.omega_d
     out = ComparisonResult(task.name, iterations, omega_d, N)
     warm_state: dict[str, Any] = {}

@@ -238,8 +238,9 @@ class ControllerConfig:
             }
         )
 
-    def to_mapping(self) -> dict[str, Any]:
-        return to_mapping(self)
+    def to_mapping(self, *, minimal: bool = False) -> dict[str, Any]:
+        """All settings as a plain dict (``minimal``: only those off their defaults)."""
+        return to_mapping(self, minimal=minimal)
 
     def replace(self, **changes: Any) -> ControllerConfig:
         return dataclasses.replace(self, **changes)

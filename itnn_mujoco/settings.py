@@ -185,16 +185,24 @@ def from_mapping(
         raise ConfigError(key, exc.value, exc.expected, src) from None
 
 
-def to_mapping(obj: Any) -> dict[str, Any]:
-    """Inverse of :func:`from_mapping`: a plain dict (JSON/TOML friendly)."""
+def to_mapping(obj: Any, *, minimal: bool = False) -> dict[str, Any]:
+    """Inverse of :func:`from_mapping`: a plain dict (JSON/TOML friendly).
+
+    With ``minimal``, only the values that differ from the field defaults
+    (``from_mapping`` fills the rest back in, so the round trip is exact).
+    """
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
+        if minimal and f.default is not dataclasses.MISSING and v == f.default:
+            continue
+        if minimal and f.default_factory is not dataclasses.MISSING and v == f.default_factory():
+            continue
         if dataclasses.is_dataclass(v):
-            v = to_mapping(v)
+            v = to_mapping(v, minimal=minimal)
         elif isinstance(v, tuple):
             v = [
-                to_mapping(x)
+                to_mapping(x, minimal=minimal)
                 if dataclasses.is_dataclass(x)
                 else (list(x) if isinstance(x, tuple) else x)
                 for x in v

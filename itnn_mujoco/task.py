@@ -512,8 +512,15 @@ class TaskSpec:
         return str(self.source) if self.source is not None else "<code>"
 
     def to_mapping(self) -> dict[str, Any]:
-        """The task as a plain TOML-friendly dict (``None`` entries dropped)."""
-        return _drop_none(to_mapping(self))
+        """The task as a plain TOML-friendly dict (``None`` entries dropped).
+
+        The ``controller`` table holds only the values that differ from
+        ControllerConfig's defaults, as a task file would: so an override
+        ``controller.scheme = "paper"`` turns off the departures it does not name.
+        """
+        out = _drop_none(to_mapping(self))
+        out["controller"] = self.controller.to_mapping(minimal=True)
+        return out
 
     def replace(self, **changes: Any) -> TaskSpec:
         """A copy with some fields changed, validated again (keeps ``source``)."""

@@ -2,7 +2,7 @@
 
 import pytest
 
-from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.config import ControllerConfig, SegmentConfig
 from itnn_mujoco.errors import ConfigError
 
 
@@ -87,3 +87,11 @@ def test_departure_settings_are_validated(data, message):
     with pytest.raises(ConfigError) as exc:
         load(data)
     assert message in str(exc.value)
+
+
+def test_minimal_mapping_round_trips():
+    cfg = ControllerConfig(c=0.3, init="zero", segments=SegmentConfig(omega=0.3))
+    small = cfg.to_mapping(minimal=True)
+    assert small == {"c": 0.3, "init": "zero", "segments": {"omega": 0.3}}
+    assert ControllerConfig.from_mapping(small) == cfg
+    assert ControllerConfig().to_mapping(minimal=True) == {}

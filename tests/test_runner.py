@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from itnn_mujoco.checkpoint import load_checkpoint
-from itnn_mujoco.cli import _controller_config
 from itnn_mujoco.environment import make_environment
 from itnn_mujoco.runner import RunSettings, make_controller, run_trial, train
 from itnn_mujoco.task import load_task
@@ -19,7 +18,7 @@ def two_link():
 
 def test_two_link_error_decays_below_one_percent_of_first_full_trial(two_link):
     """Regression test on error decay (tuned scheme, CI-sized)."""
-    cfg = _controller_config(two_link, "tuned")
+    cfg = two_link.controller.for_scheme("tuned")
     res = train(two_link, cfg, RunSettings(iterations=60, record=False, final_eval=False))
     first = next(r for r in res.records if r.full)
     last = res.records[-1]
@@ -37,7 +36,7 @@ def test_two_link_error_decays_below_one_percent_of_first_full_trial(two_link):
 
 
 def test_paper_scheme_is_reachable_and_learns(two_link):
-    cfg = _controller_config(two_link, "paper")
+    cfg = two_link.controller.for_scheme("paper")
     assert cfg.departures == ()
     res = train(
         two_link, cfg, RunSettings(iterations=25, record=False, final_eval=False, scheme="paper")
@@ -48,7 +47,7 @@ def test_paper_scheme_is_reachable_and_learns(two_link):
 
 
 def test_resume_continues_bit_for_bit(tmp_path, two_link):
-    cfg = _controller_config(two_link, "tuned")
+    cfg = two_link.controller.for_scheme("tuned")
     straight = tmp_path / "straight"
     train(
         two_link, cfg, RunSettings(iterations=12, record=False, final_eval=False), run_dir=straight
@@ -71,7 +70,7 @@ def test_resume_continues_bit_for_bit(tmp_path, two_link):
 
 
 def test_summary_json_has_the_figures(tmp_path, two_link):
-    cfg = _controller_config(two_link, "tuned")
+    cfg = two_link.controller.for_scheme("tuned")
     train(two_link, cfg, RunSettings(iterations=3, record=False), run_dir=tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in (
@@ -91,7 +90,7 @@ def test_summary_json_has_the_figures(tmp_path, two_link):
 
 
 def test_frozen_eval_does_not_change_weights(two_link):
-    cfg = _controller_config(two_link, "tuned")
+    cfg = two_link.controller.for_scheme("tuned")
     env = make_environment(two_link)
     ctrl = make_controller(env, cfg)
     run_trial(env, ctrl)
@@ -203,3 +202,13 @@ def test_disturbed_run_is_a_function_of_the_seed_and_resumes_bit_for_bit(tmp_pat
     assert clean.records[-1].rms_joint_error != a.records[-1].rms_joint_error
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
     assert "sensor" in summary["disturbances"]
+
+
+def test_set_scheme_paper_turns_the_departures_off(two_link):
+    from itnn_mujoco.cli import apply_overrides
+
+    task = apply_overrides(two_link, ['controller.scheme="paper"'])
+    assert task.controller.departures == ()
+    assert task.controller.gamma == two_link.controller.gamma  # the task's own values stay
+    task = apply_overrides(two_link, ['controller.scheme="paper"', "controller.window=3"])
+    assert task.controller.departures == ("window",)
