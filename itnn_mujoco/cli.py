@@ -333,7 +333,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="itnn", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="itnn",
+        description=(
+            "Train, evaluate and compare the singularity-free iterative-training NN "
+            "controller on MuJoCo tasks."
+        ),
+    )
     sub = ap.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train from zero weights (default: the Jaco pick-and-place)")
