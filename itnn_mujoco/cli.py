@@ -22,6 +22,7 @@ import datetime as _dt
 import json
 import os
 import re
+import signal
 import sys
 import tomllib
 import traceback
@@ -246,6 +247,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     )
     if task.disturbances.active:
         print(f"  disturbances: {task.disturbances.describe()}")
+
+    def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         result = train(
             task,
@@ -263,6 +269,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     summary = json.loads((run_dir / "summary.json").read_text())
     _print_summary(summary, run_dir)
     del result
