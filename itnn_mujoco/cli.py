@@ -103,11 +103,6 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
     return task_from_mapping(data, source=src)
 
 
-def _controller_config(task: Any, scheme: str) -> Any:
-    """The task's controller settings for a scheme (see ControllerConfig.for_scheme)."""
-    return task.controller.for_scheme(scheme)
-
-
 def _print_summary(summary: dict, run_dir: Path | None) -> None:
     rows = [
         ("iterations", summary["iterations"]),
@@ -224,7 +219,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             record=not args.no_record,
             record_every=args.record_every if args.record_every is not None else 10,
         )
-        cfg = _controller_config(task, scheme)
+        cfg = task.controller.for_scheme(scheme)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         name = args.name or f"{task.name}-{scheme}-{stamp}"
         _check_run_name(name)

@@ -310,6 +310,23 @@ def train(
         bar = tqdm(
             total=settings.iterations, initial=len(result.records), unit="trial", dynamic_ncols=True
         )
+    # what every checkpoint of this run says besides its state (computed once)
+    run_meta = {
+        "task": task.name,
+        "task_spec": task.to_mapping(),
+        "task_source": str(task.source) if task.source else None,
+        "config": config.to_mapping(),
+        "settings": dataclasses.asdict(settings),
+    }
+
+    def disturbed_trial(i: int | None, **kw: Any) -> tuple:
+        """Trial ``i`` (None: the evaluation trial) under the task's [disturbances]."""
+        mass = payload_mass(task, i)
+        if mass is not None and mass != env.payload_mass:
+            env.set_payload_mass(mass)
+        pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
+        return run_trial(env, ctrl, **kw, **pert._asdict())
+
     interrupted = False
     try:
         while ctrl.iteration < settings.iterations:
@@ -317,26 +334,15 @@ def train(
             capture = recorder is not None and (
                 i == 0 or i % settings.record_every == 0 or i == settings.iterations - 1
             )
-            mass = payload_mass(task, i)
-            if mass is not None and mass != env.payload_mass:
-                env.set_payload_mass(mass)
-            pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
-            report, rec, cap = run_trial(env, ctrl, capture=capture, **pert._asdict())
+            report, rec, cap = disturbed_trial(i, capture=capture)
             result.records.append(rec)
             if ckpt_path is not None:
-                save_checkpoint(
-                    ckpt_path,
-                    ctrl.state_dict(),
-                    {
-                        "task": task.name,
-                        "task_spec": task.to_mapping(),
-                        "task_source": str(task.source) if task.source else None,
-                        "config": config.to_mapping(),
-                        "settings": dataclasses.asdict(settings),
-                        "rng": generator_state(rng),  # after this trial's draws
-                        "result": result.to_mapping(),
-                    },
+                meta = dict(
+                    run_meta,
+                    rng=generator_state(rng),  # after this trial's draws
+                    result=result.to_mapping(),
                 )
+                save_checkpoint(ckpt_path, ctrl.state_dict(), meta)
             if recorder is not None:
                 recorder.log_trial_result(rec, report, cap)
             if on_trial is not None:
@@ -349,11 +355,7 @@ def train(
                 )
                 bar.update(1)
         if settings.final_eval and not interrupted:
-            mass = payload_mass(task, None)
-            if mass is not None and mass != env.payload_mass:
-                env.set_payload_mass(mass)
-            pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
-            _, rec, _ = run_trial(env, ctrl, learn=False, **pert._asdict())
+            _, rec, _ = disturbed_trial(None, learn=False)
             result.final_eval = rec
     except KeyboardInterrupt:
         interrupted = True

@@ -158,13 +158,15 @@ def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
     assert its["/metrics/rms_joint_error"] == [0], its
 
 
-def test_sigint_saves_closes_the_recording_and_exits_130(tmp_path, reference, capsys):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sigint_saves_closes_the_recording_and_exits_130(tmp_path, reference, capsys, signum):
+    """Ctrl-C, and SIGTERM (what `kill` and job schedulers send), stop the same way."""
     from rerun.chunk import RrdReader
 
     run = tmp_path / "X"
     proc = start(tmp_path)
     wait_for_trials(proc, run / "checkpoint.npz", KILL_AFTER)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert "Traceback" not in err
@@ -181,25 +183,8 @@ def test_sigint_saves_closes_the_recording_and_exits_130(tmp_path, reference, ca
     assert summary["interrupted"] is True
     resume(run, capsys)
     assert_same_run(run, reference)
-    # every iteration is in the recording (once each but for the known duplicate, see
+    # every iteration is in the recording (rows are not duplicated either: see
     # test_ctrl_c_during_a_commit_duplicates_no_rows)
     got = {k: sorted(set(v)) for k, v in metric_iterations(run / "recording.rrd").items()}
     want = {k: sorted(set(v)) for k, v in metric_iterations(reference / "recording.rrd").items()}
     assert got == want
-
-
-def test_sigterm_stops_like_ctrl_c(tmp_path, reference, capsys):
-    """`kill` (SIGTERM, what a job scheduler sends) saves and closes like Ctrl-C."""
-    from rerun.chunk import RrdReader
-
-    run = tmp_path / "X"
-    proc = start(tmp_path)
-    wait_for_trials(proc, run / "checkpoint.npz", KILL_AFTER)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == EXIT_INTERRUPTED, err
-    assert "Traceback" not in err
-    RrdReader(run / "recording.rrd").store()  # closed: the footer is there
-    assert json.loads((run / "summary.json").read_text())["interrupted"] is True
-    resume(run, capsys)
-    assert_same_run(run, reference)
