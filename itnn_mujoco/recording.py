@@ -611,6 +611,7 @@ class Recorder:
         self._last_commit = -math.inf
         self._pending_metrics: dict[str, list[tuple[int, float]]] = {}
         self._pending_events: list[tuple[int, int, str, str]] = []
+        self._sends: list[tuple[str, str, np.ndarray, np.ndarray]] = []  # series to send
         self._last_values: dict[int, float] = {}  # iteration → value of the first metric
         self._styled: set[str] = set()
         self._scene: list[GeomVisual] | None = None
@@ -948,35 +949,28 @@ class Recorder:
 
     def _send_pending(self) -> None:
         rec = self._rec
-        # each part leaves the queue as soon as it is sent, so a Ctrl-C in the middle
-        # makes close() send only what was not sent yet (no duplicated rows)
-        while self._pending_metrics:
-            part = next(iter(self._pending_metrics))
-            rows = self._pending_metrics[part]
+        # One queue entry per series sent (a metric and its log10 twin are two), each
+        # leaving the queue once sent: a Ctrl-C in the middle makes close() send just
+        # what was not sent yet, no row twice and none lost.
+        sends = []
+        for part, rows in self._pending_metrics.items():
             its = np.asarray([r[0] for r in rows], dtype=np.int64)
             vals = np.asarray([r[1] for r in rows], dtype=np.float64)
-            path = f"metrics/{part}"
-            if path not in self._styled:
-                rec.log(path, rr.SeriesLines(names=part, widths=2.0), static=True)
-                self._styled.add(path)
-            idx = [rr.TimeColumn("iteration", sequence=its), rr.TimeColumn("step", sequence=its)]
-            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
-            del self._pending_metrics[part]
+            sends.append((f"metrics/{part}", part, its, vals))
             if part in self._log_metrics:
                 ok = np.isfinite(vals) & (vals > 0)
                 if np.any(ok):
-                    log_path = f"metrics/log10/{part}"
-                    if log_path not in self._styled:
-                        rec.log(log_path, rr.SeriesLines(names=part, widths=2.0), static=True)
-                        self._styled.add(log_path)
-                    rec.send_columns(
-                        log_path,
-                        indexes=[
-                            rr.TimeColumn("iteration", sequence=its[ok]),
-                            rr.TimeColumn("step", sequence=its[ok]),
-                        ],
-                        columns=rr.Scalars.columns(scalars=np.log10(vals[ok])),
-                    )
+                    sends.append((f"metrics/log10/{part}", part, its[ok], np.log10(vals[ok])))
+        self._sends.extend(sends)
+        self._pending_metrics = {}
+        while self._sends:
+            path, name, its, vals = self._sends[0]
+            if path not in self._styled:
+                rec.log(path, rr.SeriesLines(names=name, widths=2.0), static=True)
+                self._styled.add(path)
+            idx = [rr.TimeColumn("iteration", sequence=its), rr.TimeColumn("step", sequence=its)]
+            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
+            del self._sends[0]
         events, self._pending_events = self._pending_events, []
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
         for ev in events:

@@ -135,7 +135,8 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
     )
 
 
-def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
+@pytest.mark.parametrize("at_call", [2, 3])  # between a metric and its log10 twin; after both
+def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_call):
     """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
     from itnn_mujoco.recording import Recorder
 
@@ -145,7 +146,7 @@ def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
 
     def interrupted_send(*args, **kwargs):
         calls.append(args[0])
-        if len(calls) == 3:  # rms and its log10 sent, then Ctrl-C
+        if len(calls) == at_call:
             raise KeyboardInterrupt
         return send(*args, **kwargs)
 
@@ -155,7 +156,9 @@ def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch):
     monkeypatch.setattr(rec._rec, "send_columns", send)
     rec.close()  # as train's `finally` does
     its = metric_iterations(tmp_path / "r.rrd")
-    assert its["/metrics/rms_joint_error"] == [0], its
+    for name in ("rms_joint_error", "max_joint_error"):
+        assert its[f"/metrics/{name}"] == [0], its
+        assert its[f"/metrics/log10/{name}"] == [0], its
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
