@@ -8,7 +8,7 @@ import argparse
 import numpy as np
 
 from itnn_mujoco import ControllerConfig, SegmentConfig
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 
 TAU, N = 0.01, 200
 

@@ -5,7 +5,7 @@ The algorithm core (:mod:`basis`, :mod:`network`, :mod:`identification`,
 works on arrays and imports no MuJoCo.
 """
 
-from itnn_mujoco.config import BasisConfig, ControllerConfig, SegmentConfig
+from itnn_mujoco.core.config import BasisConfig, ControllerConfig, SegmentConfig
 from itnn_mujoco.errors import (
     CheckpointError,
     ConfigError,

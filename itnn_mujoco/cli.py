@@ -72,7 +72,7 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
     tables), validated like the task file."""
     if not overrides:
         return task
-    from itnn_mujoco.task import task_from_mapping
+    from itnn_mujoco.testbed.task import task_from_mapping
 
     data = task.to_mapping()
     for item in overrides:
@@ -131,9 +131,9 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     Raises:
         CheckpointError: no checkpoint, or one that lacks what a run needs.
     """
-    from itnn_mujoco.checkpoint import load_checkpoint
-    from itnn_mujoco.config import ControllerConfig
-    from itnn_mujoco.task import task_from_mapping
+    from itnn_mujoco.core.config import ControllerConfig
+    from itnn_mujoco.testbed.task import task_from_mapping
+    from itnn_mujoco.training.checkpoint import load_checkpoint
 
     ckpt = run_dir / "checkpoint.npz"
     if run_dir.exists() and not run_dir.is_dir():
@@ -173,8 +173,8 @@ def _check_run_name(name: str) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from itnn_mujoco.runner import RunSettings, train
-    from itnn_mujoco.task import load_task
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.runner import RunSettings, train
 
     if args.resume:
         given = [
@@ -273,8 +273,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from itnn_mujoco.environment import make_environment
-    from itnn_mujoco.runner import make_controller, run_trial
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.training.runner import make_controller, run_trial
 
     run_dir = Path(args.run)
     arrays, _, task, cfg = _load_run(run_dir)
@@ -310,9 +310,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from itnn_mujoco.config import ControllerConfig, SegmentConfig
-    from itnn_mujoco.controller import IterativeNNController
-    from itnn_mujoco.synthetic import SyntheticPlant, run_trial
+    from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
+    from itnn_mujoco.core.controller import IterativeNNController
+    from itnn_mujoco.testbed.synthetic import SyntheticPlant, run_trial
 
     plant = SyntheticPlant(n=2, N=200)
     seg = SegmentConfig(omega=0.2, omega_d=0.01)
@@ -385,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
 
     try:
-        from itnn_mujoco.comparison import add_compare_parser
+        from itnn_mujoco.studies.comparison import add_compare_parser
     except ImportError:
         pass
     else:

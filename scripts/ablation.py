@@ -18,9 +18,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.runner import RunSettings, train
-from itnn_mujoco.task import load_task
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.runner import RunSettings, train
 
 
 def configs(base):

@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
-from itnn_mujoco.config import ControllerConfig
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem
-from itnn_mujoco.identification import dead_zone_update
-from itnn_mujoco.modification import modify
-from itnn_mujoco.network import regressor
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.core.identification import dead_zone_update
+from itnn_mujoco.core.modification import modify
+from itnn_mujoco.core.network import regressor
 
 
 def best_of(fn, repeat: int, number: int) -> float:
@@ -54,7 +54,7 @@ def bench_modify(n: int, L: int, rng, near_zero: bool) -> float:
 
 def bench_act(n: int, N: int, kind: str, rng) -> float:
     """One full control step of the controller (basis, modification, law (25))."""
-    from itnn_mujoco.config import BasisConfig
+    from itnn_mujoco.core.config import BasisConfig
 
     x_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-3, axis=0)
     q_d, qd_d = x_d, np.gradient(x_d, axis=0)

@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from itnn_mujoco.recording import Recorder
+from itnn_mujoco.training.recording import Recorder
 
 
 def jaco_model(extra_bodies: int = 3) -> mujoco.MjModel:

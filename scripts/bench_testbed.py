@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.reference import ComputedTorque, run_reference
+from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from itnn_mujoco.testbed.environment import make_environment
 
 
 def main(argv: list[str] | None = None) -> int:

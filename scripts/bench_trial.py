@@ -33,10 +33,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.recording import open_run_recording
-from itnn_mujoco.runner import make_controller, run_trial
-from itnn_mujoco.task import load_task
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.recording import open_run_recording
+from itnn_mujoco.training.runner import make_controller, run_trial
 
 
 def main(argv: list[str] | None = None) -> int:

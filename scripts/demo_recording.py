@@ -6,7 +6,7 @@ The Jaco arm and hand ship with dm-control (meshes included). The script adds
 a floor, a box and a place target, invents a pick-and-place joint trajectory
 and a tracking error that decays over the iterations, and logs everything the
 runner logs (scene, metrics, events, full trials) through
-:class:`itnn_mujoco.recording.Recorder`. Use it to look at the layout, e.g.
+:class:`itnn_mujoco.training.recording.Recorder`. Use it to look at the layout, e.g.
 with ``scripts/screenshot_recording.py``, and to time the logging.
 """
 
@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from itnn_mujoco.recording import Recorder
+from itnn_mujoco.training.recording import Recorder
 
 
 def build_model() -> mujoco.MjModel:

@@ -1,7 +1,7 @@
 """Render the task's scene at grasp time, offscreen, to a PNG (default docs/scene.png).
 
 The arm follows the desired trajectory under the exact-model computed torque
-(itnn_mujoco.reference.ComputedTorque) up to the end of the grasp hold, when
+(itnn_mujoco.controllers.reference.ComputedTorque) up to the end of the grasp hold, when
 the fingers have closed on the box; then two cameras are drawn side by side:
 the workspace (arm, box, place target) and a close-up of the hand.
 
@@ -19,9 +19,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from itnn_mujoco.environment import make_environment
+from itnn_mujoco.controllers.reference import ComputedTorque
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.reference import ComputedTorque
+from itnn_mujoco.testbed.environment import make_environment
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -20,7 +20,7 @@ against the level (1 = proportional).
                                  [--seed 0] [--out docs/robustness.md] [--only sensor,torque]
 
 The loop is the script's own (runner.run_trial with the
-itnn_mujoco.robustness hooks), so it needs nothing of runner.train.
+itnn_mujoco.testbed.disturbance hooks), so it needs nothing of runner.train.
 """
 
 from __future__ import annotations
@@ -38,11 +38,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.result import IterationRecord, TrainingResult
-from itnn_mujoco.robustness import payload_mass, trial_perturbations
-from itnn_mujoco.runner import make_controller, run_trial
-from itnn_mujoco.task import TaskSpec, load_task, task_from_mapping
+from itnn_mujoco.testbed.disturbance import payload_mass, trial_perturbations
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import TaskSpec, load_task, task_from_mapping
+from itnn_mujoco.training.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.runner import make_controller, run_trial
 
 REPO = Path(__file__).resolve().parents[1]
 LAST = 10  # late error: the last LAST training trials

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from itnn_mujoco.baselines import (
+from itnn_mujoco.controllers.baselines import (
     BASELINES,
     AdaptiveRBF,
     ArimotoILC,
@@ -12,10 +12,10 @@ from itnn_mujoco.baselines import (
     make_baseline,
     rbf_centres,
 )
-from itnn_mujoco.environment import make_environment
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.runner import run_trial
-from itnn_mujoco.task import load_task
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.runner import run_trial
 
 
 @pytest.fixture(scope="module")

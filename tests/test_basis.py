@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from itnn_mujoco.basis import make_basis
-from itnn_mujoco.config import BasisConfig
+from itnn_mujoco.core.basis import make_basis
+from itnn_mujoco.core.config import BasisConfig
 
 
 @pytest.mark.parametrize(

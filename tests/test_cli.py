@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from itnn_mujoco import cli
-from itnn_mujoco.checkpoint import save_checkpoint
 from itnn_mujoco.cli import EXIT_INTERRUPTED, main
 from itnn_mujoco.errors import EXIT_BAD_INPUT, EXIT_FAILURE
-from itnn_mujoco.task import MODELS_DIR, shipped_tasks
+from itnn_mujoco.testbed.task import MODELS_DIR, shipped_tasks
+from itnn_mujoco.training.checkpoint import save_checkpoint
 
 TWO_LINK = shipped_tasks()["two_link"].read_text()
 
@@ -241,7 +241,7 @@ def test_corrupt_and_incomplete_checkpoints(tmp_path, capsys):
 
 
 def test_checkpoint_of_another_shape(capsys, done_run, tmp_path):
-    from itnn_mujoco.checkpoint import load_checkpoint
+    from itnn_mujoco.training.checkpoint import load_checkpoint
 
     arrays, meta = load_checkpoint(done_run / "checkpoint.npz")
     arrays["W"] = arrays["W"][:5]
@@ -262,7 +262,7 @@ def test_a_bug_exits_1_with_its_traceback(capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr("itnn_mujoco.runner.train", broken)
+    monkeypatch.setattr("itnn_mujoco.training.runner.train", broken)
     code, _, err = run(capsys, "train", "two_link", "--quiet", "--runs", "/nonexistent-unused")
     assert code == EXIT_FAILURE
     assert "itnn train: internal error (a bug" in err and "RuntimeError: boom" in err
@@ -272,7 +272,7 @@ def test_an_os_failure_exits_1_without_traceback(capsys, monkeypatch):
     def full(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("itnn_mujoco.runner.train", full)
+    monkeypatch.setattr("itnn_mujoco.training.runner.train", full)
     code, _, err = run(capsys, "train", "two_link", "--quiet")
     assert code == EXIT_FAILURE and "Traceback" not in err
     assert "itnn train: failed: [Errno 28] No space left on device" in err
@@ -282,16 +282,16 @@ def test_ctrl_c_exits_130(capsys, monkeypatch, tmp_path):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("itnn_mujoco.runner.train", interrupted)
+    monkeypatch.setattr("itnn_mujoco.training.runner.train", interrupted)
     code, _, err = run(capsys, "train", "two_link", "--quiet", "--runs", tmp_path)
     assert code == EXIT_INTERRUPTED and "continue with `itnn train --resume" in err
-    monkeypatch.setattr("itnn_mujoco.task.load_task", interrupted)
+    monkeypatch.setattr("itnn_mujoco.testbed.task.load_task", interrupted)
     code, _, err = run(capsys, "train", "two_link", "--quiet")
     assert code == EXIT_INTERRUPTED and "interrupted" in err
 
 
 def test_faults_are_reported_on_stderr_and_the_run_goes_on(capsys, monkeypatch, tmp_path):
-    from itnn_mujoco import runner
+    from itnn_mujoco.training import runner
 
     real_train = runner.train
 
@@ -353,7 +353,7 @@ def test_module_exports():
 
 
 def test_set_reaches_into_arrays_of_tables():
-    from itnn_mujoco.task import load_task
+    from itnn_mujoco.testbed.task import load_task
 
     task = cli.apply_overrides(load_task("two_link"), ["waypoints[1].hold=0.3", "controller.c=0.4"])
     assert task.waypoints[1].hold == 0.3 and task.controller.c == 0.4

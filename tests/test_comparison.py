@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from itnn_mujoco.cli import main
-from itnn_mujoco.comparison import CONTROLLERS, compare
 from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.studies.comparison import CONTROLLERS, compare
 
 
 @pytest.fixture(scope="module")

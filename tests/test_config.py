@@ -2,7 +2,7 @@
 
 import pytest
 
-from itnn_mujoco.config import ControllerConfig, SegmentConfig
+from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
 from itnn_mujoco.errors import ConfigError
 
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from itnn_mujoco.config import BasisConfig, ControllerConfig, SegmentConfig
-from itnn_mujoco.controller import IterativeNNController
-from itnn_mujoco.synthetic import SyntheticPlant, run_trial
+from itnn_mujoco.core.config import BasisConfig, ControllerConfig, SegmentConfig
+from itnn_mujoco.core.controller import IterativeNNController
+from itnn_mujoco.testbed.synthetic import SyntheticPlant, run_trial
 
 SEG = SegmentConfig(omega=0.2, omega_d=0.01)
 

@@ -9,11 +9,11 @@ import pytest
 from absl.testing import absltest
 from dm_env import test_utils
 
-from itnn_mujoco.environment import PickPlaceEnvironment, make_environment
+from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
 from itnn_mujoco.errors import ConfigError, SimulationError
-from itnn_mujoco.reference import ComputedTorque, run_reference
-from itnn_mujoco.task import load_task
-from itnn_mujoco.trajectory import plan_trajectory
+from itnn_mujoco.testbed.environment import PickPlaceEnvironment, make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.testbed.trajectory import plan_trajectory
 
 _SPEC = load_task()
 _TRAJECTORY = plan_trajectory(_SPEC)
@@ -206,7 +206,7 @@ def test_a_fresh_environment_repeats_the_same_episode(env, torques):
 
 
 def test_environment_refuses_a_robot_without_torque_motors(tmp_path):
-    from itnn_mujoco.task import MODELS_DIR, TASKS_DIR
+    from itnn_mujoco.testbed.task import MODELS_DIR, TASKS_DIR
 
     xml = (MODELS_DIR / "two_link.xml").read_text()
     xml = xml.replace(

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.runner import RunSettings, make_controller, run_trial, train
-from itnn_mujoco.task import load_task
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.runner import RunSettings, make_controller, run_trial, train
 
 K_FAULT = 100  # the faulty instant
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from itnn_mujoco.identification import dead_zone_update, windowed_update
+from itnn_mujoco.core.identification import dead_zone_update, windowed_update
 
 TAU = 0.01
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from itnn_mujoco.config import BasisConfig, ControllerConfig, SegmentConfig
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.core.config import BasisConfig, ControllerConfig, SegmentConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.core.law import control
 from itnn_mujoco.errors import SingularCouplingError
-from itnn_mujoco.law import control
-from itnn_mujoco.synthetic import SyntheticPlant
+from itnn_mujoco.testbed.synthetic import SyntheticPlant
 
 TAU = 0.01
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from itnn_mujoco.modification import modify, theorem1_bound
-from itnn_mujoco.network import block_basis, coupling, drift
+from itnn_mujoco.core.modification import modify, theorem1_bound
+from itnn_mujoco.core.network import block_basis, coupling, drift
 
 
 def random_spd(rng, d):
@@ -114,7 +114,7 @@ def test_no_modification_when_all_singular_values_exceed_T(rng):
 
 def test_alignment_is_invariant_to_the_svds_free_rotations(rng):
     """Null-space bases of a rank-deficient Ĝ are free; aligned, β no longer depends on them."""
-    from itnn_mujoco.modification import _align_null_space
+    from itnn_mujoco.core.modification import _align_null_space
 
     n, L, c = 4, 1, 0.5
     d = (n + 1) * L

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from itnn_mujoco.network import LocalNetworks, block_basis, coupling, drift, regressor
+from itnn_mujoco.core.network import LocalNetworks, block_basis, coupling, drift, regressor
 
 
 def test_W_transpose_Y_is_f_plus_G_u(rng):

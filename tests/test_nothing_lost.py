@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from itnn_mujoco.checkpoint import load_checkpoint
 from itnn_mujoco.cli import EXIT_INTERRUPTED, main
 from itnn_mujoco.errors import CheckpointError
-from itnn_mujoco.recording import read_rows
+from itnn_mujoco.training.checkpoint import load_checkpoint
+from itnn_mujoco.training.recording import read_rows
 
 ITERATIONS = 30
 KILL_AFTER = 10  # kill once the checkpoint holds this many trials
@@ -138,7 +138,7 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
 @pytest.mark.parametrize("at_call", [2, 3])  # between a metric and its log10 twin; after both
 def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_call):
     """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
-    from itnn_mujoco.recording import Recorder
+    from itnn_mujoco.training.recording import Recorder
 
     rec = Recorder(tmp_path / "r.rrd", run_name="t", joint_names=["a"], tau=0.01)
     rec.log_iteration(0, {"rms_joint_error": 1.0, "max_joint_error": 2.0})

@@ -1,4 +1,4 @@
-"""Tests of itnn_mujoco.recording: read the .rrd back, crash it, interrupt it, resume it."""
+"""Tests of itnn_mujoco.training.recording: read the .rrd back, crash, interrupt, resume."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from itnn_mujoco.errors import RecordingError
-from itnn_mujoco.recording import (
+from itnn_mujoco.training.recording import (
     Recorder,
     entity_part,
     iteration_color,
@@ -409,7 +409,7 @@ def fake_run_objects(model: mujoco.MjModel):
 def fake_result(model: mujoco.MjModel, i: int, *, capture: bool, events=()):
     from types import SimpleNamespace
 
-    from itnn_mujoco.result import IterationRecord
+    from itnn_mujoco.training.result import IterationRecord
 
     t = fake_trial(model, i)
     record = IterationRecord(
@@ -436,9 +436,9 @@ def fake_result(model: mujoco.MjModel, i: int, *, capture: bool, events=()):
 
 
 def test_run_recording_and_resume_backfill(tmp_path: Path, model: mujoco.MjModel) -> None:
-    from itnn_mujoco.checkpoint import save_checkpoint
-    from itnn_mujoco.recording import open_run_recording
-    from itnn_mujoco.result import TrainingResult
+    from itnn_mujoco.training.checkpoint import save_checkpoint
+    from itnn_mujoco.training.recording import open_run_recording
+    from itnn_mujoco.training.result import TrainingResult
 
     path = tmp_path / "run" / "recording.rrd"
     path.parent.mkdir()

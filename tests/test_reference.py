@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from itnn_mujoco.environment import PickPlaceEnvironment
-from itnn_mujoco.reference import ComputedTorque, PDGravity, run_reference
-from itnn_mujoco.task import load_task
+from itnn_mujoco.controllers.reference import ComputedTorque, PDGravity, run_reference
+from itnn_mujoco.testbed.environment import PickPlaceEnvironment
+from itnn_mujoco.testbed.task import load_task
 
 
 @pytest.fixture(scope="module")

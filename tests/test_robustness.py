@@ -7,9 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from itnn_mujoco.environment import make_environment
 from itnn_mujoco.errors import CheckpointError, ConfigError
-from itnn_mujoco.robustness import (
+from itnn_mujoco.testbed.disturbance import (
     TrialPerturbation,
     generator_from_state,
     generator_state,
@@ -17,12 +16,13 @@ from itnn_mujoco.robustness import (
     payload_mass,
     trial_perturbations,
 )
-from itnn_mujoco.runner import make_controller, run_trial
-from itnn_mujoco.task import DisturbanceSpec, load_task, task_from_mapping
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import DisturbanceSpec, load_task, task_from_mapping
+from itnn_mujoco.training.runner import make_controller, run_trial
 
 
 def disturbances(**tables) -> DisturbanceSpec:
-    from itnn_mujoco.settings import from_mapping
+    from itnn_mujoco.schema import from_mapping
 
     return from_mapping(DisturbanceSpec, tables, prefix="disturbances")
 

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from itnn_mujoco.checkpoint import load_checkpoint
-from itnn_mujoco.environment import make_environment
-from itnn_mujoco.runner import RunSettings, make_controller, run_trial, train
-from itnn_mujoco.task import load_task
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.checkpoint import load_checkpoint
+from itnn_mujoco.training.runner import RunSettings, make_controller, run_trial, train
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +126,7 @@ def test_training_run_writes_a_readable_recording(tmp_path, two_link):
     """`itnn train`'s recording of a real run, read back with rerun.chunk.RrdReader."""
     from rerun.chunk import RrdReader
 
-    from itnn_mujoco.recording import read_rows
+    from itnn_mujoco.training.recording import read_rows
 
     cfg = two_link.controller.for_scheme("tuned")
     res = train(

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.scene import build_scene
-from itnn_mujoco.task import MODELS_DIR, load_task
+from itnn_mujoco.testbed.scene import build_scene
+from itnn_mujoco.testbed.task import MODELS_DIR, load_task
 
 TWO_LINK_XML = (MODELS_DIR / "two_link.xml").read_text()
 

@@ -2,8 +2,8 @@
 
 import pytest
 
-from itnn_mujoco.config import SegmentConfig
-from itnn_mujoco.segmentation import Segmenter
+from itnn_mujoco.core.config import SegmentConfig
+from itnn_mujoco.core.segmentation import Segmenter
 
 CFG = SegmentConfig(omega=0.2, omega_d=0.01)
 

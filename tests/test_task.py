@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.task import (
+from itnn_mujoco.testbed.task import (
     TASKS_DIR,
     TaskSpec,
     default_task_path,
@@ -331,7 +331,7 @@ def test_shipped_files_are_plain_toml():
 
 
 def test_docs_tasks_md_is_the_generated_schema():
-    from itnn_mujoco.task import schema_markdown
+    from itnn_mujoco.testbed.task import schema_markdown
 
     text = (REPO / "docs" / "tasks.md").read_text()
     assert text == schema_markdown(), "regenerate docs/tasks.md from task.schema_markdown()"

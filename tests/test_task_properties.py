@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.task import TaskSpec, load_task, shipped_tasks, task_from_mapping
+from itnn_mujoco.testbed.task import TaskSpec, load_task, shipped_tasks, task_from_mapping
 
 SETTINGS = settings(
     max_examples=150,

@@ -8,9 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.scene import build_scene
-from itnn_mujoco.task import default_task_path, load_task
-from itnn_mujoco.trajectory import Trajectory, plan_trajectory, quintic, tool_targets
+from itnn_mujoco.testbed.scene import build_scene
+from itnn_mujoco.testbed.task import default_task_path, load_task
+from itnn_mujoco.testbed.trajectory import Trajectory, plan_trajectory, quintic, tool_targets
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 A run is a function of (task, controller configuration, run settings, seed):
 :func:`train` builds the environment, the problem and the controller, runs
-the trials and returns a :class:`~itnn_mujoco.result.TrainingResult`; with a
+the trials and returns a :class:`~itnn_mujoco.training.result.TrainingResult`; with a
 run folder it also writes ``checkpoint.npz`` (atomically, after every trial),
 ``summary.json`` and ``recording.rrd``. Nothing is global: two runs in one
 process do not see each other.
@@ -29,12 +29,12 @@ from typing import Any, Literal
 
 import numpy as np
 
-from itnn_mujoco.checkpoint import load_checkpoint, save_checkpoint
-from itnn_mujoco.config import ControllerConfig
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem, TrialReport
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem, TrialReport
 from itnn_mujoco.errors import CheckpointError, ConfigError, SimulationError, SingularCouplingError
-from itnn_mujoco.result import IterationRecord, TrainingResult
-from itnn_mujoco.settings import check, doc
+from itnn_mujoco.schema import check, doc
+from itnn_mujoco.training.checkpoint import load_checkpoint, save_checkpoint
+from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
 __all__ = ["RunSettings", "TrialCapture", "make_controller", "run_trial", "train"]
 
@@ -93,7 +93,7 @@ def run_trial(
     """One trial of ``ctrl`` on ``env`` from the identical reset.
 
     Args:
-        env: a :class:`~itnn_mujoco.environment.PickPlaceEnvironment`.
+        env: a :class:`~itnn_mujoco.testbed.environment.PickPlaceEnvironment`.
         ctrl: the controller (its networks change when ``learn``).
         learn: run the batched update at the end.
         capture: keep per-step arrays (and body poses) for the recording.
@@ -245,7 +245,7 @@ def train(
     """Train from zero weights (or resume) and return every iteration's figures.
 
     Args:
-        task: a :class:`~itnn_mujoco.task.TaskSpec`.
+        task: a :class:`~itnn_mujoco.testbed.task.TaskSpec`.
         config: controller configuration.
         settings: iterations, seed, recording.
         run_dir: folder for checkpoint, summary and recording (None: nothing written).
@@ -258,13 +258,13 @@ def train(
     Ctrl-C stops after saving what the finished trials produced; the result
     then has fewer records than ``settings.iterations``.
     """
-    from itnn_mujoco.environment import make_environment
-    from itnn_mujoco.robustness import (
+    from itnn_mujoco.testbed.disturbance import (
         generator_from_state,
         generator_state,
         payload_mass,
         trial_perturbations,
     )
+    from itnn_mujoco.testbed.environment import make_environment
 
     env = env if env is not None else make_environment(task)
     ctrl = make_controller(env, config)
@@ -299,7 +299,7 @@ def train(
     recorder = None
     if run_path is not None and settings.record:
         if recorder_factory is None:
-            from itnn_mujoco.recording import open_run_recording as recorder_factory
+            from itnn_mujoco.training.recording import open_run_recording as recorder_factory
         recorder = recorder_factory(
             run_path / "recording.rrd", env=env, task=task, config=config, resume=resume
         )

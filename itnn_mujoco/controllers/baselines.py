@@ -1,6 +1,6 @@
 """Baseline controllers that run through the same runner and environment as the NN controller.
 
-Every baseline speaks the protocol :func:`itnn_mujoco.runner.run_trial` uses
+Every baseline speaks the protocol :func:`itnn_mujoco.training.runner.run_trial` uses
 (``start_trial() -> horizon``, ``act(k, x) -> u``, ``observe(k, u, x) ->
 stop``, ``end_trial(learn=, reached=) -> TrialReport``, ``iteration``,
 ``problem``, ``state_dict()`` / ``load_state_dict()``), so one loop drives
@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from itnn_mujoco.config import ControllerConfig
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem, TrialReport
+from itnn_mujoco.controllers.reference import ComputedTorque, PDGravity
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem, TrialReport
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.reference import ComputedTorque, PDGravity
 
 __all__ = [
     "BASELINES",
@@ -179,7 +179,7 @@ class PDGravityBaseline(BaselineController):
         K_p = ω² m_j (N·m/rad),   K_d = 2ζω m_j (N·m·s/rad)
 
     g(q) is the contact-free model's gravity torque
-    (:class:`~itnn_mujoco.reference.PDGravity`). Each joint, seen as the
+    (:class:`~itnn_mujoco.controllers.reference.PDGravity`). Each joint, seen as the
     inertia m_j, becomes a critically damped (ζ = 1) second-order loop of
     bandwidth ω; what is left (the inertia coupling, Coriolis, friction
     loss 2 / 1 N·m, the box) shows up as a tracking error ∝ 1/ω². It does
@@ -226,7 +226,7 @@ class ComputedTorqueBaseline(BaselineController):
     The best a model can do: with the exact model the error obeys
     ë + K_d ė + K_p e = (what the model lacks: the finger contacts and the
     box), so the error is tiny and does not change between trials
-    (:class:`~itnn_mujoco.reference.ComputedTorque`). It is an upper bound
+    (:class:`~itnn_mujoco.controllers.reference.ComputedTorque`). It is an upper bound
     to aim at, not a competitor: it knows what the NN controller learns.
 
     Default ω = 60 rad/s, ζ = 1 (ωτ = 0.6), the PD + gravity bandwidth: of
@@ -564,7 +564,7 @@ def law11_controller(
     That is the paper's point. ``state`` (a ``state_dict()`` of a controller
     trained with law (25)) starts it from trained weights instead.
     """
-    from itnn_mujoco.runner import make_controller
+    from itnn_mujoco.training.runner import make_controller
 
     ctrl = make_controller(env, config.replace(modification=False))
     if state is not None:

@@ -1,8 +1,8 @@
 """Robustness studies: what one trial adds to the simulation, drawn from a given generator.
 
-A task's ``[disturbances]`` tables (:class:`~itnn_mujoco.task.DisturbanceSpec`)
+A task's ``[disturbances]`` tables (:class:`~itnn_mujoco.testbed.task.DisturbanceSpec`)
 describe what a real robot adds to the ideal simulation; this module turns
-them into the hooks of :func:`~itnn_mujoco.runner.run_trial`, one trial at a
+them into the hooks of :func:`~itnn_mujoco.training.runner.run_trial`, one trial at a
 time. Everything random comes from the :class:`numpy.random.Generator` it is
 given (no global random state): a run seeds one generator and saves its
 state with the checkpoint, so a resumed run draws the same numbers.
@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from itnn_mujoco.errors import CheckpointError
-from itnn_mujoco.task import DisturbanceSpec, TaskSpec
+from itnn_mujoco.testbed.task import DisturbanceSpec, TaskSpec
 
 __all__ = [
     "TrialPerturbation",
@@ -51,7 +51,7 @@ Disturbance = Callable[[int], np.ndarray]
 
 
 class TrialPerturbation(NamedTuple):
-    """The hooks of one trial, as :func:`~itnn_mujoco.runner.run_trial` takes them.
+    """The hooks of one trial, as :func:`~itnn_mujoco.training.runner.run_trial` takes them.
 
     Attributes:
         sensor: ``(k, q, q̇) → (q_meas, q̇_meas)`` for samples k = 0 … N, or None.

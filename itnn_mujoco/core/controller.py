@@ -23,13 +23,13 @@ import dataclasses
 
 import numpy as np
 
-from itnn_mujoco.basis import Basis, make_basis
-from itnn_mujoco.config import ControllerConfig
-from itnn_mujoco.identification import Update, dead_zone_update, windowed_update
-from itnn_mujoco.law import control
-from itnn_mujoco.modification import modify
-from itnn_mujoco.network import LocalNetworks, coupling, drift, regressor
-from itnn_mujoco.segmentation import Event, Segmenter, SegmentState
+from itnn_mujoco.core.basis import Basis, make_basis
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_update
+from itnn_mujoco.core.law import control
+from itnn_mujoco.core.modification import modify
+from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
+from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 

@@ -27,7 +27,7 @@ import itertools
 
 import numpy as np
 
-from itnn_mujoco.config import BasisConfig
+from itnn_mujoco.core.config import BasisConfig
 
 __all__ = ["Basis", "make_basis"]
 

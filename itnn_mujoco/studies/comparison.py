@@ -10,10 +10,10 @@ trials, the same number of trials of
   tracked the full horizon within Ω_D, for the remaining trials;
 * ``pd_gravity``, ``computed_torque`` — model-based, non-learning;
 * ``arimoto_ilc``, ``adaptive_rbf`` — model-free learning baselines
-  (:mod:`itnn_mujoco.baselines`),
+  (:mod:`itnn_mujoco.controllers.baselines`),
 
 and returns a :class:`ComparisonResult` holding a
-:class:`~itnn_mujoco.result.TrainingResult` per controller. It writes itself
+:class:`~itnn_mujoco.training.result.TrainingResult` per controller. It writes itself
 as a markdown table (``comparison.md``), a figure (``comparison.png``) and
 the records (``comparison.json``)::
 
@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from itnn_mujoco.baselines import BASELINES, law11_controller, make_baseline
+from itnn_mujoco.controllers.baselines import BASELINES, law11_controller, make_baseline
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
 __all__ = [
     "CONTROLLERS",
@@ -416,7 +416,7 @@ def _run_trials(
     until: int,
     on_trial: Callable[[Any, Any], None] | None = None,
 ) -> None:
-    from itnn_mujoco.runner import run_trial
+    from itnn_mujoco.training.runner import run_trial
 
     while ctrl.iteration < until:
         report, rec, _ = run_trial(env, ctrl)
@@ -443,7 +443,7 @@ def compare(
     """Run the NN controller and every baseline on one task, ``iterations`` trials each.
 
     Args:
-        task: a :class:`~itnn_mujoco.task.TaskSpec` (or a file / shipped name).
+        task: a :class:`~itnn_mujoco.testbed.task.TaskSpec` (or a file / shipped name).
         iterations: trials per controller.
         controllers: keys of :data:`CONTROLLERS` to run (default: all);
             ``law11_warm`` needs ``nn_tuned``.
@@ -455,8 +455,8 @@ def compare(
     Raises:
         ConfigError: an unknown controller key or gain, iterations < 1.
     """
-    from itnn_mujoco.environment import make_environment
-    from itnn_mujoco.task import TaskSpec, load_task
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.task import TaskSpec, load_task
 
     if not isinstance(task, TaskSpec):
         task = load_task(task)
@@ -530,8 +530,8 @@ def _run_nn(
 ) -> ControllerRun:
     """Trials of the NN controller (law (25) or (11)); nn_tuned leaves its weights
     in ``warm_state`` at the first trial that tracks the full horizon within Ω_D."""
-    from itnn_mujoco.network import coupling
-    from itnn_mujoco.runner import make_controller
+    from itnn_mujoco.core.network import coupling
+    from itnn_mujoco.training.runner import make_controller
 
     N = env.trajectory.N
     label = CONTROLLERS[key]
@@ -629,7 +629,7 @@ def _nn_gains(cfg: Any) -> dict[str, Any]:
 
 # ------------------------------------------------------------------ command line
 def cmd_compare(args: Any) -> int:
-    from itnn_mujoco.task import load_task
+    from itnn_mujoco.testbed.task import load_task
 
     task = load_task(args.task)
     out_dir = Path(args.out) if args.out else Path("runs") / "compare" / task.name

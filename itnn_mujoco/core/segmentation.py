@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal, NamedTuple
 
-from itnn_mujoco.config import SegmentConfig
+from itnn_mujoco.core.config import SegmentConfig
 
 __all__ = ["Event", "SegmentState", "Segmenter"]
 

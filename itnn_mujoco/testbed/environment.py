@@ -39,9 +39,9 @@ from dm_control.composer.observation import observable
 from dm_env import specs
 
 from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
-from itnn_mujoco.scene import Scene, SceneIndex, build_scene
-from itnn_mujoco.task import TaskSpec, load_task
-from itnn_mujoco.trajectory import Trajectory, plan_trajectory
+from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
+from itnn_mujoco.testbed.task import TaskSpec, load_task
+from itnn_mujoco.testbed.trajectory import Trajectory, plan_trajectory
 
 __all__ = ["PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
 
@@ -282,7 +282,7 @@ class PickPlaceEnvironment(composer.Environment):
     between episodes, a fixed initial state, warm start and controls reset.
 
     Args:
-        spec: The task, or a path / shipped name for :func:`~itnn_mujoco.task.load_task`.
+        spec: The task, or a path / shipped name for :func:`~itnn_mujoco.testbed.task.load_task`.
         trajectory: A trajectory planned on this task's scene (planned if ``None``).
     """
 

@@ -25,7 +25,7 @@ from itnn_mujoco.errors import CheckpointError
 
 __all__ = ["FORMAT", "load_checkpoint", "save_checkpoint"]
 
-FORMAT = "itnn_mujoco.checkpoint/1"
+FORMAT = "itnn_mujoco.training.checkpoint/1"
 
 
 def save_checkpoint(path: str | Path, arrays: Mapping[str, np.ndarray], meta: dict) -> None:

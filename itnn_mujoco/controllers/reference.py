@@ -16,7 +16,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from itnn_mujoco.environment import PickPlaceEnvironment
+from itnn_mujoco.testbed.environment import PickPlaceEnvironment
 
 __all__ = ["ComputedTorque", "PDGravity", "run_reference"]
 

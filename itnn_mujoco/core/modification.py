@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import lapack
 
-from itnn_mujoco.network import coupling, drift
+from itnn_mujoco.core.network import coupling, drift
 
 __all__ = ["Modified", "modify", "theorem1_bound"]
 

@@ -1228,7 +1228,7 @@ def _cols(steps: np.ndarray, times: np.ndarray) -> list[Any]:
 
 
 def iteration_metrics(record: Any) -> dict[str, float]:
-    """The scalars of one trial's figures (an :class:`~itnn_mujoco.result.IterationRecord`).
+    """The scalars of one trial's figures (an :class:`~.result.IterationRecord`).
 
     NaN figures (the box error of a trial that did not run to the end) are left out.
     """
@@ -1265,7 +1265,7 @@ def _pad(values: np.ndarray | None, rows: int) -> np.ndarray | None:
 
 
 class RunRecording:
-    """The recording of one :func:`itnn_mujoco.runner.train` run: one call per trial.
+    """The recording of one :func:`itnn_mujoco.training.runner.train` run: one call per trial.
 
     Args:
         recorder: Where it goes.
@@ -1289,7 +1289,7 @@ class RunRecording:
         self._converged = False  # the previous trial reported "converged"
 
     def log_metrics(self, record: Any) -> None:
-        """The per-iteration scalars of an :class:`~itnn_mujoco.result.IterationRecord`."""
+        """The per-iteration scalars of an :class:`~itnn_mujoco.training.result.IterationRecord`."""
         self.recorder.log_iteration(int(record.iteration), iteration_metrics(record))
 
     def log_trial_result(self, record: Any, report: Any, capture: Any | None) -> None:
@@ -1298,10 +1298,10 @@ class RunRecording:
         A ``converged`` event is logged when a streak of converged trials starts.
 
         Args:
-            record: The trial's :class:`~itnn_mujoco.result.IterationRecord`.
-            report: The controller's :class:`~itnn_mujoco.controller.TrialReport`
+            record: The trial's :class:`~itnn_mujoco.training.result.IterationRecord`.
+            report: The controller's :class:`~itnn_mujoco.core.controller.TrialReport`
                 (segmentation events, modification diagnostics per step).
-            capture: The runner's :class:`~itnn_mujoco.runner.TrialCapture`
+            capture: The runner's :class:`~itnn_mujoco.training.runner.TrialCapture`
                 (K+1 samples), or None for a trial not recorded in full.
         """
         i = int(record.iteration)
@@ -1370,7 +1370,7 @@ def open_run_recording(
 ) -> RunRecording:
     """The recording of a training run in ``path`` (``runs/<name>/recording.rrd``).
 
-    Used by :func:`itnn_mujoco.runner.train`. ``env`` gives the model, the
+    Used by :func:`itnn_mujoco.training.runner.train`. ``env`` gives the model, the
     trajectory (joint names, τ), the torque limits and the target; ``config``
     the threshold T. With ``resume`` the recording is continued: the
     checkpoint beside it tells where the run resumes, later data is dropped,
@@ -1383,8 +1383,8 @@ def open_run_recording(
     iterations = None
     ckpt = path.with_name("checkpoint.npz")
     if resume and ckpt.is_file():
-        from itnn_mujoco.checkpoint import load_checkpoint
-        from itnn_mujoco.result import TrainingResult
+        from itnn_mujoco.training.checkpoint import load_checkpoint
+        from itnn_mujoco.training.result import TrainingResult
 
         _, meta = load_checkpoint(ckpt)
         records = list(TrainingResult.from_mapping(meta["result"]).records)

@@ -3,13 +3,13 @@
 A task file names the robot, the control period τ and the physics step, the
 payload and its pick and place positions, the tool waypoints with their
 durations, holds and gripper states, and the ``[controller]`` settings
-(:class:`~itnn_mujoco.config.ControllerConfig`). Every key is checked: a bad
+(:class:`~itnn_mujoco.core.config.ControllerConfig`). Every key is checked: a bad
 one raises :class:`~itnn_mujoco.errors.ConfigError` naming the file, the
 dotted key, the value and what was expected::
 
     tasks/mine.toml: tau = 0.015: expected a multiple of physics_step = 0.002 s
 
-The shipped tasks live in the package (``itnn_mujoco/tasks``, also reachable
+The shipped tasks live in the package (``itnn_mujoco/testbed/tasks``, also reachable
 as ``tasks/`` at the top of the repository); a user adds one by writing a file
 and passing its path, or its bare name if it sits beside the shipped ones.
 Units: metres, seconds, radians, except ``yaw`` (degrees, easier to write).
@@ -26,9 +26,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from itnn_mujoco.config import ControllerConfig
+from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.settings import _type_name, check, doc, from_mapping, to_mapping
+from itnn_mujoco.schema import _type_name, check, doc, from_mapping, to_mapping
 
 __all__ = [
     "DEFAULT_TASK",
@@ -83,7 +83,7 @@ class RobotSpec:
     model: str = doc(
         "",
         "mjcf: the model file, relative to the task file's folder or a file name in "
-        "itnn_mujoco/models",
+        "itnn_mujoco/testbed/models",
     )
     joints: tuple[str, ...] = doc((), "mjcf: the controlled joints, in order (jaco: fixed)")
     tool_site: str = doc(
@@ -741,7 +741,7 @@ def schema_markdown() -> str:
     lines += [
         "## [controller]",
         "",
-        "The controller settings: `itnn_mujoco.config.ControllerConfig` "
+        "The controller settings: `itnn_mujoco.core.config.ControllerConfig` "
         '(`scheme = "paper"` starts from the paper\'s plain scheme).',
         "",
     ]
@@ -752,7 +752,7 @@ _HOW_TO = """
 A task is one TOML file: the robot, the control period, the payload, its pick
 and place positions, the tool waypoints with their timing and gripper states,
 and the controller settings. To add one, copy a shipped task
-(`itnn_mujoco/tasks/`, also `tasks/` at the top of the repository), change it,
+(`itnn_mujoco/testbed/tasks/`, also `tasks/` at the top of the repository), change it,
 and pass its path (`itnn train path/to/mine.toml`, `load_task("path/to/mine.toml")`);
 a file saved beside the shipped ones is also found by its bare name. Every key
 is validated: a mistake is reported with the file, the dotted key, the value
@@ -761,10 +761,10 @@ joint limits allow is reported the same way when the trajectory is planned.
 
 The `[disturbances]` tables (all off by default) turn a task into a
 robustness study: sensor noise, random torques, an initial-state error, a
-payload mass other than the trained one (`itnn_mujoco.robustness`).
+payload mass other than the trained one (`itnn_mujoco.testbed.disturbance`).
 
 Units: m, s, rad; `yaw` in degrees. This page is generated from the code
-(`python -c "from itnn_mujoco.task import schema_markdown; print(schema_markdown())"`).
+(`python -c "from itnn_mujoco.testbed.task import schema_markdown; print(schema_markdown())"`).
 """
 
 

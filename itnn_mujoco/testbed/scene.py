@@ -33,7 +33,7 @@ from dm_control.entities.manipulators import kinova
 from dm_control.entities.manipulators.kinova import jaco_arm as _jaco_arm
 
 from itnn_mujoco.errors import ConfigError, ModelError
-from itnn_mujoco.task import MODELS_DIR, TaskSpec
+from itnn_mujoco.testbed.task import MODELS_DIR, TaskSpec
 
 __all__ = [
     "JACO_HOME",

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from itnn_mujoco.controller import IterativeNNController, TrackingProblem, TrialReport
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem, TrialReport
 
 __all__ = ["SyntheticPlant", "run_trial"]
 

@@ -38,7 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from itnn_mujoco.settings import check, doc, from_mapping, to_mapping
+from itnn_mujoco.schema import check, doc, from_mapping, to_mapping
 
 __all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig"]
 

@@ -37,8 +37,8 @@ import mujoco
 import numpy as np
 
 from itnn_mujoco.errors import ConfigError, PlanningError
-from itnn_mujoco.scene import Scene, SceneIndex, build_scene
-from itnn_mujoco.task import TaskSpec, ceil_to_step
+from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
+from itnn_mujoco.testbed.task import TaskSpec, ceil_to_step
 
 __all__ = [
     "DOWN_QUATERNION",

@@ -1,0 +1,1 @@
+"""The controllers a researcher would use instead: model-based references and baselines."""

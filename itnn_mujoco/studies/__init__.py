@@ -1,0 +1,1 @@
+"""Studies built from training runs: comparisons against other controllers."""

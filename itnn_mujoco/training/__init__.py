@@ -1,0 +1,1 @@
+"""Training runs: the trial loop and ``train()``, results, checkpoints, recordings."""
