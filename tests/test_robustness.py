@@ -9,6 +9,7 @@ import pytest
 
 from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.testbed.disturbance import (
+    DisturbanceSpec,
     TrialPerturbation,
     generator_from_state,
     generator_state,
@@ -17,7 +18,7 @@ from itnn_mujoco.testbed.disturbance import (
     trial_perturbations,
 )
 from itnn_mujoco.testbed.environment import make_environment
-from itnn_mujoco.testbed.task import DisturbanceSpec, load_task, task_from_mapping
+from itnn_mujoco.testbed.task import load_task, task_from_mapping
 from itnn_mujoco.training.runner import make_controller, run_trial
 
 

@@ -331,9 +331,9 @@ def test_shipped_files_are_plain_toml():
 
 
 def test_docs_tasks_md_is_the_generated_schema():
-    from itnn_mujoco.testbed.task import schema_markdown
+    from itnn_mujoco.testbed.task_doc import schema_markdown
 
     text = (REPO / "docs" / "tasks.md").read_text()
-    assert text == schema_markdown(), "regenerate docs/tasks.md from task.schema_markdown()"
+    assert text == schema_markdown(), "regenerate docs/tasks.md from task_doc.schema_markdown()"
     for key in ("`tau`", "`offset`", "`gripper`", "`max_velocity`", "[controller]"):
         assert key in text

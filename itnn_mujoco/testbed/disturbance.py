@@ -1,6 +1,6 @@
-"""Robustness studies: what one trial adds to the simulation, drawn from a given generator.
+"""Disturbances that act on the plant: their task-file tables and one trial's draws.
 
-A task's ``[disturbances]`` tables (:class:`~itnn_mujoco.testbed.task.DisturbanceSpec`)
+A task's ``[disturbances]`` tables (:class:`DisturbanceSpec`)
 describe what a real robot adds to the ideal simulation; this module turns
 them into the hooks of :func:`~itnn_mujoco.training.runner.run_trial`, one trial at a
 time. Everything random comes from the :class:`numpy.random.Generator` it is
@@ -28,16 +28,25 @@ that are on: with all of them off it draws nothing and returns no hooks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 
 from itnn_mujoco.errors import CheckpointError
-from itnn_mujoco.testbed.task import DisturbanceSpec, TaskSpec
+from itnn_mujoco.schema import check, doc
+
+if TYPE_CHECKING:  # annotations only: the task holds these specs
+    from itnn_mujoco.testbed.task import TaskSpec
 
 __all__ = [
+    "DisturbanceSpec",
+    "InitialErrorSpec",
+    "PayloadChangeSpec",
+    "SensorNoiseSpec",
+    "TorqueDisturbanceSpec",
     "TrialPerturbation",
     "generator_from_state",
     "generator_state",
@@ -45,6 +54,159 @@ __all__ = [
     "payload_mass",
     "trial_perturbations",
 ]
+
+
+def _std_ok(v: tuple[float, ...]) -> bool:
+    return all(x >= 0 for x in v)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SensorNoiseSpec:
+    """Joint sensor noise: what the controller measures is q + n_q, q̇ + n_q̇.
+
+    Gaussian, zero mean, independent per joint and sample, drawn anew every
+    trial (not repeatable: iterative learning cannot learn it away).
+    """
+
+    q_std: tuple[float, ...] = doc((0.0,), "rad: std of n_q; one value or one per joint")
+    qd_std: tuple[float, ...] = doc((0.0,), "rad/s: std of n_q̇; one value or one per joint")
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.q_std), "q_std", self.q_std, "standard deviations ≥ 0 (rad)")
+        check(_std_ok(self.qd_std), "qd_std", self.qd_std, "standard deviations ≥ 0 (rad/s)")
+
+    @property
+    def active(self) -> bool:
+        return any(self.q_std) or any(self.qd_std)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TorqueDisturbanceSpec:
+    """Random joint torques the controller does not know of, added to its own.
+
+    ``white``: independent every control step (held for τ); ``lowpass``: white
+    noise through a first-order low-pass of corner ``cutoff``, scaled so its
+    stationary std is ``std``; ``constant``: one draw per trial, held for the
+    whole trial. Drawn anew every trial. The sum is clipped to the motors'
+    limits like the controller's torque.
+    """
+
+    std: tuple[float, ...] = doc((0.0,), "N·m: std of the torque; one value or one per joint")
+    kind: Literal["white", "lowpass", "constant"] = doc(
+        "white", "white (every step), lowpass (first-order, `cutoff`) or constant (per trial)"
+    )
+    cutoff: float = doc(1.0, "Hz: corner frequency of `lowpass`, below 1/(2τ)")
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (N·m)")
+        check(self.cutoff > 0, "cutoff", self.cutoff, "a positive frequency (Hz)")
+
+    @property
+    def active(self) -> bool:
+        return any(self.std)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class InitialErrorSpec:
+    """An error of the initial state: q(0) = q_d(0) + offset + n, n ~ N(0, std²).
+
+    Breaks the identical-reset condition of iterative learning. ``offset`` is
+    the same every trial, ``n`` is drawn anew every trial; q̇(0) stays 0.
+    """
+
+    std: tuple[float, ...] = doc((0.0,), "rad: std of the random part, one value or one per joint")
+    offset: tuple[float, ...] = doc(
+        (0.0,), "rad: the fixed part, one value (every joint) or one per joint"
+    )
+
+    def __post_init__(self) -> None:
+        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (rad)")
+        check(
+            all(abs(x) <= 0.5 for x in self.offset),
+            "offset",
+            self.offset,
+            "offsets within ±0.5 rad",
+        )
+
+    @property
+    def active(self) -> bool:
+        return any(self.std) or any(self.offset)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PayloadChangeSpec:
+    """A payload mass other than the one in ``[payload]`` (the one trained with).
+
+    ``mass`` from training trial ``from_iteration`` on (a mass change during
+    training); ``eval_mass`` in the evaluation trials with frozen networks
+    (a test mass).
+    """
+
+    mass: float | None = doc(None, "kg: the box's mass from trial `from_iteration` on")
+    from_iteration: int = doc(0, "the first training trial (0-based) with `mass`")
+    eval_mass: float | None = doc(
+        None, "kg: the box's mass in evaluation trials (absent: that of the last trial)"
+    )
+
+    def __post_init__(self) -> None:
+        for key in ("mass", "eval_mass"):
+            v = getattr(self, key)
+            if v is not None:
+                check(0 < v <= 2.0, key, v, "a mass in (0, 2] kg")
+        check(self.from_iteration >= 0, "from_iteration", self.from_iteration, "an integer ≥ 0")
+
+    @property
+    def active(self) -> bool:
+        return self.mass is not None or self.eval_mass is not None
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class DisturbanceSpec:
+    """Robustness studies: what the real robot adds to the simulation. All off by default.
+
+    The draws come from the run's random generator (seeded by the run's
+    ``seed``): repeatable run to run, different trial to trial.
+    """
+
+    sensor: SensorNoiseSpec = doc(default_factory=SensorNoiseSpec, text="joint sensor noise")
+    torque: TorqueDisturbanceSpec = doc(
+        default_factory=TorqueDisturbanceSpec, text="random disturbance torques"
+    )
+    initial: InitialErrorSpec = doc(
+        default_factory=InitialErrorSpec, text="initial-state error at reset"
+    )
+    payload: PayloadChangeSpec = doc(
+        default_factory=PayloadChangeSpec, text="a payload mass other than the trained one"
+    )
+
+    @property
+    def active(self) -> bool:
+        """Whether any disturbance is on."""
+        return (
+            self.sensor.active or self.torque.active or self.initial.active or self.payload.active
+        )
+
+    def describe(self) -> str:
+        """One line naming the disturbances that are on (``"none"`` if none is)."""
+
+        def v(values: tuple[float, ...]) -> str:
+            return ", ".join(f"{x:g}" for x in values)
+
+        parts = []
+        s, t, i, p = self.sensor, self.torque, self.initial, self.payload
+        if s.active:
+            parts.append(f"sensor noise std q [{v(s.q_std)}] rad, q̇ [{v(s.qd_std)}] rad/s")
+        if t.active:
+            kind = f"lowpass {t.cutoff:g} Hz" if t.kind == "lowpass" else t.kind
+            parts.append(f"{kind} torque std [{v(t.std)}] N·m")
+        if i.active:
+            parts.append(f"initial error [{v(i.offset)}] rad + std [{v(i.std)}] rad")
+        if p.mass is not None:
+            parts.append(f"payload {p.mass:g} kg from trial {p.from_iteration}")
+        if p.eval_mass is not None:
+            parts.append(f"evaluation payload {p.eval_mass:g} kg")
+        return "; ".join(parts) or "none"
+
 
 Sensor = Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 Disturbance = Callable[[int], np.ndarray]

@@ -21,34 +21,28 @@ import dataclasses
 import math
 import re
 import tomllib
-import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.schema import _type_name, check, doc, from_mapping, to_mapping
+from itnn_mujoco.schema import check, doc, from_mapping, to_mapping
+from itnn_mujoco.testbed.disturbance import DisturbanceSpec
 
 __all__ = [
     "DEFAULT_TASK",
     "MODELS_DIR",
     "TASKS_DIR",
-    "DisturbanceSpec",
     "GripperSpec",
-    "InitialErrorSpec",
-    "PayloadChangeSpec",
     "PayloadSpec",
     "PlaceSpec",
     "RobotSpec",
-    "SensorNoiseSpec",
     "TaskSpec",
-    "TorqueDisturbanceSpec",
     "WaypointSpec",
     "default_task_path",
     "load_task",
     "resolve_model",
-    "schema_markdown",
     "shipped_tasks",
     "task_from_mapping",
 ]
@@ -207,158 +201,6 @@ class WaypointSpec:
         if self.duration is not None:
             check(self.duration > 0, "duration", self.duration, "a positive duration (s)")
         check(self.hold >= 0, "hold", self.hold, "a duration ≥ 0 (s)")
-
-
-def _std_ok(v: tuple[float, ...]) -> bool:
-    return all(x >= 0 for x in v)
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class SensorNoiseSpec:
-    """Joint sensor noise: what the controller measures is q + n_q, q̇ + n_q̇.
-
-    Gaussian, zero mean, independent per joint and sample, drawn anew every
-    trial (not repeatable: iterative learning cannot learn it away).
-    """
-
-    q_std: tuple[float, ...] = doc((0.0,), "rad: std of n_q; one value or one per joint")
-    qd_std: tuple[float, ...] = doc((0.0,), "rad/s: std of n_q̇; one value or one per joint")
-
-    def __post_init__(self) -> None:
-        check(_std_ok(self.q_std), "q_std", self.q_std, "standard deviations ≥ 0 (rad)")
-        check(_std_ok(self.qd_std), "qd_std", self.qd_std, "standard deviations ≥ 0 (rad/s)")
-
-    @property
-    def active(self) -> bool:
-        return any(self.q_std) or any(self.qd_std)
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class TorqueDisturbanceSpec:
-    """Random joint torques the controller does not know of, added to its own.
-
-    ``white``: independent every control step (held for τ); ``lowpass``: white
-    noise through a first-order low-pass of corner ``cutoff``, scaled so its
-    stationary std is ``std``; ``constant``: one draw per trial, held for the
-    whole trial. Drawn anew every trial. The sum is clipped to the motors'
-    limits like the controller's torque.
-    """
-
-    std: tuple[float, ...] = doc((0.0,), "N·m: std of the torque; one value or one per joint")
-    kind: Literal["white", "lowpass", "constant"] = doc(
-        "white", "white (every step), lowpass (first-order, `cutoff`) or constant (per trial)"
-    )
-    cutoff: float = doc(1.0, "Hz: corner frequency of `lowpass`, below 1/(2τ)")
-
-    def __post_init__(self) -> None:
-        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (N·m)")
-        check(self.cutoff > 0, "cutoff", self.cutoff, "a positive frequency (Hz)")
-
-    @property
-    def active(self) -> bool:
-        return any(self.std)
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class InitialErrorSpec:
-    """An error of the initial state: q(0) = q_d(0) + offset + n, n ~ N(0, std²).
-
-    Breaks the identical-reset condition of iterative learning. ``offset`` is
-    the same every trial, ``n`` is drawn anew every trial; q̇(0) stays 0.
-    """
-
-    std: tuple[float, ...] = doc((0.0,), "rad: std of the random part, one value or one per joint")
-    offset: tuple[float, ...] = doc(
-        (0.0,), "rad: the fixed part, one value (every joint) or one per joint"
-    )
-
-    def __post_init__(self) -> None:
-        check(_std_ok(self.std), "std", self.std, "standard deviations ≥ 0 (rad)")
-        check(
-            all(abs(x) <= 0.5 for x in self.offset),
-            "offset",
-            self.offset,
-            "offsets within ±0.5 rad",
-        )
-
-    @property
-    def active(self) -> bool:
-        return any(self.std) or any(self.offset)
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class PayloadChangeSpec:
-    """A payload mass other than the one in ``[payload]`` (the one trained with).
-
-    ``mass`` from training trial ``from_iteration`` on (a mass change during
-    training); ``eval_mass`` in the evaluation trials with frozen networks
-    (a test mass).
-    """
-
-    mass: float | None = doc(None, "kg: the box's mass from trial `from_iteration` on")
-    from_iteration: int = doc(0, "the first training trial (0-based) with `mass`")
-    eval_mass: float | None = doc(
-        None, "kg: the box's mass in evaluation trials (absent: that of the last trial)"
-    )
-
-    def __post_init__(self) -> None:
-        for key in ("mass", "eval_mass"):
-            v = getattr(self, key)
-            if v is not None:
-                check(0 < v <= 2.0, key, v, "a mass in (0, 2] kg")
-        check(self.from_iteration >= 0, "from_iteration", self.from_iteration, "an integer ≥ 0")
-
-    @property
-    def active(self) -> bool:
-        return self.mass is not None or self.eval_mass is not None
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class DisturbanceSpec:
-    """Robustness studies: what the real robot adds to the simulation. All off by default.
-
-    The draws come from the run's random generator (seeded by the run's
-    ``seed``): repeatable run to run, different trial to trial.
-    """
-
-    sensor: SensorNoiseSpec = doc(default_factory=SensorNoiseSpec, text="joint sensor noise")
-    torque: TorqueDisturbanceSpec = doc(
-        default_factory=TorqueDisturbanceSpec, text="random disturbance torques"
-    )
-    initial: InitialErrorSpec = doc(
-        default_factory=InitialErrorSpec, text="initial-state error at reset"
-    )
-    payload: PayloadChangeSpec = doc(
-        default_factory=PayloadChangeSpec, text="a payload mass other than the trained one"
-    )
-
-    @property
-    def active(self) -> bool:
-        """Whether any disturbance is on."""
-        return (
-            self.sensor.active or self.torque.active or self.initial.active or self.payload.active
-        )
-
-    def describe(self) -> str:
-        """One line naming the disturbances that are on (``"none"`` if none is)."""
-
-        def v(values: tuple[float, ...]) -> str:
-            return ", ".join(f"{x:g}" for x in values)
-
-        parts = []
-        s, t, i, p = self.sensor, self.torque, self.initial, self.payload
-        if s.active:
-            parts.append(f"sensor noise std q [{v(s.q_std)}] rad, q̇ [{v(s.qd_std)}] rad/s")
-        if t.active:
-            kind = f"lowpass {t.cutoff:g} Hz" if t.kind == "lowpass" else t.kind
-            parts.append(f"{kind} torque std [{v(t.std)}] N·m")
-        if i.active:
-            parts.append(f"initial error [{v(i.offset)}] rad + std [{v(i.std)}] rad")
-        if p.mass is not None:
-            parts.append(f"payload {p.mass:g} kg from trial {p.from_iteration}")
-        if p.eval_mass is not None:
-            parts.append(f"evaluation payload {p.eval_mass:g} kg")
-        return "; ".join(parts) or "none"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -702,84 +544,3 @@ def task_from_mapping(data: Mapping[str, Any], *, source: str | Path | None = No
 def ceil_to_step(duration: float, tau: float) -> int:
     """Number of control steps covering ``duration`` (rounded up, with a tolerance)."""
     return math.ceil(duration / tau - 1e-6)
-
-
-# -- documentation ----------------------------------------------------------------
-_TABLES = (
-    ("top level", TaskSpec),
-    ("[robot]", RobotSpec),
-    ("[payload]", PayloadSpec),
-    ("[place]", PlaceSpec),
-    ("[gripper]", GripperSpec),
-    ("[[waypoints]] (one table per waypoint, in order)", WaypointSpec),
-    ("[disturbances.sensor]", SensorNoiseSpec),
-    ("[disturbances.torque]", TorqueDisturbanceSpec),
-    ("[disturbances.initial]", InitialErrorSpec),
-    ("[disturbances.payload]", PayloadChangeSpec),
-)
-
-
-def schema_markdown() -> str:
-    """The task-file schema as Markdown tables (key, type, default, meaning), from the code."""
-    lines = ["# Task files", "", *_HOW_TO.strip().splitlines(), ""]
-    for title, cls in _TABLES:
-        lines += [f"## {title}", "", "| key | type | default | meaning |", "|---|---|---|---|"]
-        hints = typing.get_type_hints(cls)
-        for f in dataclasses.fields(cls):
-            if not f.init:
-                continue
-            if f.default is not dataclasses.MISSING:
-                default = "—" if f.default is None else f"`{_toml(f.default)}`"
-            elif f.default_factory is not dataclasses.MISSING:
-                default = "table"
-            else:
-                default = "**required**"
-            kind = _doc_type(_type_name(hints[f.name]))
-            text = f.metadata.get("doc", "").replace("|", "\\|")
-            lines.append(f"| `{f.name}` | {kind} | {default} | {text} |")
-        lines.append("")
-    lines += [
-        "## [controller]",
-        "",
-        "The controller settings: `itnn_mujoco.core.config.ControllerConfig` "
-        '(`scheme = "paper"` starts from the paper\'s plain scheme).',
-        "",
-    ]
-    return "\n".join(lines)
-
-
-_HOW_TO = """
-A task is one TOML file: the robot, the control period, the payload, its pick
-and place positions, the tool waypoints with their timing and gripper states,
-and the controller settings. To add one, copy a shipped task
-(`itnn_mujoco/testbed/tasks/`, also `tasks/` at the top of the repository), change it,
-and pass its path (`itnn train path/to/mine.toml`, `load_task("path/to/mine.toml")`);
-a file saved beside the shipped ones is also found by its bare name. Every key
-is validated: a mistake is reported with the file, the dotted key, the value
-and what was expected. An unreachable waypoint or a move shorter than the
-joint limits allow is reported the same way when the trajectory is planned.
-
-The `[disturbances]` tables (all off by default) turn a task into a
-robustness study: sensor noise, random torques, an initial-state error, a
-payload mass other than the trained one (`itnn_mujoco.testbed.disturbance`).
-
-Units: m, s, rad; `yaw` in degrees. This page is generated from the code
-(`python -c "from itnn_mujoco.testbed.task import schema_markdown; print(schema_markdown())"`).
-"""
-
-
-def _doc_type(name: str) -> str:
-    name = name.replace("a list of a table", "an array of tables")
-    name = name.replace("a list of a string", "a list of strings")
-    name = name.replace("a list of 2 items", "[x, y]").replace("a list of 3 items", "[x, y, z]")
-    return name.replace(" or none", " (optional)")
-
-
-def _toml(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, tuple):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    return f"{value:g}" if isinstance(value, float) else str(value)
