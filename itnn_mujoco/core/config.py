@@ -152,6 +152,16 @@ class ControllerConfig:
         "tie-break the SVD of Ĝ where it is not unique (zero singular values): "
         "left null vectors aligned with the right ones (false: as LAPACK returns them)",
     )
+    blend: float = doc(
+        0.0,
+        "b ≥ 0: the modification's intensity fades from c at σ ≤ T to 0 at σ ≥ T(1+b) "
+        "(continuous in Ŵ; 0: the paper's hard switch at σ = T)",
+    )
+    floor: float = doc(
+        0.0,
+        "ϑ ≥ 0: instead of the threshold rule, Ḡ's singular values are lifted to at least "
+        "g₀ = ϑ c γ ‖φ‖ (ϑ = 1: the trial-0 coupling); 0: the paper's threshold T",
+    )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
@@ -169,6 +179,8 @@ class ControllerConfig:
             self.Lambda,
             "positive numbers",
         )
+        check(self.blend >= 0, "blend", self.blend, "a number ≥ 0")
+        check(self.floor >= 0, "floor", self.floor, "a number ≥ 0")
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
         check(0 < self.forgetting <= 1, "forgetting", self.forgetting, "a number in (0, 1]")
         check(
@@ -195,6 +207,8 @@ class ControllerConfig:
             position_learning=0.0,
             position_leakage=0.0,
             svd_alignment=False,
+            blend=0.0,
+            floor=0.0,
         )
         base.update(overrides)
         return cls(**base)
@@ -269,6 +283,8 @@ _DEPARTURES = (
     "position_learning",
     "position_leakage",
     "svd_alignment",
+    "blend",
+    "floor",
 )
 
 

@@ -254,6 +254,8 @@ class IterativeNNController:
                 c=cfg.c,
                 with_W_bar=False,
                 align=cfg.svd_alignment,
+                blend=cfg.blend,
+                floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
             )
             G, f, p = mod.G_bar, mod.f_bar, mod.p
             tr["smin"][k] = mod.sigma[-1]

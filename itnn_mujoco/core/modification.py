@@ -69,6 +69,8 @@ def modify(
     c: float,
     with_W_bar: bool = True,
     align: bool = False,
+    blend: float = 0.0,
+    floor: float = 0.0,
 ) -> Modified:
     """Apply the SVD modification at one instant.
 
@@ -87,6 +89,17 @@ def modify(
             one (U₁ₙ = polar((I − U₁ᵣU₁ᵣᵀ)V₁ₙ)), so the modification adds a
             positive-definite-like term there, as it does from zero weights
             (Ḡ = cγ‖φ‖ I). Without it: whatever LAPACK returns (the paper).
+        blend: b ≥ 0, width of the blend across the threshold, relative to T.
+            0 is the paper's hard switch (a direction is modified with full
+            intensity c when σ ≤ T, not at all above). With b > 0 the
+            intensity fades continuously, h(σ) = clip((T(1+b) − σ)/(bT), 0, 1),
+            so Ḡ no longer jumps when a singular value crosses T (see
+            :func:`blend_weights` and docs/algorithm.md).
+        floor: g₀ > 0 replaces the threshold rule (for plants whose G is
+            symmetric positive definite, e.g. a torque-driven arm):
+            Ḡ = V max(Λ, g₀) Vᵀ, the symmetric part VΛVᵀ of Ĝ with every
+            eigenvalue below g₀ lifted to g₀ (continuous in Ŵ, no T, no SVD
+            choice; Ḡ ≥ g₀ I). See :func:`_modify_floor`.
 
     Returns:
         A :class:`Modified`.
@@ -97,6 +110,12 @@ def modify(
     f = drift(W, phi)  # (n,)   f̂ = W_fᵀ φ
     U1, sigma, V1t = svd(G)
     p = int(np.count_nonzero(sigma > threshold))
+    if floor > 0:
+        return _modify_floor(W, F, phi, G, f, sigma, floor, with_W_bar)
+    if blend > 0:
+        return _modify_blended(
+            W, F, phi, G, f, U1, sigma, V1t, threshold, c, blend, align, with_W_bar
+        )
     if align and p < n:
         U1 = _align_null_space(U1, sigma, V1t)
     if p == n:
@@ -122,6 +141,89 @@ def modify(
     absdet = abs_det(G_bar)
     bound = theorem1_bound(c, threshold, p, n, float(sp[-1]))
     return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, absdet, beta)
+
+
+def blend_weights(sigma: np.ndarray, threshold: float, blend: float) -> np.ndarray:
+    """h(σ) = clip((T(1+b) − σ)/(bT), 0, 1): 1 for σ ≤ T, 0 for σ ≥ T(1+b), linear between."""
+    if blend <= 0:
+        return (sigma <= threshold).astype(float)
+    return np.clip((threshold * (1.0 + blend) - sigma) / (blend * threshold), 0.0, 1.0)
+
+
+def _modify_blended(W, F, phi, G, f, U1, sigma, V1t, T, c, b, align, with_W_bar) -> Modified:
+    """The modification with intensity c·h(σᵢ) per singular direction (continuous in Ŵ).
+
+    With m = {i : h(σᵢ) > 0} and H = diag(h(σᵢ), i ∈ m):
+
+        M = F_nLᵀ Φ V₁ₘ H = U₂ S₂ V₂ᵀ,   λ = U₂ V₂ᵀ,   β = c λ H U₁ₘᵀ,   W̄ = Ŵ + F β
+
+    so that, in the singular bases of Ĝ, Ḡ V₁ₘ = U₁ₘ (Sₘ + c H P H⁻¹) with
+    P = (MᵀM)^{1/2} = V₂ S₂ V₂ᵀ, and Ḡ is block lower-triangular there:
+    |det Ḡ| = Π_{i∉m} σᵢ · det(Sₘ + cP) ≥ Π_{i∉m} σᵢ · Π_{i∈m} (σᵢ + c σ'_min)
+    ≥ c^{n−p} T^p σ'_min^{n−p} (p = #{σ > T}; det is monotone in the Loewner
+    order and P ≥ σ'_min I): Theorem 1's bound, with σ' the singular values of
+    the weighted M. With H = I (every hᵢ = 1) this is the paper's construction.
+    """
+    L = phi.shape[-1]
+    d, n = W.shape
+    h = blend_weights(sigma, T, b)
+    p = int(np.count_nonzero(sigma > T))
+    q0 = int(np.count_nonzero(h == 0.0))  # σ sorted: the unmodified directions come first
+    if q0 == n:
+        return Modified(
+            W.copy() if with_W_bar else W,
+            f,
+            G,
+            sigma,
+            n,
+            _EMPTY,
+            float(T**n),
+            float(np.prod(sigma)),
+            np.zeros((d, n)),
+        )
+    if align:
+        U1 = _align_null_space(U1, sigma, V1t)
+    hm = h[q0:]
+    FPhi = F[:, L:].reshape(d, n, L) @ phi
+    M = (FPhi @ V1t[q0:].T) * hm  # (d, n−q0): F_nLᵀ Φ V₁ₘ H
+    U2, sp, V2t = svd(M, thin=True)
+    beta = (c * (U2 @ V2t) * hm) @ U1[:, q0:].T  # c λ H U₁ₘᵀ
+    G_bar = G + beta.T @ FPhi
+    f_bar = f + beta.T @ (F[:, :L] @ phi)
+    W_bar = W + F @ beta if with_W_bar else W
+    bound = theorem1_bound(c, T, p, n, float(sp[-1])) if p < n else float(T**n)
+    return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, abs_det(G_bar), beta)
+
+
+def _modify_floor(W, F, phi, G, f, sigma, g0, with_W_bar) -> Modified:
+    """Ḡ = V max(Λ, g₀) Vᵀ with V Λ Vᵀ = (Ĝ + Ĝᵀ)/2: the symmetric part of Ĝ, floored.
+
+    For a torque-driven arm with z = q̇ + Λq the true coupling is G ≈ M⁻¹,
+    symmetric positive definite. The floored Ḡ is too: Ḡ ≥ g₀ I, so
+    |det Ḡ| ≥ g₀ⁿ (Theorem 1's role), and every eigenvalue of G Ḡ⁻¹ is real
+    and lies in (0, λ_max(G)/g₀]: the per-step propagation δz(k+1) =
+    (I − G Ḡ⁻¹) δz(k) has spectral radius < 1 whenever g₀ > λ_max(G)/2 —
+    the condition trial 0 (Ḡ = cγ‖φ‖ I) needs anyway. A spectral function of
+    a symmetric matrix with a 1-Lipschitz scalar map (max(·, g₀)) is
+    1-Lipschitz in the Frobenius norm: Ḡ is continuous in Ŵ and does not
+    depend on which eigenvectors LAPACK returns (no null-space choice).
+
+    X = Ḡ − Ĝ; with A = F_nLᵀ Φ (d × n, full column rank), β = A (AᵀA)⁻¹ Xᵀ
+    gives βᵀA = X, so W̄ = Ŵ + Fβ keeps the form of (24). ``p`` counts the
+    eigenvalues of the symmetric part above g₀; ``sigma_prime`` is empty.
+    """
+    L = phi.shape[-1]
+    d, n = W.shape
+    lam, V = np.linalg.eigh(0.5 * (G + G.T))
+    p = int(np.count_nonzero(lam > g0))
+    G_bar = (V * np.maximum(lam, g0)) @ V.T
+    X = G_bar - G
+    A = F[:, L:].reshape(d, n, L) @ phi  # (d, n)
+    beta = A @ np.linalg.solve(A.T @ A, X.T)
+    f_bar = f + beta.T @ (F[:, :L] @ phi)
+    W_bar = W + F @ beta if with_W_bar else W
+    absdet = float(np.prod(np.maximum(lam, g0)))
+    return Modified(W_bar, f_bar, G_bar, sigma, p, _EMPTY, float(g0**n), absdet, beta)
 
 
 def svd(A: np.ndarray, *, thin: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
