@@ -47,7 +47,13 @@ def test_paper_scheme_has_no_departures():
         "window",
         "position_learning",
         "position_leakage",
+        "floor",
+        "segments.reset_allowance",
     }
+    # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
+    assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance
+    seg = {"omega": 0.3, "reset_allowance": True}
+    assert load({"scheme": "paper", "segments": seg}).segments.reset_allowance
 
 
 def test_round_trip_and_scalars():

@@ -139,3 +139,35 @@ def test_floor_makes_the_step_propagation_contractive(rng):
         Gb = modify(W * 10.0 ** rng.uniform(-3, 3), F, phi, threshold=1.0, c=0.5, floor=g0).G_bar
         rho = np.abs(np.linalg.eigvals(np.eye(n) - G @ np.linalg.inv(Gb))).max()
         assert rho < 1.0
+
+
+def test_reset_allowance_extends_a_segment_whose_error_is_the_initial_errors_decay():
+    """An initial joint error e₀ > Ω_D that decays as e₀ e^{−λt} (ė_q = −Λ e_q, what
+    exact tracking of z = q̇ + Λq leaves) lets training extend with the allowance,
+    never without; an error above that decay by more than Ω_D is still refused."""
+    from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
+    from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+
+    N, n, tau, lam = 100, 2, 0.01, 10.0
+    problem = TrackingProblem.for_robot(np.zeros((N + 1, n)), np.zeros((N + 1, n)), tau, lam)
+    t = np.arange(N + 1) * tau
+    e0 = np.array([0.02, -0.015])  # 4 Ω_D
+
+    def horizon_after(allow: bool, extra: float) -> int:
+        seg = SegmentConfig(omega=0.2, omega_d=0.005, reset_allowance=allow)
+        ctrl = IterativeNNController(problem, ControllerConfig(Lambda=(lam,), segments=seg))
+        ctrl.segmenter.state = ctrl.segmenter.state.__class__(horizon=50, splits=(50,))
+        ctrl.start_trial()
+        q = e0 * np.exp(-lam * t)[:, None] + extra * (t > 0.2)[:, None]
+        qd = -lam * e0 * np.exp(-lam * t)[:, None]
+        x = np.hstack([q, qd])
+        for k in range(50):
+            ctrl.act(k, x[k])
+            ctrl.observe(k, np.zeros(n), x[k + 1])
+        ctrl.end_trial()
+        return ctrl.segmenter.horizon
+
+    assert horizon_after(True, 0.0) == N  # judged error ≤ 0: extends
+    assert horizon_after(False, 0.0) == 50  # the paper's judgement: 20 mrad > Ω_D
+    assert horizon_after(True, 0.004) == N  # within Ω_D beyond the decay
+    assert horizon_after(True, 0.006) == 50  # more than Ω_D beyond the decay

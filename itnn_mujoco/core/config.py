@@ -26,7 +26,17 @@ setting                paper      tuned       departure
                                               (1 − ℓ) per trial (robust ILC)
 ``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
                                               least squares, tr F bounded
+``floor``              ``0``      ``1``       Ḡ = symmetric part of Ĝ with its
+                                              eigenvalues lifted to ≥ ϑcγ‖φ‖
+                                              (replaces the threshold rule:
+                                              SPD, continuous, no SVD choice)
+``blend``              ``0``      ``0``       the threshold rule made
+                                              continuous across σ = T
+``segments.``          off        on          Ω_D judged with the initial
+``reset_allowance``                           error's decay e^{−λt} allowed for
 =====================  =========  ==========  =================================
+
+docs/algorithm.md §9 gives the reasoning and the measurements.
 """
 
 from __future__ import annotations
@@ -99,6 +109,12 @@ class SegmentConfig:
     extend: Literal["end", "next"] = doc(
         "end", "after Ω_D is met: extend to the end (paper) or only to the next split point"
     )
+    reset_allowance: bool = doc(
+        True,
+        "judge Ω_D with the initial error's decay allowed for: joint j's error at time t "
+        "counts as |e_j(t)| − |e_j(0)| e^{−λ_j t} (robot outputs z = q̇ + Λq; false: the paper, "
+        "and what the paper scheme uses)",
+    )
 
     def __post_init__(self) -> None:
         check(self.omega > 0, "omega", self.omega, "a positive number")
@@ -158,9 +174,10 @@ class ControllerConfig:
         "(continuous in Ŵ; 0: the paper's hard switch at σ = T)",
     )
     floor: float = doc(
-        0.0,
+        1.0,
         "ϑ ≥ 0: instead of the threshold rule, Ḡ's singular values are lifted to at least "
-        "g₀ = ϑ c γ ‖φ‖ (ϑ = 1: the trial-0 coupling); 0: the paper's threshold T",
+        "g₀ = ϑ c γ ‖φ‖ (ϑ = 1: the trial-0 coupling; for an SPD G, e.g. a torque-driven "
+        "arm); 0: the paper's threshold rule with T",
     )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
@@ -209,6 +226,7 @@ class ControllerConfig:
             svd_alignment=False,
             blend=0.0,
             floor=0.0,
+            segments=SegmentConfig(reset_allowance=False),
         )
         base.update(overrides)
         return cls(**base)
@@ -232,6 +250,10 @@ class ControllerConfig:
         cfg = from_mapping(cls, data, source=source, prefix=prefix)
         if scheme == "paper":
             given = {k: getattr(cfg, k) for k in data}
+            seg = data.get("segments")
+            if "segments" in given and not (isinstance(seg, Mapping) and "reset_allowance" in seg):
+                # the paper's judgement unless the table asks for the allowance
+                given["segments"] = dataclasses.replace(given["segments"], reset_allowance=False)
             cfg = cls.paper(**given)
         return cfg
 
@@ -244,13 +266,13 @@ class ControllerConfig:
         check(scheme in ("tuned", "paper"), "scheme", scheme, "'tuned' or 'paper'")
         if scheme == "tuned":
             return self
-        return ControllerConfig.paper(
-            **{
-                f.name: getattr(self, f.name)
-                for f in dataclasses.fields(self)
-                if f.name not in _DEPARTURES
-            }
-        )
+        kept = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.name not in _DEPARTURES
+        }
+        kept["segments"] = dataclasses.replace(self.segments, reset_allowance=False)
+        return ControllerConfig.paper(**kept)
 
     def to_mapping(self, *, minimal: bool = False) -> dict[str, Any]:
         """All settings as a plain dict (``minimal``: only those off their defaults)."""
@@ -273,7 +295,10 @@ class ControllerConfig:
         """Names of the settings in which this configuration departs from the paper."""
         plain = ControllerConfig.paper()
         names = _DEPARTURES
-        return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
+        out = tuple(k for k in names if getattr(self, k) != getattr(plain, k))
+        if self.segments.reset_allowance:
+            out += ("segments.reset_allowance",)
+        return out
 
 
 _DEPARTURES = (

@@ -315,6 +315,8 @@ class IterativeNNController:
             updated, w2, delta2 = res.updated, res.w2, res.delta2
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
+        if K and self.config.segments.reset_allowance:
+            max_err = self._judged_error(tr["x"][: K + 1])
         events: list[Event] = []
         if learn:
             # the error of this trial, e(k, i), for the next trial's K term; samples
@@ -359,6 +361,26 @@ class IterativeNNController:
             self.iteration += 1
         self._trial = None
         return report
+
+    def _judged_error(self, x: np.ndarray) -> float:
+        """max over k ≥ 1 and joints of |e_j(k)| − |e_j(0)| e^{−λ_j kτ} (reset allowance).
+
+        With the output tracked exactly (e_z = 0), ė_q = −Λ e_q: an initial joint
+        error e_j(0) decays as e_j(0) e^{−λ_j t} whatever the controller learns.
+        Only what exceeds that decay is the controller's: in general
+        |e_j(t)| ≤ |e_j(0)| e^{−λ_j t} + sup|e_z,j| / λ_j, so the judged error
+        ≤ Ω_D bounds the part of the error the learning is responsible for.
+        On a plant that is not a robot (z = x) the plain maximum is returned.
+        """
+        prob = self.problem
+        idx = self._err_idx
+        e = np.abs(x - prob.x_d[: x.shape[0]])[:, idx]  # (K+1, n_err)
+        if len(idx) != prob.n:
+            return float(e[1:].max())
+        lam = self.config.lambda_vector(prob.n)
+        t = np.arange(x.shape[0])[:, None] * prob.tau
+        allowed = e[0] * np.exp(-lam * t)
+        return float((e[1:] - allowed[1:]).max())
 
     # --------------------------------------------------------------- update
     def _update(self, x: np.ndarray, u: np.ndarray) -> Update:
