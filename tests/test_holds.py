@@ -116,7 +116,7 @@ def test_floor_does_not_depend_on_the_null_bases(rng, monkeypatch):
         def rotated(A, *, thin=False, Q1=Q1, Q2=Q2):
             U, s, Vt = real_svd(A, thin=thin)
             if not thin and A.shape == (n, n):
-                U, Vt = U.copy(), Vt.copy()
+                U = U.copy()
                 U[:, 2:] = U[:, 2:] @ Q1
                 Vt[2:] = Q2.T @ Vt[2:]
             return U, s, Vt
@@ -171,3 +171,94 @@ def test_reset_allowance_extends_a_segment_whose_error_is_the_initial_errors_dec
     assert horizon_after(False, 0.0) == 50  # the paper's judgement: 20 mrad > Ω_D
     assert horizon_after(True, 0.004) == N  # within Ω_D beyond the decay
     assert horizon_after(True, 0.006) == 50  # more than Ω_D beyond the decay
+
+
+# ---------------------------------------------------------------- whole runs
+def _own_plant_step(k, x, u, tau=0.01):
+    """The README's plant (examples/own_plant.py): x(k+1) = x + τ (f + G u)."""
+    f = np.array([-1.5 * np.sin(x[0]) + 0.5 * x[1], -0.8 * x[1] + 0.5 * np.cos(2 * k * tau)])
+    G = np.array([[1.0 + 0.3 * np.sin(x[0]), 0.2], [0.1, 0.8 + 0.2 * np.cos(x[0])]])
+    return x + tau * (f + G @ u)
+
+
+def _own_plant_run(trials, N=200, **cfg):
+    from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
+    from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+
+    tau = 0.01
+    t = np.arange(N + 1) * tau
+    x_d = np.stack([0.5 * np.sin(np.pi * t / t[-1]) ** 2, 0.3 * np.sin(2 * np.pi * t / t[-1])], 1)
+    config = ControllerConfig(
+        gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01), **cfg
+    )
+    ctrl = IterativeNNController(TrackingProblem.for_state(x_d, tau), config)
+    errors = []
+    for _ in range(trials):
+        h = ctrl.start_trial()
+        x = x_d[0].copy()
+        for k in range(h):
+            u = ctrl.act(k, x)
+            x = _own_plant_step(k, x, u)
+            if ctrl.observe(k, u, x):
+                break
+        r = ctrl.end_trial()
+        # a trial short of the full horizon counts as 1 + the samples it reached
+        errors.append(r.max_error if r.reached == N else 1.0 + r.reached)
+    return np.array(errors)
+
+
+def _converged_and_bursts(e, omega_d=0.01):
+    conv = next(i for i in range(len(e)) if e[i] <= omega_d)
+    bursts = [i for i in range(max(10, conv + 1), len(e)) if e[i] > 3 * e[i - 10 : i].min()]
+    return conv, bursts
+
+
+def test_long_run_on_the_readme_plant_does_not_burst():
+    """120 trials of the README's plant with the tuned defaults: converged early, no
+    burst after (no trial's max error above 3x the lowest of the 10 before), every
+    trial full and within Ω_D. The previous tuned scheme (threshold rule, floor = 0)
+    bursts from trial 10 on here (32 bursts in 300 trials, one at 8 mrad)."""
+    e = _own_plant_run(120)
+    conv, bursts = _converged_and_bursts(e)
+    assert conv <= 5
+    assert bursts == []
+    assert np.all(e[conv:] <= 0.01)
+    assert np.median(e[-15:]) < 0.05 * 0.01
+
+
+def test_null_space_rotations_leave_a_run_unchanged(monkeypatch):
+    """Five random rotations of the bases LAPACK returns for Ĝ's zero singular values
+    (what another LAPACK build may legitimately return): the tuned run's converged
+    iteration and late error are unchanged (the floor uses no singular vectors);
+    the paper's threshold rule depends on them (the rotation is real)."""
+    real_svd = modification.svd
+    rng = np.random.default_rng(7)
+
+    def random_orthogonal(m):  # uniform on O(m), reflections included (m = 1: ±1)
+        Q, R = np.linalg.qr(rng.normal(size=(m, m)))
+        Q = Q * np.sign(np.diag(R))
+        Q[:, 0] *= rng.choice([-1.0, 1.0])
+        return Q
+
+    def rotating(A, *, thin=False):
+        U, s, Vt = real_svd(A, thin=thin)
+        n = A.shape[0]
+        if thin or A.shape != (n, n) or s[0] == 0:
+            return U, s, Vt
+        r = int(np.count_nonzero(s > 1e-12 * s[0]))
+        if r < n:
+            U = U.copy()
+            U[:, r:] = U[:, r:] @ random_orthogonal(n - r)  # V's basis kept: any pair is valid
+        return U, s, Vt
+
+    base = _own_plant_run(15, N=100)
+    conv0, _ = _converged_and_bursts(base)
+    paper = dict(floor=0.0, window=0, init="zero")  # the threshold rule, one sample per trial
+    paper0 = _own_plant_run(8, N=100, **paper)
+    monkeypatch.setattr(modification, "svd", rotating)
+    for _ in range(5):
+        e = _own_plant_run(15, N=100)
+        conv, _ = _converged_and_bursts(e)
+        assert abs(conv - conv0) <= 0.2 * conv0
+        assert np.median(e[-10:]) == pytest.approx(np.median(base[-10:]), rel=0.2)
+    assert not np.array_equal(_own_plant_run(8, N=100, **paper), paper0)
