@@ -1,6 +1,7 @@
 """The ``itnn`` command line.
 
     itnn train [TASK.toml] [--iterations N] [--scheme tuned|paper] [--name NAME]
+               [--controller nn|pd_gravity|computed_torque|ilc|adaptive_rbf|law11]
                [--set controller.c=0.4 ...] [--resume runs/NAME]
     itnn eval runs/NAME
     itnn compare [TASK.toml] [--iterations N]
@@ -141,7 +142,10 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     arrays, meta = load_checkpoint(ckpt)
     try:
         task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
+        if meta.get("controller", "nn") in ("nn", "law11"):
+            cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
+        else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
+            cfg = task.controller.for_scheme("tuned")
     except (KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{ckpt}: incomplete checkpoint (no {exc})") from None
     return arrays, meta, task, cfg
@@ -173,6 +177,7 @@ def _check_run_name(name: str) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from itnn_mujoco.controllers.registry import canonical
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.runner import RunSettings, train
 
@@ -183,6 +188,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 ("TASK", args.task),
                 ("--set", args.set),
                 ("--scheme", args.scheme),
+                ("--controller", args.controller),
                 ("--seed", args.seed),
                 ("--name", args.name),
                 ("--record-every", args.record_every),
@@ -200,6 +206,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             )
         run_dir = Path(args.resume)
         _, meta, task, cfg = _load_run(run_dir)
+        controller = meta.get("controller", "nn")
         try:
             saved = dict(meta["settings"])
             if args.iterations is not None:
@@ -211,6 +218,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             ) from None
     else:
         scheme = args.scheme or "tuned"
+        controller = canonical(args.controller or "nn")
         task = apply_overrides(load_task(args.task), args.set or [])
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
@@ -221,7 +229,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
         cfg = task.controller.for_scheme(scheme)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        name = args.name or f"{task.name}-{scheme}-{stamp}"
+        label = scheme if controller in ("nn", "law11") else controller
+        if controller == "law11":
+            label = f"law11-{scheme}"
+        name = args.name or f"{task.name}-{label}-{stamp}"
         _check_run_name(name)
         runs = Path(args.runs)
         if runs.exists() and not runs.is_dir():
@@ -236,8 +247,11 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"a new run name ({run_dir} exists: use "
                 f"--resume {run_dir} to continue it, or --overwrite)",
             )
+    what = f"scheme {settings.scheme}" if controller == "nn" else f"controller {controller}"
+    if controller == "law11":
+        what += f" (scheme {settings.scheme})"
     print(
-        f"itnn train: task {task.name} ({task.source}), scheme {settings.scheme}, "
+        f"itnn train: task {task.name} ({task.source}), {what}, "
         f"{settings.iterations} trials -> {run_dir}"
     )
     if task.disturbances.active:
@@ -252,6 +266,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             task,
             cfg,
             settings,
+            controller=controller,
             run_dir=run_dir,
             resume=bool(args.resume),
             progress=not args.quiet,
@@ -273,13 +288,18 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    from itnn_mujoco.controllers.registry import build
     from itnn_mujoco.testbed.environment import make_environment
-    from itnn_mujoco.training.runner import make_controller, run_trial
+    from itnn_mujoco.training.loop import run_trial
 
     run_dir = Path(args.run)
-    arrays, _, task, cfg = _load_run(run_dir)
+    arrays, meta, task, cfg = _load_run(run_dir)
     env = make_environment(task)
-    ctrl = make_controller(env, cfg)
+    controller = meta.get("controller", "nn")
+    if controller == "nn":
+        ctrl = build("nn", env, cfg)
+    else:
+        ctrl = build(controller, env, task.controller.for_scheme("tuned"), **meta["config"])
     try:
         ctrl.load_state_dict(arrays)
     except (KeyError, ValueError) as exc:
@@ -312,7 +332,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
     from itnn_mujoco.core.controller import IterativeNNController
-    from itnn_mujoco.testbed.synthetic import SyntheticPlant, run_trial
+    from itnn_mujoco.testbed.synthetic import SyntheticPlant
+    from itnn_mujoco.training.loop import run_trial
 
     plant = SyntheticPlant(n=2, N=200)
     seg = SegmentConfig(omega=0.2, omega_d=0.01)
@@ -324,7 +345,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         ),
     ):
         ctrl = IterativeNNController(plant.problem(), cfg)
-        reports = [run_trial(plant, ctrl) for _ in range(args.iterations)]
+        reports = [run_trial(plant, ctrl)[0] for _ in range(args.iterations)]
         conv = next(
             (r.iteration for r in reports if any(e.kind == "converged" for e in r.events)), None
         )
@@ -352,6 +373,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheme",
         choices=("tuned", "paper"),
         help="tuned defaults (the default) or the paper's plain scheme",
+    )
+    t.add_argument(
+        "--controller",
+        choices=(
+            "nn",
+            "law11",
+            "pd_gravity",
+            "computed_torque",
+            "ilc",
+            "arimoto_ilc",
+            "adaptive_rbf",
+        ),
+        help="the NN controller (the default) or a baseline, through the same trial loop",
     )
     t.add_argument("--name", help="run folder name (default: TASK-SCHEME-TIME)")
     t.add_argument("--runs", default="runs", help="folder of run folders (default: runs)")

@@ -16,10 +16,10 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np
 
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.figures import late_error
 from itnn_mujoco.training.runner import RunSettings, train
 
 
@@ -68,12 +68,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         wall = time.perf_counter() - t0
         last = res.records[-1]
-        tail = [r.rms_joint_error for r in res.records[-15:] if r.full]
+        late = late_error(res.records).median
         conv = res.converged_iteration
         row = (
             f"| {label} | {conv if conv is not None else 'never'} "
             f"| {last.rms_joint_error:.3g}{'' if last.full else ' (not full)'} "
-            f"| {last.max_joint_error:.3g} | {np.median(tail) if tail else float('nan'):.3g} "
+            f"| {last.max_joint_error:.3g} | {late if late is not None else float('nan'):.3g} "
             f"| {int(sum(r.saturated for r in res.records))} | {wall:.1f} |"
         )
         rows.append(row)

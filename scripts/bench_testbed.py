@@ -15,8 +15,11 @@ from __future__ import annotations
 import argparse
 import time
 
-from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from raw_replay import replay_raw
+
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.training.loop import run_trial
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,10 +31,10 @@ def main(argv: list[str] | None = None) -> int:
     env = make_environment(args.task)
     tr = env.trajectory
     N, nsub = tr.N, env.spec.substeps
-    torques = run_reference(env, ComputedTorque(env))["u"]
+    torques = run_trial(env, ComputedTorque(env, omega=25.0), capture=True)[2].torque
 
     def raw() -> float:
-        return env.replay_raw(torques)
+        return replay_raw(env, torques)
 
     def fast() -> float:
         env.reset()

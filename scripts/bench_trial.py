@@ -32,11 +32,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco
 import numpy as np
+from raw_replay import replay_raw
 
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
 from itnn_mujoco.training.recording import open_run_recording
-from itnn_mujoco.training.runner import make_controller, run_trial
+from itnn_mujoco.training.runner import make_controller
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     frozen_state = {k: np.copy(v) for k, v in state.items()}
 
     def raw() -> float:
-        return env.replay_raw(torques)
+        return replay_raw(env, torques)
 
     def frozen() -> float:
         t = time.perf_counter()
@@ -77,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-trial-"))
     recorder = open_run_recording(
-        tmp / "recording.rrd", env=env, task=task, config=cfg, resume=False
+        tmp / "recording.rrd", env=env, task=task, threshold=cfg.threshold
     )
 
     def recorded() -> float:

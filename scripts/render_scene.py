@@ -1,7 +1,7 @@
 """Render the task's scene at grasp time, offscreen, to a PNG (default docs/scene.png).
 
 The arm follows the desired trajectory under the exact-model computed torque
-(itnn_mujoco.controllers.reference.ComputedTorque) up to the end of the grasp hold, when
+(itnn_mujoco.controllers.computed_torque.ComputedTorque) up to the end of the grasp hold, when
 the fingers have closed on the box; then two cameras are drawn side by side:
 the workspace (arm, box, place target) and a close-up of the hand.
 
@@ -19,7 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from itnn_mujoco.controllers.reference import ComputedTorque
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.testbed.environment import make_environment
 
@@ -40,7 +40,7 @@ def render(task: str | None, out: Path, width: int, height: int) -> Path:
     from PIL import Image
 
     env = make_environment(task)
-    ct = ComputedTorque(env)
+    ct = ComputedTorque(env, omega=25.0)
     env.reset()
     k_grasp = grasp_instant(env)
     for k in range(k_grasp):

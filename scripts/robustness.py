@@ -6,8 +6,9 @@ initial-state error, a test payload mass, a payload change during training)
 at 2–3 levels, the tuned scheme trains from zero weights for ``--iterations``
 trials with fresh draws every trial (one seeded generator per case), then
 ``--eval`` trials run with the networks frozen and the same disturbance (the
-test mass for the payload cases). The table gives the late error (last 10
-trials), the iteration from which every trial is full and within Ω_D
+test mass for the payload cases). The table gives the late error (the median
+RMS of the full trials among the last 15: itnn_mujoco.training.figures.late_error),
+the iteration from which every trial is full and within Ω_D
 (``converged``), the frozen figures and the box's distance to the target.
 
 The paper's eq. (31) bounds the limit error by a quantity proportional to
@@ -19,8 +20,9 @@ against the level (1 = proportional).
     python scripts/robustness.py [--task jaco_pick_place] [--iterations 80] [--eval 5]
                                  [--seed 0] [--out docs/robustness.md] [--only sensor,torque]
 
-The loop is the script's own (runner.run_trial with the
-itnn_mujoco.testbed.disturbance hooks), so it needs nothing of runner.train.
+The loop is the script's own (the trial loop, itnn_mujoco.training.loop.run_trial,
+with the itnn_mujoco.testbed.disturbance hooks), so that the frozen trials can reuse
+the trained controller of a case.
 """
 
 from __future__ import annotations
@@ -38,14 +40,16 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
-from itnn_mujoco.testbed.disturbance import payload_mass, trial_perturbations
+from itnn_mujoco.testbed.disturbance import apply_payload, set_payload_mass, trial_perturbations
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import TaskSpec, load_task, task_from_mapping
+from itnn_mujoco.training.figures import LATE_TRIALS, late_error
+from itnn_mujoco.training.loop import run_trial
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
-from itnn_mujoco.training.runner import make_controller, run_trial
+from itnn_mujoco.training.runner import make_controller
 
 REPO = Path(__file__).resolve().parents[1]
-LAST = 10  # late error: the last LAST training trials
+LAST = LATE_TRIALS  # late error: the last LAST training trials
 
 
 class Case(NamedTuple):
@@ -136,24 +140,20 @@ def run_case(env: Any, base: TaskSpec, case: Case, args, cache: dict) -> Outcome
     else:
         records = []
         for i in range(args.iterations):
-            m = payload_mass(task, i)
-            if m is not None and m != env.payload_mass:
-                env.set_payload_mass(m)
+            apply_payload(env, task, i)
             pert = trial_perturbations(task.disturbances, n, N, tau, rng)
             _, rec, _ = run_trial(env, ctrl, **pert._asdict())
             records.append(rec)
         state = {k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()}
         cache[key] = (state, records, rng.bit_generator.state)
     evals = []
-    m = payload_mass(task, None)
-    if m is not None and m != env.payload_mass:
-        env.set_payload_mass(m)
+    apply_payload(env, task, None)
     for _ in range(args.eval):
         pert = trial_perturbations(task.disturbances, n, N, tau, rng)
         _, rec, _ = run_trial(env, ctrl, learn=False, **pert._asdict())
         evals.append(rec)
     if nominal is not None and env.payload_mass != nominal:
-        env.set_payload_mass(nominal)
+        set_payload_mass(env, nominal)
     result = TrainingResult(task.name, "tuned", cfg.to_mapping(), cfg.segments.omega_d)
     result.records.extend(records)
     return Outcome(case, result, evals, time.perf_counter() - t0)
@@ -162,10 +162,10 @@ def run_case(env: Any, base: TaskSpec, case: Case, args, cache: dict) -> Outcome
 # -- figures ----------------------------------------------------------------------------
 def late(o: Outcome) -> dict[str, float]:
     recs = o.result.records[-LAST:]
-    full = [r for r in recs if r.full]
+    le = late_error(o.result.records, LAST)
     return {
-        "full": len(full),
-        "rms": float(np.mean([r.rms_joint_error for r in recs])),
+        "full": le.trials - le.not_full,
+        "rms": math.nan if le.median is None else le.median,
         "max": float(np.max([r.max_joint_error for r in recs])),
         "reached": float(np.mean([r.reached for r in recs])),
     }
@@ -208,7 +208,8 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
         "Ω_D (— if none); *full* counts the full-horizon trials among the last "
         f"{LAST} training trials and among the frozen ones; RMS and max are the joint error "
         "q_d − q of the true state (rad) over the last "
-        f"{LAST} training trials (mean of RMS, max of max) and over the frozen trials; *box* is "
+        f"{LAST} training trials (the late error: median RMS of the full ones; max of max) "
+        "and over the frozen trials (mean of RMS, max of max); *box* is "
         "the box's distance to the place target after a frozen full trial (mm); *reached* is "
         "the mean last sample reached (the errors cover those samples only). The noise "
         "does not repeat from trial to trial, so iterative learning cannot learn it away: "
@@ -216,8 +217,9 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
         "only after a trial within Ω_D: a disturbance that keeps the error above Ω_D keeps "
         "the horizon where the first trials split it (reached < N).",
         "",
-        "| disturbance | level | converged | full, last 10 | reached, last 10 | RMS, last 10 | "
-        "max, last 10 | full, frozen | RMS, frozen | max, frozen | box (mm) | faults |",
+        f"| disturbance | level | converged | full, last {LAST} | reached, last {LAST} | "
+        f"RMS, last {LAST} | max, last {LAST} | full, frozen | RMS, frozen | max, frozen | "
+        "box (mm) | faults |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for o in outcomes:
@@ -245,7 +247,7 @@ def growth(outcomes: list[Outcome], change_at: int) -> list[str]:
         "Eq. (31) of the paper bounds lim sup ‖e‖ by a multiple of the modelling error, so a "
         "disturbance that adds to it should raise the error in proportion to its level. "
         "Slope: least-squares fit of log(excess) against log(level), where excess is the "
-        f"late RMS error (mean over the last {LAST} training trials) minus that of the "
+        f"late error (median RMS of the full trials among the last {LAST}) minus that of the "
         f"undisturbed run ({_f(base['rms'])} rad); for a test payload, the frozen RMS error "
         f"minus the undisturbed one ({_f(base_frozen['rms'])} rad) against the size of "
         "Δm = m − m_trained. "

@@ -5,7 +5,14 @@ import pytest
 
 from itnn_mujoco.core.config import BasisConfig, ControllerConfig, SegmentConfig
 from itnn_mujoco.core.controller import IterativeNNController
-from itnn_mujoco.testbed.synthetic import SyntheticPlant, run_trial
+from itnn_mujoco.testbed.synthetic import SyntheticPlant
+from itnn_mujoco.training import loop
+
+
+def run_trial(plant, ctrl, **kw):
+    """The trial loop's controller report (the figures are tested elsewhere)."""
+    return loop.run_trial(plant, ctrl, **kw)[0]
+
 
 SEG = SegmentConfig(omega=0.2, omega_d=0.01)
 

@@ -9,11 +9,13 @@ import pytest
 from absl.testing import absltest
 from dm_env import test_utils
 
-from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.errors import ConfigError, SimulationError
+from itnn_mujoco.testbed.disturbance import set_payload_mass
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment, make_environment
 from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.testbed.trajectory import plan_trajectory
+from itnn_mujoco.training.loop import run_trial
 
 _SPEC = load_task()
 _TRAJECTORY = plan_trajectory(_SPEC)
@@ -29,7 +31,7 @@ def env():
 @pytest.fixture(scope="module")
 def torques(env):
     """The computed-torque sequence of one Jaco trial (N, n)."""
-    return run_reference(env, ComputedTorque(env))["u"]
+    return run_trial(env, ComputedTorque(env, omega=25.0), capture=True)[2].torque
 
 
 class JacoConformanceTest(test_utils.EnvironmentTestMixin, absltest.TestCase):
@@ -44,7 +46,7 @@ class JacoConformanceTest(test_utils.EnvironmentTestMixin, absltest.TestCase):
         hold = np.zeros(n)
         for k in range(N + 3):  # past the end: LAST, then FIRST again
             q = env.joint_positions()
-            yield hold + 200.0 * (_TRAJECTORY.q[min(k, N)] - q) + env.bias_forces()
+            yield hold + 200.0 * (_TRAJECTORY.q[min(k, N)] - q) + env.model_access().bias_forces()
 
 
 def _episode_states(env, torques, path="fast"):
@@ -109,7 +111,7 @@ def test_observations_and_reward(env):
     assert obs["joint_positions"].shape == (6,) and obs["tool_pose"].shape == (7,)
     np.testing.assert_allclose(obs["tool_pose"][:3], _TRAJECTORY.tool[0], atol=1e-9)
     np.testing.assert_allclose(obs["box_pose"][:3], [0.45, 0.15, 0.02])
-    ts = env.step(env.bias_forces())
+    ts = env.step(env.model_access().bias_forces())
     assert ts.mid() and ts.observation["time_index"][0] == 1 and env.k == 1
     assert ts.reward == pytest.approx(
         -np.linalg.norm(_TRAJECTORY.q[1] - ts.observation["joint_positions"])
@@ -141,16 +143,17 @@ def test_fingers_follow_the_gripper_schedule(env, torques):
 
 def test_model_quantities_for_a_controller(env):
     env.reset()
-    M = env.mass_matrix()
+    model = env.model_access()
+    M = model.mass_matrix()
     assert M.shape == (6, 6)
     np.testing.assert_allclose(M, M.T)
     assert np.all(np.linalg.eigvalsh(M) > 0)
     assert np.all(np.diag(M) > [4, 4, 4, 2, 2, 2])  # armature 4 / 2 included
-    np.testing.assert_array_equal(env.bias_forces(), env.data.qfrc_bias[:6])
-    cf = env.contact_free_model()
+    np.testing.assert_array_equal(model.bias_forces(), env.data.qfrc_bias[:6])
+    cf = model.contact_free
     assert cf.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     assert not env.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
-    assert env.contact_free_model() is cf
+    assert env.model_access() is model
     np.testing.assert_allclose(env.target_position(), [0.45, -0.15, 0.02])
     np.testing.assert_allclose(env.box_position(), [0.45, 0.15, 0.02])
     assert env.box_to_target() == pytest.approx(0.3)
@@ -162,7 +165,7 @@ def test_nan_torque_raises_a_simulation_error(env):
     with pytest.raises(SimulationError, match="invalid in the step of instant k=0"):
         env.step_torque(np.full(env.n, np.nan))
     env.reset()  # and the environment recovers
-    env.step_torque(env.bias_forces())
+    env.step_torque(env.model_access().bias_forces())
 
 
 def test_payload_mass_change_keeps_the_state(env):
@@ -171,14 +174,14 @@ def test_payload_mass_change_keeps_the_state(env):
     before = env.physics_state()
     inertia = env.model.body_inertia[b].copy()
     try:
-        env.set_payload_mass(0.6)
+        set_payload_mass(env, 0.6)
         assert env.model.body_mass[b] == pytest.approx(0.6)
         np.testing.assert_allclose(env.model.body_inertia[b], 2 * inertia)
         np.testing.assert_array_equal(env.physics_state(), before)
         with pytest.raises(ConfigError, match=r"payload\.mass = 5\.0"):
-            env.set_payload_mass(5.0)
+            set_payload_mass(env, 5.0)
     finally:
-        env.set_payload_mass(0.3)
+        set_payload_mass(env, 0.3)
 
 
 def test_two_link_environment_runs_to_the_end():
@@ -186,7 +189,7 @@ def test_two_link_environment_runs_to_the_end():
     ts = e.reset()
     assert ts.first() and e.n == 2
     while not ts.last():
-        ts = e.step(e.bias_forces())
+        ts = e.step(e.model_access().bias_forces())
     assert e.k == e.trajectory.N
     assert ts.step_type == dm_env.StepType.LAST
     assert np.isnan(e.box_to_target())

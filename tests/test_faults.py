@@ -68,11 +68,11 @@ class NaNStateEnv:
     def __getattr__(self, name: str) -> Any:
         return getattr(self._env, name)
 
-    def joint_state(self):
-        q, qd = self._env.joint_state()
+    def step_state(self, k, u):
+        x = self._env.step_state(k, u)
         if self._env.k == self._k_f + 1:
-            q[0] = np.nan
-        return q, qd
+            x[0] = np.nan
+        return x
 
 
 def check_fault_isolated(ctrl, before, report, rec, k_f: int, window: int) -> None:
@@ -160,8 +160,8 @@ def test_nan_measurement_stops_the_trial(env, task):
     ctrl = trained(env, task)
     before = snapshot(ctrl)
 
-    def sensor(k, q, qd):
-        return (np.full_like(q, np.nan), qd) if k == K_FAULT + 1 else (q, qd)
+    def sensor(k, x):
+        return np.where(np.arange(len(x)) == 0, np.nan, x) if k == K_FAULT + 1 else x
 
     report, rec, _ = run_trial(env, ctrl, sensor=sensor)
     assert rec.fault == f"non-finite state at k={K_FAULT + 1}"
@@ -187,14 +187,14 @@ class FaultyTrialEnv:
     def __getattr__(self, name: str) -> Any:
         return getattr(self._env, name)
 
-    def reset(self):
+    def initial_state(self, offset=None):
         self.trials += 1
-        return self._env.reset()
+        return self._env.initial_state(offset)
 
-    def step_torque(self, torque):
+    def step_state(self, k, torque):
         if self.trials == self._trial and self._env.k == self._k_f:
             torque = np.full_like(torque, np.nan)
-        return self._env.step_torque(torque)
+        return self._env.step_state(k, torque)
 
 
 def test_a_run_goes_on_after_a_fault_and_counts_it(env, task, tmp_path):

@@ -444,7 +444,7 @@ def test_run_recording_and_resume_backfill(tmp_path: Path, model: mujoco.MjModel
     path.parent.mkdir()
     env, task, config = fake_run_objects(model)
     result = TrainingResult("fake", "tuned", {}, 0.005)
-    with open_run_recording(path, env=env, task=task, config=config) as run:
+    with open_run_recording(path, env=env, task=task, threshold=config.threshold) as run:
         for i in range(4):
             events = [FakeEvent("split", 20)] if i == 1 else [FakeEvent("converged", K - 1)]
             record, report, cap = fake_result(model, i, capture=i in (0, 3), events=events)
@@ -462,7 +462,10 @@ def test_run_recording_and_resume_backfill(tmp_path: Path, model: mujoco.MjModel
     record, _, _ = fake_result(model, 4, capture=False)
     result.records.append(record)
     save_checkpoint(path.with_name("checkpoint.npz"), {}, {"result": result.to_mapping()})
-    with open_run_recording(path, env=env, task=task, config=config, resume=True) as run:
+    records = TrainingResult.from_mapping(result.to_mapping()).records  # as train() resumes
+    with open_run_recording(
+        path, env=env, task=task, threshold=config.threshold, resume=True, records=records
+    ) as run:
         assert run.recorder.logged_iterations == {0, 1, 2, 3, 4}
         record, report, cap = fake_result(model, 5, capture=True)
         run.log_trial_result(record, report, cap)

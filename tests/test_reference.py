@@ -6,9 +6,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from itnn_mujoco.controllers.reference import ComputedTorque, PDGravity, run_reference
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
+from itnn_mujoco.controllers.pd_gravity import PDGravity
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
+
+
+def run_reference(env, controller):
+    """One trial through the trial loop: q (N+1, n) and applied torques u (N, n)."""
+    cap = run_trial(env, controller, capture=True)[2]
+    return {"q": cap.q, "u": cap.torque}
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +49,7 @@ def _finger_box_contacts(env: PickPlaceEnvironment) -> tuple[int, int]:
 
 def test_computed_torque_carries_the_box_to_the_target(env):
     tr = env.trajectory
-    ct = ComputedTorque(env)
+    ct = ComputedTorque(env, omega=25.0)
     env.reset()
     carry = tr.event("carry")
     mid = (carry.start + carry.arrive) // 2
@@ -87,7 +95,7 @@ def test_computed_torque_law_is_the_inverse_dynamics(env):
         env.step_torque(ct.torque(j, *env.joint_state()))
     q, qd = tr.q[k], tr.qd[k]
     u = ct.torque(k, q, qd)
-    m = env.contact_free_model()
+    m = env.model_access().contact_free
     d = mujoco.MjData(m)
     d.qpos[:] = env.data.qpos
     d.qvel[:] = env.data.qvel
@@ -107,7 +115,7 @@ def test_computed_torque_law_is_the_inverse_dynamics(env):
 
 def test_pd_with_gravity_compensation_also_places_the_box(env):
     tr = env.trajectory
-    pd = PDGravity(env)
+    pd = PDGravity(env, omega=20.0)
     env.reset()
     # at rest at the start, g(q) holds the arm: u(0) = g(q_d(0))
     np.testing.assert_array_equal(pd.torque(0, *env.joint_state()), pd.gravity(tr.q[0]))
@@ -119,7 +127,7 @@ def test_pd_with_gravity_compensation_also_places_the_box(env):
 
 def test_two_link_computed_torque():
     e = PickPlaceEnvironment(load_task("two_link"))
-    run = run_reference(e, ComputedTorque(e))
+    run = run_reference(e, ComputedTorque(e, omega=25.0))
     assert _rms(e.trajectory.q - run["q"]) < 0.5e-3
     assert np.all(np.abs(run["u"]) <= e.torque_limits)
     e.close()

@@ -15,11 +15,14 @@ from itnn_mujoco.testbed.disturbance import (
     generator_state,
     lowpass_alpha,
     payload_mass,
+    perturb_initial_state,
+    set_payload_mass,
     trial_perturbations,
 )
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task, task_from_mapping
-from itnn_mujoco.training.runner import make_controller, run_trial
+from itnn_mujoco.training.checkpoint import load_checkpoint
+from itnn_mujoco.training.runner import RunSettings, make_controller, run_trial, train
 
 
 def disturbances(**tables) -> DisturbanceSpec:
@@ -49,7 +52,7 @@ def test_draws_come_from_the_generator_only():
 
     def draw(seed):
         p = trial_perturbations(spec, 3, 50, 0.01, np.random.default_rng(seed))
-        q, qd = p.sensor(7, np.zeros(3), np.zeros(3))
+        q, qd = np.split(p.sensor(7, np.zeros(6)), 2)
         return p.initial_offset, p.disturbance(20), q, qd
 
     a, b, c = draw(1), draw(1), draw(2)
@@ -69,14 +72,15 @@ def test_sensor_noise_statistics_and_inputs_untouched(rng):
     spec = disturbances(sensor={"q_std": [1e-3, 2e-3], "qd_std": 0.05})
     pert = trial_perturbations(spec, n, N, 0.01, rng)
     assert pert.disturbance is None and pert.initial_offset is None
-    q, qd = np.array([0.3, -0.2]), np.array([1.0, 2.0])
-    nq = np.array([pert.sensor(k, q, qd)[0] - q for k in range(N + 1)])
-    nqd = np.array([pert.sensor(k, q, qd)[1] - qd for k in range(N + 1)])
+    x = np.array([0.3, -0.2, 1.0, 2.0])  # (q, q̇)
+    q, qd = x[:2], x[2:]
+    nq = np.array([pert.sensor(k, x)[:2] - q for k in range(N + 1)])
+    nqd = np.array([pert.sensor(k, x)[2:] - qd for k in range(N + 1)])
     np.testing.assert_allclose(nq.std(0), [1e-3, 2e-3], rtol=0.05)
     np.testing.assert_allclose(nqd.std(0), [0.05, 0.05], rtol=0.05)
     np.testing.assert_allclose(nq.mean(0), 0, atol=1e-4)
     np.testing.assert_array_equal(q, [0.3, -0.2])  # not changed in place
-    np.testing.assert_array_equal(pert.sensor(5, q, qd)[0], pert.sensor(5, q, qd)[0])
+    np.testing.assert_array_equal(pert.sensor(5, x), pert.sensor(5, x))
 
 
 @pytest.mark.parametrize("kind", ["white", "lowpass", "constant"])
@@ -140,7 +144,7 @@ def test_zero_offset_leaves_the_identical_reset_bit_for_bit(two_link_env):
     env.reset()
     plain = env.physics_state()
     warm = env.data.qacc_warmstart.copy()
-    env.perturb_initial_state(np.zeros(env.n))
+    perturb_initial_state(env, np.zeros(env.n))
     np.testing.assert_array_equal(env.physics_state(), plain)
     np.testing.assert_array_equal(env.data.qacc_warmstart, warm)
     cfg = load_task("two_link").controller
@@ -157,7 +161,7 @@ def test_offset_moves_only_the_controlled_joints():
     qpos, qvel = env.data.qpos.copy(), env.data.qvel.copy()
     tool = env.tool_position()
     off = np.array([0.01, -0.02, 0.0, 0.0, 0.03, 0.0])
-    env.perturb_initial_state(off)
+    perturb_initial_state(env, off)
     adr = env.index.qpos_adr
     np.testing.assert_allclose(env.data.qpos[adr], env.trajectory.q[0] + off, atol=1e-12)
     rest = np.setdiff1d(np.arange(env.model.nq), adr)
@@ -173,12 +177,12 @@ def test_offset_is_checked(two_link_env):
     env = two_link_env
     env.reset()
     with pytest.raises(ConfigError, match=r"initial_offset = .*: expected 2 finite joint offsets"):
-        env.perturb_initial_state(np.zeros(3))
+        perturb_initial_state(env, np.zeros(3))
     with pytest.raises(ConfigError, match="expected 2 finite"):
-        env.perturb_initial_state(np.array([np.nan, 0.0]))
+        perturb_initial_state(env, np.array([np.nan, 0.0]))
     env.step_torque(np.zeros(2))
     with pytest.raises(RuntimeError, match="after 1 steps"):
-        env.perturb_initial_state(np.zeros(2))
+        perturb_initial_state(env, np.zeros(2))
 
 
 def test_hooks_drive_run_trial(two_link_env):
@@ -195,14 +199,15 @@ def test_hooks_drive_run_trial(two_link_env):
     assert not np.array_equal(clean.networks.W, noisy.networks.W)
     # the controller saw q + noise at sample 0; the true q(0) had the initial offset
     np.testing.assert_allclose(
-        rep.x[0, : env.n], env.trajectory.q[0] + pert.initial_offset + pert.sensor(0, 0, 0)[0]
+        rep.x[0, : env.n],
+        env.trajectory.q[0] + pert.initial_offset + pert.sensor(0, np.zeros(2 * env.n))[: env.n],
     )
 
 
 def test_payload_mass_property_follows_set_payload_mass():
     env = make_environment(load_task())
     assert env.payload_mass == pytest.approx(0.3)
-    env.set_payload_mass(0.6)
+    set_payload_mass(env, 0.6)
     assert env.payload_mass == pytest.approx(0.6)
     assert make_environment(load_task("two_link")).payload_mass is None
 
@@ -228,32 +233,27 @@ def test_robustness_script_writes_the_table(tmp_path, capsys):
     assert "## How the error grows with the level" in text
 
 
-def test_the_train_recipe_resumes_bit_for_bit(two_link_env):
-    """The wiring proposed for runner.train: per trial, draws from one seeded generator whose
-    state is saved with the controller's; a run resumed from trial 3 equals a straight one."""
-    env = two_link_env
+def test_train_with_disturbances_resumes_bit_for_bit(tmp_path):
+    """train() itself: per trial, draws from one seeded generator whose state the checkpoint
+    saves; a run stopped after trial 3 and resumed equals a straight one, array for array,
+    and another seed gives another run (the draws do reach the trials)."""
     data = load_task("two_link").to_mapping()
     data["disturbances"] = {"sensor": {"q_std": 1e-4}, "torque": {"std": 0.2, "kind": "lowpass"}}
     task = task_from_mapping(data)
-    n, N, tau = env.n, env.trajectory.N, task.tau
-
-    def trials(ctrl, rng, start, stop):
-        for i in range(start, stop):
-            mass = payload_mass(task, i)
-            if mass is not None and mass != env.payload_mass:
-                env.set_payload_mass(mass)
-            pert = trial_perturbations(task.disturbances, n, N, tau, rng)
-            run_trial(env, ctrl, **pert._asdict())
-
-    straight = make_controller(env, task.controller)
-    trials(straight, np.random.default_rng(7), 0, 6)
-    first = make_controller(env, task.controller)
-    rng = np.random.default_rng(7)
-    trials(first, rng, 0, 3)
-    saved_state = {k: np.array(v, copy=True) for k, v in first.state_dict().items()}
-    saved_rng = json.loads(json.dumps(generator_state(rng)))  # as the checkpoint's meta holds it
-    resumed = make_controller(env, task.controller)
-    resumed.load_state_dict(saved_state)
-    trials(resumed, generator_from_state(saved_rng), 3, 6)
-    for key, value in straight.state_dict().items():
-        np.testing.assert_array_equal(resumed.state_dict()[key], value, err_msg=key)
+    cfg = task.controller
+    quiet = {"record": False, "final_eval": False}
+    straight = train(task, cfg, RunSettings(iterations=6, seed=7, **quiet), run_dir=tmp_path / "a")
+    train(task, cfg, RunSettings(iterations=3, seed=7, **quiet), run_dir=tmp_path / "b")
+    resumed = train(
+        task, cfg, RunSettings(iterations=6, seed=7, **quiet), run_dir=tmp_path / "b", resume=True
+    )
+    other = train(task, cfg, RunSettings(iterations=6, seed=8, **quiet))
+    rms = [r.rms_joint_error for r in straight.records]
+    assert [r.rms_joint_error for r in resumed.records] == rms
+    assert [r.rms_joint_error for r in other.records] != rms
+    a, _ = load_checkpoint(tmp_path / "a" / "checkpoint.npz")
+    b, _ = load_checkpoint(tmp_path / "b" / "checkpoint.npz")
+    for key, value in a.items():
+        np.testing.assert_array_equal(b[key], value, err_msg=key)
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert "sensor" in summary["disturbances"]

@@ -1,1 +1,3 @@
-"""The controllers a researcher would use instead: model-based references and baselines."""
+"""The controllers: the protocol the trial loop drives, the NN controller on a robot,
+and the baselines a researcher would use instead (one module each; by name in
+:mod:`.registry`)."""

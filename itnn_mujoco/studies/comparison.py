@@ -37,9 +37,15 @@ from typing import Any
 
 import numpy as np
 
-from itnn_mujoco.controllers.baselines import BASELINES, law11_controller, make_baseline
+from itnn_mujoco.controllers.registry import BASELINES
+from itnn_mujoco.controllers.registry import CONTROLLERS as REGISTRY
+from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import TaskSpec, load_task
+from itnn_mujoco.training.figures import LATE_TRIALS, late_error
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.runner import RunSettings, train
 
 __all__ = [
     "CONTROLLERS",
@@ -47,6 +53,7 @@ __all__ = [
     "ControllerRun",
     "add_compare_parser",
     "compare",
+    "run_controller",
 ]
 
 CONTROLLERS: dict[str, str] = {
@@ -61,8 +68,6 @@ CONTROLLERS: dict[str, str] = {
 }
 """The controllers :func:`compare` knows, by key, with their labels."""
 
-_NN = ("nn_tuned", "nn_paper", "law11", "law11_warm")
-
 
 @dataclasses.dataclass
 class ControllerRun:
@@ -76,6 +81,7 @@ class ControllerRun:
         measured_trials: trials actually simulated (the rest replicated).
         note: how it was run, what went wrong.
         gains: its gains or configuration (a plain mapping).
+        knows: what of the plant's model it is given.
     """
 
     key: str
@@ -85,6 +91,7 @@ class ControllerRun:
     measured_trials: int
     note: str = ""
     gains: dict[str, Any] = dataclasses.field(default_factory=dict)
+    knows: str = ""
 
     @property
     def records(self) -> list[IterationRecord]:
@@ -107,6 +114,7 @@ class ControllerRun:
             "measured_trials": self.measured_trials,
             "note": self.note,
             "gains": self.gains,
+            "knows": self.knows,
             "result": self.result.to_mapping(),
         }
 
@@ -149,8 +157,8 @@ class ComparisonResult:
 
     @property
     def tail_trials(self) -> int:
-        """Trials of the tail statistics: the last 10 % (at least 1)."""
-        return max(1, math.ceil(self.iterations / 10))
+        """Trials of the late error (:func:`~itnn_mujoco.training.figures.late_error`)."""
+        return min(LATE_TRIALS, self.iterations)
 
     def __getitem__(self, key: str) -> ControllerRun:
         for r in self.runs:
@@ -174,19 +182,19 @@ class ComparisonResult:
             f = run.final
             full = f is not None and f.full
             first = run.records[0] if run.records else None
-            tail = run.records[-self.tail_trials :]
-            tail_rms = [r.rms_joint_error for r in tail if r.full]
+            late = late_error(run.records)
             out.append(
                 {
                     "key": run.key,
                     "controller": run.label,
+                    "knows": run.knows,
                     "trials": len(run.records),
                     "rms_trial0": first.rms_joint_error if first and first.full else None,
                     "final_rms": f.rms_joint_error if full else None,
                     "final_max": f.max_joint_error if full else None,
-                    "tail_median_rms": float(np.median(tail_rms)) if tail_rms else None,
-                    "tail_max_rms": max(tail_rms) if tail_rms else None,
-                    "tail_not_full": len(tail) - len(tail_rms),
+                    "tail_median_rms": late.median,
+                    "tail_max_rms": late.max,
+                    "tail_not_full": late.not_full,
                     "final_reached": f.reached if f else 0,
                     "converged_iteration": run.result.converged_iteration,
                     "peak_torque_ratio": f.peak_torque_ratio if full else None,
@@ -204,12 +212,13 @@ class ComparisonResult:
     def table_markdown(self) -> str:
         """The comparison table alone (GitHub markdown)."""
         head = (
-            "| controller | RMS trial 0 (rad) | final RMS (rad) | final max (rad) | "
+            "| controller | knows of the model | RMS trial 0 (rad) | final RMS (rad) | "
+            "final max (rad) | "
             f"RMS last {self.tail_trials} trials: median [max] (rad) | "
             "converged_iteration | peak torque ratio | box-to-target (m) | "
             "saturated steps | wall time (s) | notes |"
         )
-        lines = [head, "|" + "---|" * 11]
+        lines = [head, "|" + "---|" * 12]
         for row in self.rows():
             conv = row["converged_iteration"]
             if conv is None:
@@ -231,7 +240,8 @@ class ComparisonResult:
             if row["faults"]:
                 notes = (notes + "; " if notes else "") + f"{row['faults']} faulted trials"
             lines.append(
-                f"| {row['controller']} | {_fmt(row['rms_trial0'])} | {final_rms} | "
+                f"| {row['controller']} | {row['knows']} | {_fmt(row['rms_trial0'])} | "
+                f"{final_rms} | "
                 f"{_fmt(row['final_max'])} | {tail} | {conv_s} | "
                 f"{_fmt(row['peak_torque_ratio'], '.2f')} | "
                 f"{_fmt(row['box_error'], '.2g')} | {row['saturated_steps']} | {wall} | {notes} |"
@@ -409,20 +419,73 @@ def _json_safe(v: Any) -> Any:
 
 
 # ------------------------------------------------------------------ running
-def _run_trials(
-    env: Any,
-    ctrl: Any,
-    result: TrainingResult,
-    until: int,
-    on_trial: Callable[[Any, Any], None] | None = None,
-) -> None:
-    from itnn_mujoco.training.runner import run_trial
+_RUNS: dict[str, tuple[str, str]] = {
+    "nn_tuned": ("nn", "tuned"),
+    "nn_paper": ("nn", "paper"),
+    "law11": ("law11", "tuned"),
+    "law11_warm": ("law11", "tuned"),
+    "pd_gravity": ("pd_gravity", "tuned"),
+    "computed_torque": ("computed_torque", "tuned"),
+    "arimoto_ilc": ("arimoto_ilc", "tuned"),
+    "adaptive_rbf": ("adaptive_rbf", "tuned"),
+}
+"""Each comparison key: (registry name, the task's scheme whose settings it runs with)."""
 
-    while ctrl.iteration < until:
-        report, rec, _ = run_trial(env, ctrl)
-        result.records.append(rec)
-        if on_trial is not None:
-            on_trial(report, rec)
+
+def run_controller(
+    task: Any,
+    controller: str,
+    config: ControllerConfig,
+    seed: int,
+    iterations: int,
+    run_dir: str | Path | None,
+    *,
+    gains: dict[str, Any] | None = None,
+    initial_state: dict[str, np.ndarray] | None = None,
+    env: Any = None,
+    on_report: Callable[[Any, IterationRecord, Any], None] | None = None,
+) -> dict[str, Any]:
+    """One controller's run through :func:`~itnn_mujoco.training.runner.train`: its summary.
+
+    The summary (``summary.json``'s document, with every trial's record) is
+    all a comparison reads; with ``run_dir`` the run folder is written too.
+    """
+    scheme = "paper" if config == task.controller.for_scheme("paper") else "tuned"
+    settings = RunSettings(
+        iterations=iterations,
+        scheme=scheme,
+        seed=seed,
+        record=run_dir is not None,
+        final_eval=False,
+    )
+    result = train(
+        task,
+        config,
+        settings,
+        controller=controller,
+        gains=gains,
+        initial_state=initial_state,
+        run_dir=run_dir,
+        env=env,
+        on_report=on_report,
+    )
+    return result.summary()
+
+
+def _from_summary(key: str, summary: dict[str, Any], omega_d: float) -> TrainingResult:
+    result = TrainingResult(summary["task"], summary["scheme"], summary["config"], omega_d)
+    result.records = [IterationRecord.from_mapping(r) for r in summary["records"]]
+    return result
+
+
+def _flat(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in mapping.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
 
 
 def _same_trial(a: IterationRecord, b: IterationRecord) -> bool:
@@ -437,10 +500,15 @@ def compare(
     controllers: Sequence[str] | None = None,
     constant_trials: int = 2,
     baseline_gains: dict[str, dict[str, Any]] | None = None,
+    seed: int = 0,
     env: Any = None,
+    runs_dir: str | Path | None = None,
     log: Callable[[str], None] | None = None,
 ) -> ComparisonResult:
     """Run the NN controller and every baseline on one task, ``iterations`` trials each.
+
+    Each controller is one :func:`run_controller` call (one ``train()`` run);
+    the comparison is built from their summaries.
 
     Args:
         task: a :class:`~itnn_mujoco.testbed.task.TaskSpec` (or a file / shipped name).
@@ -449,15 +517,14 @@ def compare(
             ``law11_warm`` needs ``nn_tuned``.
         constant_trials: trials actually simulated for a non-learning controller.
         baseline_gains: gains overriding a baseline's defaults, by key.
+        seed: every run's seed.
         env: an environment of ``task`` to reuse (default: built).
+        runs_dir: write each controller's run folder into ``runs_dir/KEY`` (default: none).
         log: called with one line per finished controller (e.g. ``print``).
 
     Raises:
         ConfigError: an unknown controller key or gain, iterations < 1.
     """
-    from itnn_mujoco.testbed.environment import make_environment
-    from itnn_mujoco.testbed.task import TaskSpec, load_task
-
     if not isinstance(task, TaskSpec):
         task = load_task(task)
     if iterations < 1:
@@ -478,11 +545,16 @@ def compare(
             raise ConfigError("baseline_gains", k, "one of " + ", ".join(BASELINES))
     env = env if env is not None else make_environment(task)
     N = env.trajectory.N
-    tuned_cfg = task.controller.for_scheme("tuned")
-    paper_cfg = task.controller.for_scheme("paper")
-    omega_d = tuned_cfg.segments.omega_d
+    cfgs = {s: task.controller.for_scheme(s) for s in ("tuned", "paper")}
+    omega_d = cfgs["tuned"].segments.omega_d
     out = ComparisonResult(task.name, iterations, omega_d, N)
-    warm_state: dict[str, Any] = {}
+    warm: dict[str, Any] = {}
+
+    def keep_warm(report: Any, rec: IterationRecord, ctrl: Any) -> None:
+        """nn_tuned's weights at its first trial that tracks the full horizon within Ω_D."""
+        if "state" not in warm and any(ev.kind == "converged" for ev in report.events):
+            warm["state"] = {k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()}
+            warm["at"], warm["modified"] = rec.iteration, rec.modified
 
     def say(run: ControllerRun, t0: float) -> None:
         if log is None:
@@ -500,136 +572,72 @@ def compare(
 
     for key in keys:
         t0 = time.perf_counter()
-        if key == "nn_paper" and paper_cfg == tuned_cfg and "nn_tuned" in out.keys():
+        name, scheme = _RUNS[key]
+        cfg = cfgs[scheme]
+        label = CONTROLLERS[key]
+        if key == "nn_paper" and cfgs["paper"] == cfgs["tuned"] and "nn_tuned" in out.keys():
             src = out["nn_tuned"]
-            result = TrainingResult(task.name, "paper", paper_cfg.to_mapping(), omega_d)
+            result = TrainingResult(task.name, "paper", cfg.to_mapping(), omega_d)
             result.records = list(src.records)
             note = "the task's settings are the paper scheme: the same run as tuned"
-            run = ControllerRun(key, CONTROLLERS[key], result, True, 0, note, _nn_gains(paper_cfg))
-        elif key in _NN:
-            cfg = paper_cfg if key == "nn_paper" else tuned_cfg
-            run = _run_nn(key, env, cfg, iterations, task.name, omega_d, warm_state, keys)
-        else:
-            run = _run_baseline(
-                key, env, gains_for.get(key, {}), iterations, constant_trials, task.name, omega_d
+            run = ControllerRun(key, label, result, True, 0, note, src.gains, src.knows)
+            out.runs.append(run)
+            say(run, t0)
+            continue
+        if key == "law11_warm" and "state" not in warm:
+            note = "nn_tuned never tracked the full horizon within Ω_D: not run"
+            empty = TrainingResult(task.name, key, {}, omega_d)
+            knows = REGISTRY[name].knows
+            out.runs.append(ControllerRun(key, label, empty, True, 0, note, knows=knows))
+            continue
+        learns = REGISTRY[name].learns
+        count = iterations if learns else min(constant_trials, iterations)
+        summary = run_controller(
+            task,
+            name,
+            cfg,
+            seed,
+            count,
+            None if runs_dir is None else Path(runs_dir) / key,
+            gains=gains_for.get(key),
+            initial_state=warm["state"] if key == "law11_warm" else None,
+            env=env,
+            on_report=keep_warm if key == "nn_tuned" and "law11_warm" in keys else None,
+        )
+        result = _from_summary(key, summary, omega_d)
+        measured = len(result.records)
+        if not learns:
+            if not all(_same_trial(result.records[0], r) for r in result.records):
+                raise RuntimeError(f"{key}: trials of a constant controller differ")
+            mean_wall = float(np.mean([r.wall_time for r in result.records]))
+            last = result.records[-1]
+            for i in range(measured, iterations):
+                result.records.append(dataclasses.replace(last, iteration=i, wall_time=mean_wall))
+        notes = []
+        if key == "law11_warm":
+            notes.append(
+                f"from the weights of nn_tuned after trial {warm['at']}, in which "
+                f"(25) modified {warm['modified']} of {N} steps"
             )
+        if summary.get("note"):
+            notes.append(summary["note"])
+        run = ControllerRun(
+            key,
+            label,
+            result,
+            learns,
+            measured,
+            "; ".join(notes),
+            _flat(summary["config"]),
+            summary["knows"],
+        )
         out.runs.append(run)
         say(run, t0)
     return out
 
 
-def _run_nn(
-    key: str,
-    env: Any,
-    cfg: Any,
-    iterations: int,
-    task_name: str,
-    omega_d: float,
-    warm_state: dict[str, Any],
-    keys: Sequence[str],
-) -> ControllerRun:
-    """Trials of the NN controller (law (25) or (11)); nn_tuned leaves its weights
-    in ``warm_state`` at the first trial that tracks the full horizon within Ω_D."""
-    from itnn_mujoco.core.network import coupling
-    from itnn_mujoco.training.runner import make_controller
-
-    N = env.trajectory.N
-    label = CONTROLLERS[key]
-    scheme = {"nn_tuned": "tuned", "nn_paper": "paper"}.get(key, key)
-    note = ""
-    if key == "law11_warm":
-        if "state" not in warm_state:
-            note = "nn_tuned never tracked the full horizon within Ω_D: not run"
-            return ControllerRun(
-                key, label, TrainingResult(task_name, scheme, {}, omega_d), True, 0, note
-            )
-        ctrl = law11_controller(env, cfg, warm_state["state"])
-        note = (
-            f"from the weights of nn_tuned after trial {warm_state['at']}, in which "
-            f"(25) modified {warm_state['modified']} of {N} steps"
-        )
-    elif key == "law11":
-        ctrl = law11_controller(env, cfg)
-    else:
-        ctrl = make_controller(env, cfg)
-    result = TrainingResult(task_name, scheme, ctrl.config.to_mapping(), omega_d)
-    on_trial = None
-    if key == "nn_tuned" and "law11_warm" in keys:
-
-        def on_trial(report: Any, rec: IterationRecord) -> None:
-            if "state" not in warm_state and any(ev.kind == "converged" for ev in report.events):
-                warm_state["state"] = {
-                    k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()
-                }
-                warm_state["at"] = rec.iteration
-                warm_state["modified"] = rec.modified
-
-    _run_trials(env, ctrl, result, iterations, on_trial)
-    faults = {r.fault for r in result.records}
-    if key.startswith("law11") and len(faults) == 1 and "" not in faults:
-        # why (11) cannot start: the rank of Ĝ(0) = W_g(0)ᵀ Φ at x = x_d(0)
-        phi = ctrl.basis(np.zeros(ctrl.problem.m))
-        sigma = np.linalg.svd(coupling(ctrl.networks.W[0], phi), compute_uv=False)
-        rank = int(np.count_nonzero(sigma > sigma[0] * 1e-12)) if sigma[0] > 0 else 0
-        n = ctrl.problem.n
-        note = (note + "; " if note else "") + (
-            f"every trial: {faults.pop()} (Ĝ(0) has rank {rank} of {n})"
-        )
-    return ControllerRun(
-        key, label, result, True, len(result.records), note, _nn_gains(ctrl.config)
-    )
-
-
-def _run_baseline(
-    key: str,
-    env: Any,
-    gains: dict[str, Any],
-    iterations: int,
-    constant_trials: int,
-    task_name: str,
-    omega_d: float,
-) -> ControllerRun:
-    """Trials of a baseline; a non-learning one runs ``constant_trials``, replicated."""
-    ctrl = make_baseline(key, env, **gains)
-    result = TrainingResult(task_name, key, ctrl.gains(), omega_d)
-    label = CONTROLLERS[key]
-    if ctrl.learns:
-        _run_trials(env, ctrl, result, iterations)
-        return ControllerRun(key, label, result, True, iterations, "", ctrl.gains())
-    _run_trials(env, ctrl, result, min(constant_trials, iterations))
-    measured = len(result.records)
-    if not all(_same_trial(result.records[0], r) for r in result.records):
-        raise RuntimeError(f"{key}: trials of a constant controller differ")
-    mean_wall = float(np.mean([r.wall_time for r in result.records]))
-    last = result.records[-1]
-    for i in range(measured, iterations):
-        result.records.append(dataclasses.replace(last, iteration=i, wall_time=mean_wall))
-    return ControllerRun(key, label, result, False, measured, "", ctrl.gains())
-
-
-def _nn_gains(cfg: Any) -> dict[str, Any]:
-    keys = (
-        "modification",
-        "gamma",
-        "c",
-        "threshold",
-        "gain",
-        "Lambda",
-        "init",
-        "window",
-        "forgetting",
-        "position_learning",
-        "position_leakage",
-    )
-    out = {k: getattr(cfg, k) for k in keys if hasattr(cfg, k)}
-    out["basis"] = cfg.basis.kind
-    out["omega"], out["omega_d"] = cfg.segments.omega, cfg.segments.omega_d
-    return out
-
-
 # ------------------------------------------------------------------ command line
 def cmd_compare(args: Any) -> int:
-    from itnn_mujoco.testbed.task import load_task
 
     task = load_task(args.task)
     out_dir = Path(args.out) if args.out else Path("runs") / "compare" / task.name

@@ -33,12 +33,14 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
+import mujoco
 import numpy as np
 
-from itnn_mujoco.errors import CheckpointError
+from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.schema import check, doc
 
-if TYPE_CHECKING:  # annotations only: the task holds these specs
+if TYPE_CHECKING:  # annotations only: the task holds these specs, the environment uses us
+    from itnn_mujoco.testbed.environment import PickPlaceEnvironment
     from itnn_mujoco.testbed.task import TaskSpec
 
 __all__ = [
@@ -48,10 +50,13 @@ __all__ = [
     "SensorNoiseSpec",
     "TorqueDisturbanceSpec",
     "TrialPerturbation",
+    "apply_payload",
     "generator_from_state",
     "generator_state",
     "lowpass_alpha",
     "payload_mass",
+    "perturb_initial_state",
+    "set_payload_mass",
     "trial_perturbations",
 ]
 
@@ -208,7 +213,7 @@ class DisturbanceSpec:
         return "; ".join(parts) or "none"
 
 
-Sensor = Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+Sensor = Callable[[int, np.ndarray], np.ndarray]
 Disturbance = Callable[[int], np.ndarray]
 
 
@@ -216,7 +221,7 @@ class TrialPerturbation(NamedTuple):
     """The hooks of one trial, as :func:`~itnn_mujoco.training.runner.run_trial` takes them.
 
     Attributes:
-        sensor: ``(k, q, q̇) → (q_meas, q̇_meas)`` for samples k = 0 … N, or None.
+        sensor: ``(k, x) → x_meas`` for samples k = 0 … N (x = (q, q̇)), or None.
         disturbance: ``k → d(k)`` (n,) N·m for instants k = 0 … N−1, or None.
         initial_offset: (n,) rad added to the controlled joints at reset, or None.
     """
@@ -293,11 +298,11 @@ def trial_perturbations(
         q_std, qd_std = _per_joint(sn.q_std, n), _per_joint(sn.qd_std, n)
         nq = q_std * rng.standard_normal((N + 1, n)) if q_std.any() else np.zeros((N + 1, n))
         nqd = qd_std * rng.standard_normal((N + 1, n)) if qd_std.any() else np.zeros((N + 1, n))
-        nq.setflags(write=False)
-        nqd.setflags(write=False)
+        noise = np.hstack([nq, nqd])  # (N+1, 2n): x = (q, q̇)
+        noise.setflags(write=False)
 
-        def sensor(k: int, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return q + nq[k], qd + nqd[k]
+        def sensor(k: int, x: np.ndarray) -> np.ndarray:
+            return x + noise[k]
 
     return TrialPerturbation(sensor, disturbance, offset)
 
@@ -344,3 +349,66 @@ def generator_from_state(state: dict[str, Any]) -> np.random.Generator:
 
 
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
+
+
+# ------------------------------------------------------------------ on the MuJoCo plant
+def apply_payload(env: PickPlaceEnvironment, task: TaskSpec, iteration: int | None) -> None:
+    """Give the box the mass :func:`payload_mass` says for this trial (before its reset)."""
+    mass = payload_mass(task, iteration)
+    if mass is not None and mass != env.payload_mass:
+        set_payload_mass(env, mass)
+
+
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+def set_payload_mass(env: PickPlaceEnvironment, mass: float) -> None:
+    """Change the box's mass (kg), inertia scaled alike; takes effect from the next reset.
+
+    Runs mj_setConst (it moves qpos to qpos0, so the state is saved and
+    restored) and updates the model the controllers are given.
+    """
+    b = env.index.box_body
+    if b < 0:
+        raise ConfigError("payload.mass", mass, "a task with a [payload]", env.spec.source)
+    if not 0 < mass <= 2.0:
+        raise ConfigError("payload.mass", mass, "a mass in (0, 2] kg", env.spec.source)
+    m, d = env.model, env.data
+    scale = mass / float(m.body_mass[b])
+    state = env.physics_state()
+    m.body_mass[b] = mass
+    m.body_inertia[b] *= scale
+    mujoco.mj_setConst(m, d)
+    mujoco.mj_setState(m, d, state, _STATE)
+    mujoco.mj_forward(m, d)
+    arm_model = env._arm_model  # only if a controller was given the model already
+    if arm_model is not None:
+        arm_model.set_body_mass(b, mass, m.body_inertia[b])
+
+
+def perturb_initial_state(env: PickPlaceEnvironment, offset: np.ndarray) -> None:
+    """Add ``offset`` (n,) rad to the controlled joints' positions, right after a reset.
+
+    An initial-state error: q(0) = q_d(0) + offset; everything else of the
+    identical reset stays as it was (q̇ = 0, the fingers, the box, the
+    controls, the solver's warm start), then mj_forward makes the derived
+    quantities (poses, contacts) match. The offset is not clipped to the
+    joint ranges.
+
+    Raises:
+        ConfigError: ``offset`` is not (n,) finite numbers.
+        RuntimeError: called after the episode's first step.
+    """
+    off = np.asarray(offset, dtype=float)
+    n = env.n
+    if off.shape != (n,) or not np.all(np.isfinite(off)):
+        raise ConfigError(
+            "initial_offset", offset, f"{n} finite joint offsets (rad)", env.spec.source
+        )
+    if env.k != 0:
+        raise RuntimeError(f"perturb_initial_state after {env.k} steps: call it after reset")
+    m, d = env.model, env.data
+    warm = d.qacc_warmstart.copy()
+    d.qpos[env.index.qpos_adr] += off
+    mujoco.mj_forward(m, d)
+    d.qacc_warmstart[:] = warm

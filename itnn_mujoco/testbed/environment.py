@@ -28,8 +28,7 @@ at the new instant. An episode ends after N control steps.
 from __future__ import annotations
 
 import collections
-import copy
-import time
+from typing import Any
 
 import dm_env
 import mujoco
@@ -38,12 +37,14 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
-from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
+from itnn_mujoco.errors import ItnnError, ModelError, SimulationError
+from itnn_mujoco.testbed.arm_model import ArmModel
+from itnn_mujoco.testbed.disturbance import perturb_initial_state
 from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
 from itnn_mujoco.testbed.task import TaskSpec, load_task
 from itnn_mujoco.testbed.trajectory import Trajectory, plan_trajectory
 
-__all__ = ["PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
+__all__ = ["ArmTrace", "PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
 
 _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -317,9 +318,8 @@ class PickPlaceEnvironment(composer.Environment):
         self._m = self.physics.model.ptr
         self._d = self.physics.data.ptr
         self._nsub = task.physics_steps_per_control_step
-        self._contact_free: mujoco.MjModel | None = None
-        self._contact_free_data: mujoco.MjData | None = None
-        self._M = np.zeros((self._m.nv, self._m.nv))
+        self._arm_model: ArmModel | None = None
+        self._x_d: np.ndarray | None = None
         # held views of mjData.warning: 0.07 µs a read instead of 0.75 µs
         self._warnings = tuple(self._d.warning[i] for i in _BAD_WARNINGS)
 
@@ -443,109 +443,61 @@ class PickPlaceEnvironment(composer.Environment):
         """m, distance from the box centre to the place target (NaN without them)."""
         return float(np.linalg.norm(self.box_position() - self.target_position()))
 
-    def mass_matrix(self) -> np.ndarray:
-        """M(q) (n, n) of the controlled joints at the current state (armature included)."""
-        mujoco.mj_fullM(self._m, self._d, self._M)
-        dof = self.index.dof_adr
-        return self._M[np.ix_(dof, dof)].copy()
-
-    def bias_forces(self) -> np.ndarray:
-        """h(q, q̇) (n,), N·m: Coriolis, centrifugal and gravity forces (qfrc_bias)."""
-        return self._d.qfrc_bias[self._pp._dof].copy()
-
-    def contact_free_model(self) -> mujoco.MjModel:
-        """A copy of the model with contacts disabled, for computed-torque references.
-
-        ``mj_inverse`` with the fingers touching the box gives huge torques (the
-        Jaco's contacts are very stiff); this copy has none. Shared, cached:
-        use :meth:`new_contact_free_data` for a data of your own.
-        """
-        if self._contact_free is None:
-            cf = copy.deepcopy(self._m)
-            cf.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-            self._contact_free = cf
-        return self._contact_free
-
-    def new_contact_free_data(self) -> mujoco.MjData:
-        """A fresh MjData of :meth:`contact_free_model`."""
-        return mujoco.MjData(self.contact_free_model())
-
-    def set_payload_mass(self, mass: float) -> None:
-        """Change the box's mass (kg), inertia scaled alike; takes effect from the next reset.
-
-        Runs mj_setConst (it moves qpos to qpos0, so the state is saved and
-        restored) and updates the contact-free copy.
-        """
-        b = self.index.box_body
-        if b < 0:
-            raise ConfigError("payload.mass", mass, "a task with a [payload]", self.spec.source)
-        if not 0 < mass <= 2.0:
-            raise ConfigError("payload.mass", mass, "a mass in (0, 2] kg", self.spec.source)
-        m, d = self._m, self._d
-        scale = mass / float(m.body_mass[b])
-        state = _get_state(m, d)
-        m.body_mass[b] = mass
-        m.body_inertia[b] *= scale
-        mujoco.mj_setConst(m, d)
-        _set_state(m, d, state)
-        mujoco.mj_forward(m, d)
-        if self._contact_free is not None:
-            cf = self._contact_free
-            cf.body_mass[b] = mass
-            cf.body_inertia[b] = m.body_inertia[b]
-            mujoco.mj_setConst(cf, mujoco.MjData(cf))
-
     @property
     def payload_mass(self) -> float | None:
         """kg, the box's current mass (None without a box)."""
         b = self.index.box_body
         return float(self._m.body_mass[b]) if b >= 0 else None
 
-    def perturb_initial_state(self, offset: np.ndarray) -> None:
-        """Add ``offset`` (n,) rad to the controlled joints' positions, right after a reset.
+    # -- the plant protocol (testbed.plant.Plant) ------------------------------------
+    @property
+    def x_d(self) -> np.ndarray:
+        """(N+1, 2n) desired states x_d = (q_d, q̇_d)."""
+        if self._x_d is None:
+            traj = self.trajectory
+            self._x_d = np.hstack([traj.q, traj.qd])
+            self._x_d.setflags(write=False)
+        return self._x_d
 
-        An initial-state error for robustness studies: q(0) = q_d(0) + offset;
-        everything else of the identical reset stays as it was (q̇ = 0, the
-        fingers, the box, the controls, the solver's warm start), then
-        mj_forward makes the derived quantities (poses, contacts) match. The
-        offset is not clipped to the joint ranges.
+    @property
+    def error_index(self) -> tuple[int, ...]:
+        """The joint positions q: the tracking error is q_d − q."""
+        return tuple(range(self.n))
 
-        Raises:
-            ConfigError: ``offset`` is not (n,) finite numbers.
-            RuntimeError: called after the episode's first step.
-        """
-        off = np.asarray(offset, dtype=float)
-        if off.shape != (self.n,) or not np.all(np.isfinite(off)):
-            raise ConfigError(
-                "initial_offset",
-                offset,
-                f"{self.n} finite joint offsets (rad)",
-                self.spec.source,
-            )
-        if self.k != 0:
-            raise RuntimeError(f"perturb_initial_state after {self.k} steps: call it after reset")
-        m, d = self._m, self._d
-        warm = d.qacc_warmstart.copy()
-        d.qpos[self._pp._qpos] += off
-        mujoco.mj_forward(m, d)
-        d.qacc_warmstart[:] = warm
+    @property
+    def tau(self) -> float:
+        """s, the control period τ."""
+        return float(self.trajectory.tau)
 
-    def replay_raw(self, torques: np.ndarray) -> float:
-        """Seconds to replay ``torques`` (N, n) from reset with bare ``mujoco.mj_step``.
+    @property
+    def control_limits(self) -> np.ndarray:
+        """(n,) N·m, the motors' limits."""
+        return self.torque_limits
 
-        The benchmark floor: the arm's ctrl and the finger targets written by
-        hand, τ/h physics steps per instant, nothing else.
-        """
+    def initial_state(self, offset: np.ndarray | None = None) -> np.ndarray:
+        """The identical reset (plus an initial joint error ``offset``); x(0) = (q, q̇)."""
         self.reset()
-        m, d, index = self._m, self._d, self.index
-        fingers, nsub = self.task.finger_targets, self._nsub
-        t = time.perf_counter()
-        for k in range(len(torques)):
-            d.ctrl[index.actuator_ids] = torques[k]
-            if fingers is not None:
-                d.ctrl[index.finger_actuator_ids] = fingers[k]
-            mujoco.mj_step(m, d, nsub)
-        return time.perf_counter() - t
+        if offset is not None:
+            perturb_initial_state(self, offset)
+        d, t = self._d, self._pp
+        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+
+    def step_state(self, k: int, u: np.ndarray) -> np.ndarray:
+        """One control step with torque u (see :meth:`step_torque`); x(k+1) = (q, q̇)."""
+        del k  # the environment counts its own instants
+        self.step_torque(u)
+        d, t = self._d, self._pp
+        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+
+    def new_trace(self, capture: bool) -> ArmTrace:
+        """Tool and box positions per sample (and, with ``capture``, every body's pose)."""
+        return ArmTrace(self, capture)
+
+    def model_access(self) -> ArmModel:
+        """The model, for the controllers given one (contact-free inverse dynamics, g(q), M)."""
+        if self._arm_model is None:
+            self._arm_model = ArmModel(self)
+        return self._arm_model
 
     def physics_state(self) -> np.ndarray:
         """The full integration state (mjSTATE_INTEGRATION): equal states, equal futures."""
@@ -561,8 +513,47 @@ def _get_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     return out
 
 
-def _set_state(m: mujoco.MjModel, d: mujoco.MjData, state: np.ndarray) -> None:
-    mujoco.mj_setState(m, d, state, _STATE)
+class ArmTrace:
+    """One trial's tool and box positions (and body poses) per sample: the plant's trace."""
+
+    def __init__(self, env: PickPlaceEnvironment, capture: bool) -> None:
+        N = env.trajectory.N
+        self._env, self._d = env, env.data
+        self.tool = np.full((N + 1, 3), np.nan)
+        self.box = np.full((N + 1, 3), np.nan)
+        nbody = env.model.nbody
+        self.xpos = np.zeros((N + 1, nbody, 3)) if capture else None
+        self.xquat = np.zeros((N + 1, nbody, 4)) if capture else None
+        self._site, self._box = env.index.tool_site, env.index.box_qpos_adr
+
+    def sample(self, k: int) -> None:
+        d = self._d
+        self.tool[k] = d.site_xpos[self._site]
+        if self._box >= 0:
+            self.box[k] = d.qpos[self._box : self._box + 3]
+        if self.xpos is not None:
+            self.xpos[k], self.xquat[k] = d.xpos, d.xquat
+
+    def figures(self, K: int, full: bool) -> dict[str, float]:
+        tool_des = self._env.trajectory.tool
+        tool = (
+            float(np.linalg.norm(tool_des[1 : K + 1] - self.tool[1 : K + 1], axis=1).max())
+            if K
+            else 0.0
+        )
+        return {
+            "tool_error": tool,
+            "box_error": self._env.box_to_target() if full else float("nan"),
+        }
+
+    def capture(self, K: int) -> dict[str, Any]:
+        return {
+            "tool": self.tool[: K + 1].copy(),
+            "tool_des": self._env.trajectory.tool[: K + 1],
+            "box": self.box[: K + 1].copy(),
+            "xpos": None if self.xpos is None else self.xpos[: K + 1],
+            "xquat": None if self.xquat is None else self.xquat[: K + 1],
+        }
 
 
 def make_environment(

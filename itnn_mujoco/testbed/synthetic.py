@@ -4,20 +4,37 @@
 
 with smooth, time-varying f and a state-dependent G that stays invertible
 (diagonally dominant, singular values in ≈ [0.5, 1.5]). Not a robot.
+
+It is a :class:`~itnn_mujoco.testbed.plant.Plant`: the trial loop
+(:func:`itnn_mujoco.training.loop.run_trial`) drives it like the MuJoCo arm.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
-from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem, TrialReport
+from itnn_mujoco.core.controller import TrackingProblem
 
-__all__ = ["SyntheticPlant", "run_trial"]
+__all__ = ["SyntheticPlant"]
 
 
-@dataclasses.dataclass(frozen=True)
+class _NoTrace:
+    """The synthetic plant shows nothing beyond its state."""
+
+    def sample(self, k: int) -> None:
+        pass
+
+    def figures(self, K: int, full: bool) -> dict[str, float]:
+        return {"tool_error": float("nan"), "box_error": float("nan")}
+
+    def capture(self, K: int) -> dict[str, Any]:
+        return dict.fromkeys(("tool", "tool_des", "box", "xpos", "xquat"))
+
+
+@dataclasses.dataclass(eq=False)
 class SyntheticPlant:
     """The plant, its desired trajectory and its true model.
 
@@ -30,10 +47,14 @@ class SyntheticPlant:
     n: int = 2
     tau: float = 0.01
     N: int = 200
+    _x_d: np.ndarray = dataclasses.field(init=False, repr=False)
+    _x: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.n not in (2, 3):
             raise ValueError(f"n must be 2 or 3, got {self.n}")
+        self._x_d = self.desired()
+        self._x_d.setflags(write=False)
 
     def f(self, k: int, x: np.ndarray) -> np.ndarray:
         """Drift f(k, x), (n,)."""
@@ -77,18 +98,29 @@ class SyntheticPlant:
     def problem(self) -> TrackingProblem:
         return TrackingProblem.for_state(self.desired(), self.tau)
 
+    # -- the plant protocol (testbed.plant.Plant) ------------------------------------
+    @property
+    def x_d(self) -> np.ndarray:
+        return self._x_d
 
-def run_trial(
-    plant: SyntheticPlant, ctrl: IterativeNNController, *, learn: bool = True
-) -> TrialReport:
-    """One trial of ``ctrl`` on ``plant`` from the identical initial state."""
-    h = ctrl.start_trial()
-    x = plant.x0()
-    for k in range(h):
-        u = ctrl.act(k, x)
-        x = plant.step(k, x, u)
-        if not np.all(np.isfinite(x)):
-            return ctrl.end_trial(learn=learn, reached=k)
-        if ctrl.observe(k, u, x):
-            break
-    return ctrl.end_trial(learn=learn)
+    @property
+    def error_index(self) -> tuple[int, ...]:
+        return tuple(range(self.n))
+
+    @property
+    def control_limits(self) -> np.ndarray:
+        return np.full(self.n, np.inf)
+
+    def initial_state(self, offset: np.ndarray | None = None) -> np.ndarray:
+        """x(0) = x_d(0) (+ ``offset``): the identical initial state."""
+        x = self.x0()
+        self._x = x if offset is None else x + offset
+        return self._x
+
+    def step_state(self, k: int, u: np.ndarray) -> np.ndarray:
+        """x(k+1) from the current state under u (:meth:`step`)."""
+        self._x = self.step(k, self._x, u)
+        return self._x
+
+    def new_trace(self, capture: bool) -> _NoTrace:
+        return _NoTrace()

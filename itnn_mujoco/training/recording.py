@@ -1365,31 +1365,25 @@ def open_run_recording(
     *,
     env: Any,
     task: Any,
-    config: Any,
+    threshold: float | None,
     resume: bool = False,
+    records: Sequence[Any] = (),
+    iterations: int | None = None,
 ) -> RunRecording:
     """The recording of a training run in ``path`` (``runs/<name>/recording.rrd``).
 
     Used by :func:`itnn_mujoco.training.runner.train`. ``env`` gives the model, the
-    trajectory (joint names, τ), the torque limits and the target; ``config``
-    the threshold T. With ``resume`` the recording is continued: the
-    checkpoint beside it tells where the run resumes, later data is dropped,
+    trajectory (joint names, τ), the torque limits and the target; ``threshold``
+    the modification threshold T (None: a controller without the modification).
+    With ``resume`` the recording is continued after ``records`` (the
+    checkpoint's trials, from which the run resumes): later data is dropped,
     and the iterations the recording lacks (lost in a crash between a
-    checkpoint and a commit) are filled in from the checkpoint's figures.
+    checkpoint and a commit) are filled in from ``records``; ``iterations``
+    is the run's planned trial count.
     """
     path = Path(path)
-    records: list[Any] = []
-    drop_from = None
-    iterations = None
-    ckpt = path.with_name("checkpoint.npz")
-    if resume and ckpt.is_file():
-        from itnn_mujoco.training.checkpoint import load_checkpoint
-        from itnn_mujoco.training.result import TrainingResult
-
-        _, meta = load_checkpoint(ckpt)
-        records = list(TrainingResult.from_mapping(meta["result"]).records)
-        drop_from = len(records)
-        iterations = (meta.get("settings") or {}).get("iterations")
+    records = list(records) if resume else []
+    drop_from = len(records) if resume and records else None
     traj = env.trajectory
     name = getattr(task, "name", None)
     recorder = Recorder(
@@ -1399,7 +1393,7 @@ def open_run_recording(
         tau=float(traj.tau),
         model=env.model,
         log_every=None,
-        iterations=iterations,
+        iterations=iterations if resume and records else None,
         resume=resume,
         drop_from=drop_from,
     )
@@ -1407,7 +1401,7 @@ def open_run_recording(
     run = RunRecording(
         recorder,
         torque_limit=np.asarray(env.torque_limits, dtype=float),
-        threshold=float(config.threshold) if getattr(config, "modification", True) else None,
+        threshold=threshold,
         target=target,
     )
     for record in records:

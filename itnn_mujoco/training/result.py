@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
 
 __all__ = ["IterationRecord", "TrainingResult", "converged_iteration"]
 
@@ -73,21 +74,6 @@ class IterationRecord:
         return cls(**d)
 
 
-def converged_iteration(records: Sequence[IterationRecord], omega_d: float) -> int | None:
-    """First iteration i ≥ 1 from which every later trial is full and within Ω_D.
-
-    Trial 0 alone does not count: a stiff first trial can be within Ω_D
-    before any learning.
-    """
-    result = None
-    for r in reversed(records):
-        if r.full and r.max_joint_error <= omega_d and r.iteration >= 1:
-            result = r.iteration
-        else:
-            break
-    return result
-
-
 @dataclasses.dataclass
 class TrainingResult:
     """Every iteration of a run, plus its identity.
@@ -99,6 +85,8 @@ class TrainingResult:
         omega_d: Ω_D (rad) for ``converged_iteration``.
         records: one :class:`IterationRecord` per trial.
         final_eval: figures of the frozen evaluation trial, if one was run.
+        controller: what ran (``controller``, ``controller_label``, ``knows``,
+            ``learns``, ``note``), for the summary.
     """
 
     task: str
@@ -107,6 +95,7 @@ class TrainingResult:
     omega_d: float
     records: list[IterationRecord] = dataclasses.field(default_factory=list)
     final_eval: IterationRecord | None = None
+    controller: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def converged_iteration(self) -> int | None:
@@ -121,6 +110,7 @@ class TrainingResult:
         last = self.records[-1] if self.records else None
         full = [r for r in self.records if r.full]
         final = last if last is not None and last.full else (full[-1] if full else last)
+        late = late_error(self.records)
 
         def fig(name: str) -> float | None:
             if final is None:
@@ -140,11 +130,16 @@ class TrainingResult:
             "final_tool_error_m": fig("tool_error"),
             "box_to_target_error_m": fig("box_error"),
             "peak_torque_ratio": fig("peak_torque_ratio"),
+            "late_rms_joint_error_rad": late.median,  # median of the full ones among:
+            "late_trials": late.trials,  # the last LATE_TRIALS trials
+            "bursts": bursts(self.records),
             "faults": sum(1 for r in self.records if r.fault),
             "saturated_steps": int(sum(r.saturated for r in self.records)),
             "wall_time_s": float(sum(r.wall_time for r in self.records)),
             "simulated_time_s": float(sum(r.sim_time for r in self.records)),
             "config": self.config,
+            **self.controller,
+            "records": [r.to_mapping() for r in self.records],
         }
 
     def to_mapping(self) -> dict[str, Any]:

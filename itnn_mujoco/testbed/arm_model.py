@@ -1,0 +1,90 @@
+"""The arm's own model, for the controllers that are given one (:class:`~.plant.ModelAccess`).
+
+The NN controller never sees this: it is what computed torque (inverse
+dynamics), PD + gravity (g(q)) and the baselines' gain scaling (the inertia
+diag M(q_d(0))) know of the plant. Inverse dynamics and gravity use a copy
+of the model with contacts disabled (``mj_inverse`` through the Jaco's stiff
+finger contacts gives meaningless torques), every non-controlled degree of
+freedom (fingers, box) at the simulation's current state.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:
+    from itnn_mujoco.testbed.environment import PickPlaceEnvironment
+
+__all__ = ["ArmModel"]
+
+
+class ArmModel:
+    """Model access of a :class:`~itnn_mujoco.testbed.environment.PickPlaceEnvironment`.
+
+    Args:
+        env: the environment (its model, its current state).
+    """
+
+    def __init__(self, env: PickPlaceEnvironment) -> None:
+        self._env = env
+        cf = copy.deepcopy(env.model)
+        cf.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        self.contact_free = cf
+        self._inv = mujoco.MjData(cf)  # for inverse dynamics
+        self._grav = mujoco.MjData(cf)  # for g(q)
+        self._g = np.zeros(cf.nv)
+        self._M = np.zeros((env.model.nv, env.model.nv))
+        self._qpos = env.index.qpos_adr
+        self._dof = env.index.dof_adr
+
+    def mass_matrix(self) -> np.ndarray:
+        """M(q) (n, n) of the controlled joints at the current state (armature included)."""
+        env = self._env
+        mujoco.mj_fullM(env.model, env.data, self._M)
+        return self._M[np.ix_(self._dof, self._dof)].copy()
+
+    def bias_forces(self) -> np.ndarray:
+        """h(q, q̇) (n,), N·m: Coriolis, centrifugal and gravity forces (qfrc_bias)."""
+        return self._env.data.qfrc_bias[self._dof].copy()
+
+    def joint_inertia(self) -> np.ndarray:
+        """m_j (n,), kg·m²: diagonal of M(q_d(0)) at the identical reset (armature included).
+
+        Resets the environment.
+        """
+        self._env.reset()
+        return np.diag(self.mass_matrix()).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """g(q) (n,), N·m (``mj_rne`` with zero velocity and acceleration)."""
+        d = self._grav
+        d.qpos[:] = self._env.data.qpos
+        d.qpos[self._qpos] = q
+        d.qvel[:] = 0.0
+        mujoco.mj_kinematics(self.contact_free, d)
+        mujoco.mj_comPos(self.contact_free, d)
+        mujoco.mj_rne(self.contact_free, d, 0, self._g)
+        return self._g[self._dof].copy()
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """u (n,), N·m: ``mj_inverse`` on the contact-free copy, other dofs at rest acceleration."""
+        d, src = self._inv, self._env.data
+        d.qpos[:] = src.qpos
+        d.qvel[:] = src.qvel
+        d.qpos[self._qpos] = q
+        d.qvel[self._dof] = qd
+        d.qacc[:] = 0.0
+        d.qacc[self._dof] = qdd
+        mujoco.mj_inverse(self.contact_free, d)
+        return d.qfrc_inverse[self._dof].copy()
+
+    def set_body_mass(self, body: int, mass: float, inertia: np.ndarray) -> None:
+        """Follow a payload change of the simulated model (mass kg, inertia kg·m²)."""
+        cf = self.contact_free
+        cf.body_mass[body] = mass
+        cf.body_inertia[body] = inertia
+        mujoco.mj_setConst(cf, mujoco.MjData(cf))
