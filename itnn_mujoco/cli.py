@@ -419,7 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
 
     try:
-        from itnn_mujoco.studies.comparison import add_compare_parser
+        from itnn_mujoco.studies.compare import add_compare_parser
     except ImportError:
         pass
     else:

@@ -7,7 +7,8 @@ import pytest
 
 from itnn_mujoco.cli import main
 from itnn_mujoco.errors import ConfigError
-from itnn_mujoco.studies.comparison import CONTROLLERS, compare
+from itnn_mujoco.studies.compare import compare
+from itnn_mujoco.studies.comparison import CONTROLLERS
 
 
 @pytest.fixture(scope="module")

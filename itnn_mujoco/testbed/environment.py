@@ -28,7 +28,6 @@ at the new instant. An episode ends after N control steps.
 from __future__ import annotations
 
 import collections
-from typing import Any
 
 import dm_env
 import mujoco
@@ -39,12 +38,13 @@ from dm_env import specs
 
 from itnn_mujoco.errors import ItnnError, ModelError, SimulationError
 from itnn_mujoco.testbed.arm_model import ArmModel
+from itnn_mujoco.testbed.arm_trace import ArmTrace
 from itnn_mujoco.testbed.disturbance import perturb_initial_state
 from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
 from itnn_mujoco.testbed.task import TaskSpec, load_task
 from itnn_mujoco.testbed.trajectory import Trajectory, plan_trajectory
 
-__all__ = ["ArmTrace", "PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
+__all__ = ["PickPlaceEnvironment", "PickPlaceTask", "make_environment"]
 
 _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -511,49 +511,6 @@ def _get_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     out = np.empty(mujoco.mj_stateSize(m, _STATE))
     mujoco.mj_getState(m, d, out, _STATE)
     return out
-
-
-class ArmTrace:
-    """One trial's tool and box positions (and body poses) per sample: the plant's trace."""
-
-    def __init__(self, env: PickPlaceEnvironment, capture: bool) -> None:
-        N = env.trajectory.N
-        self._env, self._d = env, env.data
-        self.tool = np.full((N + 1, 3), np.nan)
-        self.box = np.full((N + 1, 3), np.nan)
-        nbody = env.model.nbody
-        self.xpos = np.zeros((N + 1, nbody, 3)) if capture else None
-        self.xquat = np.zeros((N + 1, nbody, 4)) if capture else None
-        self._site, self._box = env.index.tool_site, env.index.box_qpos_adr
-
-    def sample(self, k: int) -> None:
-        d = self._d
-        self.tool[k] = d.site_xpos[self._site]
-        if self._box >= 0:
-            self.box[k] = d.qpos[self._box : self._box + 3]
-        if self.xpos is not None:
-            self.xpos[k], self.xquat[k] = d.xpos, d.xquat
-
-    def figures(self, K: int, full: bool) -> dict[str, float]:
-        tool_des = self._env.trajectory.tool
-        tool = (
-            float(np.linalg.norm(tool_des[1 : K + 1] - self.tool[1 : K + 1], axis=1).max())
-            if K
-            else 0.0
-        )
-        return {
-            "tool_error": tool,
-            "box_error": self._env.box_to_target() if full else float("nan"),
-        }
-
-    def capture(self, K: int) -> dict[str, Any]:
-        return {
-            "tool": self.tool[: K + 1].copy(),
-            "tool_des": self._env.trajectory.tool[: K + 1],
-            "box": self.box[: K + 1].copy(),
-            "xpos": None if self.xpos is None else self.xpos[: K + 1],
-            "xquat": None if self.xquat is None else self.xquat[: K + 1],
-        }
 
 
 def make_environment(

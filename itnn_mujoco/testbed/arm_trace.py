@@ -1,0 +1,61 @@
+"""What the arm shows per sample beyond its state: the plant trace of the MuJoCo environment.
+
+The trial loop asks a plant for a trace (:class:`~.plant.PlantTrace`); this
+one keeps the tool and box positions per sample (and, for a recorded trial,
+every body's pose), gives the trial's tool and box figures and hands the
+recording its arrays, so the loop never reads the simulation's data itself.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from itnn_mujoco.testbed.environment import PickPlaceEnvironment
+
+__all__ = ["ArmTrace"]
+
+
+class ArmTrace:
+    """One trial's tool and box positions (and body poses) per sample: the plant's trace."""
+
+    def __init__(self, env: PickPlaceEnvironment, capture: bool) -> None:
+        N = env.trajectory.N
+        self._env, self._d = env, env.data
+        self.tool = np.full((N + 1, 3), np.nan)
+        self.box = np.full((N + 1, 3), np.nan)
+        nbody = env.model.nbody
+        self.xpos = np.zeros((N + 1, nbody, 3)) if capture else None
+        self.xquat = np.zeros((N + 1, nbody, 4)) if capture else None
+        self._site, self._box = env.index.tool_site, env.index.box_qpos_adr
+
+    def sample(self, k: int) -> None:
+        d = self._d
+        self.tool[k] = d.site_xpos[self._site]
+        if self._box >= 0:
+            self.box[k] = d.qpos[self._box : self._box + 3]
+        if self.xpos is not None:
+            self.xpos[k], self.xquat[k] = d.xpos, d.xquat
+
+    def figures(self, K: int, full: bool) -> dict[str, float]:
+        tool_des = self._env.trajectory.tool
+        tool = (
+            float(np.linalg.norm(tool_des[1 : K + 1] - self.tool[1 : K + 1], axis=1).max())
+            if K
+            else 0.0
+        )
+        return {
+            "tool_error": tool,
+            "box_error": self._env.box_to_target() if full else float("nan"),
+        }
+
+    def capture(self, K: int) -> dict[str, Any]:
+        return {
+            "tool": self.tool[: K + 1].copy(),
+            "tool_des": self._env.trajectory.tool[: K + 1],
+            "box": self.box[: K + 1].copy(),
+            "xpos": None if self.xpos is None else self.xpos[: K + 1],
+            "xquat": None if self.xquat is None else self.xquat[: K + 1],
+        }
