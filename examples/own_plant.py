@@ -1,6 +1,11 @@
 """The algorithm core on a plant of your own (no MuJoCo): the README's example.
 
 python examples/own_plant.py [--trials 60]
+
+A plant is any object with the members of :class:`itnn_mujoco.testbed.plant.Plant`
+(desired states, τ, limits, reset, step); the one trial loop
+(:func:`itnn_mujoco.training.loop.run_trial`) then drives the NN controller on it
+exactly as it drives the MuJoCo arm, and measures the same figures.
 """
 
 import argparse
@@ -9,39 +14,65 @@ import numpy as np
 
 from itnn_mujoco import ControllerConfig, SegmentConfig
 from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.training.loop import run_trial
 
 TAU, N = 0.01, 200
 
 
-def plant_step(k, x, u):
+class MyPlant:
     """x(k+1) = x + τ (f + G u): a nonlinear discrete affine plant the controller does not know."""
-    f = np.array([-1.5 * np.sin(x[0]) + 0.5 * x[1], -0.8 * x[1] + 0.5 * np.cos(2 * k * TAU)])
-    G = np.array([[1.0 + 0.3 * np.sin(x[0]), 0.2], [0.1, 0.8 + 0.2 * np.cos(x[0])]])
-    return x + TAU * (f + G @ u)
+
+    tau = TAU
+    error_index = (0, 1)  # the tracking error is on both states
+    control_limits = np.full(2, np.inf)  # the loop clips to ±these and counts saturation
+
+    def __init__(self) -> None:
+        t = np.arange(N + 1) * TAU
+        s = np.pi * t / t[-1]
+        self.x_d = np.stack([0.5 * np.sin(s) ** 2, 0.3 * np.sin(2 * s)], 1)  # (N+1, 2)
+        self.x = self.x_d[0].copy()
+
+    def initial_state(self, offset=None):
+        self.x = self.x_d[0].copy() if offset is None else self.x_d[0] + offset  # identical reset
+        return self.x
+
+    def step_state(self, k, u):
+        x = self.x
+        f = np.array([-1.5 * np.sin(x[0]) + 0.5 * x[1], -0.8 * x[1] + 0.5 * np.cos(2 * k * TAU)])
+        G = np.array([[1.0 + 0.3 * np.sin(x[0]), 0.2], [0.1, 0.8 + 0.2 * np.cos(x[0])]])
+        self.x = x + TAU * (f + G @ u)
+        return self.x
+
+    def new_trace(self, capture):
+        return NoTrace()  # nothing to show beyond the state
+
+
+class NoTrace:
+    def sample(self, k):
+        pass
+
+    def figures(self, K, full):
+        return {"tool_error": float("nan"), "box_error": float("nan")}
+
+    def capture(self, K):
+        return dict.fromkeys(("tool", "tool_des", "box", "xpos", "xquat"))
 
 
 def main(trials: int) -> float:
-    t = np.arange(N + 1) * TAU
-    x_d = np.stack([0.5 * np.sin(np.pi * t / t[-1]) ** 2, 0.3 * np.sin(2 * np.pi * t / t[-1])], 1)
-    problem = TrackingProblem.for_state(x_d, TAU)  # z = x; use for_robot(q_d, q̇_d, τ, Λ) for arms
+    plant = MyPlant()
+    problem = TrackingProblem.for_state(plant.x_d, TAU)  # z = x; for_robot(q_d, q̇_d, τ, Λ): arms
     config = ControllerConfig(
         gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01)
     )
     ctrl = IterativeNNController(problem, config)  # zero weights: no model of f or G
     for _ in range(trials):
-        h = ctrl.start_trial()  # the horizon segmented training allows
-        x = x_d[0].copy()  # identical reset
-        for k in range(h):
-            u = ctrl.act(k, x)  # law (25) with the SVD modification
-            x = plant_step(k, x, u)
-            if ctrl.observe(k, u, x):  # the error left Ω: stop here
-                break
-        report = ctrl.end_trial()  # batched dead-zone least squares over all instants
+        report, record, _ = run_trial(plant, ctrl)  # act / step / observe, then the update
         print(
-            f"trial {report.iteration:3d}: reached {report.reached}/{N}, "
-            f"max error {report.max_error:.2e}, {[e.kind for e in report.events]}"
+            f"trial {record.iteration:3d}: reached {record.reached}/{N}, "
+            f"max error {record.max_joint_error:.2e}, {[e.kind for e in report.events]}"
         )
-    return report.max_error
+    print(f"final max error {record.max_joint_error:.2e} after {trials} trials")
+    return record.max_joint_error
 
 
 if __name__ == "__main__":

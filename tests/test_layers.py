@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "itnn_mujoco"
 LAYERS = ("core", "testbed", "controllers", "training", "studies")
 
 BLOCKER = """
-import importlib.abc, pkgutil, sys
+import importlib, importlib.abc, pkgutil, sys
 
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
@@ -21,32 +21,44 @@ class Block(importlib.abc.MetaPathFinder):
         return None
 
 sys.meta_path.insert(0, Block())
-import itnn_mujoco.core as core
-names = [m.name for m in pkgutil.iter_modules(core.__path__, core.__name__ + ".")]
+names = []
+for package in PACKAGES:
+    mod = importlib.import_module(package)
+    names.append(package)
+    if hasattr(mod, "__path__"):  # a package: every module in it
+        names += [m.name for m in pkgutil.iter_modules(mod.__path__, package + ".")]
 for name in names:
-    __import__(name)
+    importlib.import_module(name)
 assert not any(m.split(".")[0] in ("mujoco", "dm_control") for m in sys.modules), "leaked"
 print(len(names))
 """
 
 
-def test_the_core_imports_without_mujoco_and_dm_control():
+def blocked_import(*packages: str) -> subprocess.CompletedProcess:
+    """Import ``packages`` (all modules of a package) in a fresh Python without MuJoCo."""
+    code = f"PACKAGES = {list(packages)!r}\n" + BLOCKER
     env = dict(os.environ, PYTHONPATH=str(PACKAGE.parent))
-    out = subprocess.run(
-        [sys.executable, "-c", BLOCKER], capture_output=True, text=True, env=env, timeout=60
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
     )
+
+
+def test_the_core_imports_without_mujoco_and_dm_control():
+    out = blocked_import("itnn_mujoco.core")
     assert out.returncode == 0, out.stderr
-    assert int(out.stdout.strip()) >= 8  # basis … config: every module was imported
+    assert int(out.stdout.strip()) >= 9  # the package and basis … config
 
 
 def test_the_blocker_does_block():
     """The check above can fail: a module that needs MuJoCo does not import under it."""
-    code = BLOCKER.replace("itnn_mujoco.core as core", "itnn_mujoco.testbed as core")
-    env = dict(os.environ, PYTHONPATH=str(PACKAGE.parent))
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
-    )
+    out = blocked_import("itnn_mujoco.testbed")
     assert out.returncode != 0 and "is blocked" in out.stderr
+
+
+def test_the_trial_loop_imports_without_mujoco_too():
+    """A plant of your own runs through the same loop as the arm, with no simulator installed."""
+    out = blocked_import("itnn_mujoco.training.loop", "itnn_mujoco.controllers.base")
+    assert out.returncode == 0, out.stderr
 
 
 def _imports(path: Path) -> set[str]:
