@@ -8,7 +8,7 @@ trial runs the whole horizon), then, interleaved ``--repeat`` times
 
 * raw       — the trial's applied torques and finger targets written into
               ``d.ctrl`` by hand, ``mujoco.mj_step(m, d, τ/h)``: the floor;
-* frozen    — :func:`runner.run_trial` with ``learn=False``: law (25) with the
+* frozen    — :func:`loop.run_trial` with ``learn=False``: law (25) with the
               modification at every step, the environment's fast path, metrics;
 * learning  — the same plus the batched update (6)–(10) at the end;
 * recorded  — the same plus a full Rerun log of the trial (every step, meshes'

@@ -2,7 +2,7 @@
 
 A task's ``[disturbances]`` tables (:class:`DisturbanceSpec`)
 describe what a real robot adds to the ideal simulation; this module turns
-them into the hooks of :func:`~itnn_mujoco.training.runner.run_trial`, one trial at a
+them into the hooks of :func:`~itnn_mujoco.training.loop.run_trial`, one trial at a
 time. Everything random comes from the :class:`numpy.random.Generator` it is
 given (no global random state): a run seeds one generator and saves its
 state with the checkpoint, so a resumed run draws the same numbers.
@@ -218,7 +218,7 @@ Disturbance = Callable[[int], np.ndarray]
 
 
 class TrialPerturbation(NamedTuple):
-    """The hooks of one trial, as :func:`~itnn_mujoco.training.runner.run_trial` takes them.
+    """The hooks of one trial, as :func:`~itnn_mujoco.training.loop.run_trial` takes them.
 
     Attributes:
         sensor: ``(k, x) → x_meas`` for samples k = 0 … N (x = (q, q̇)), or None.
