@@ -23,6 +23,12 @@ Observations (dm_env path): ``joint_positions`` (n,), ``joint_velocities``
 (n,), ``tool_pose`` (7: position m, quaternion w x y z), ``box_pose`` (7),
 ``time_index`` (1,) = k. Reward: −‖q_d(k) − q(k)‖ (rad), the tracking error
 at the new instant. An episode ends after N control steps.
+
+The environment is also a :class:`~itnn_mujoco.testbed.plant.Plant` for the
+trial loop (``initial_state``, ``step_state``, ``new_trace``) and hands its
+model to the controllers given one (:meth:`PickPlaceEnvironment.model_access`,
+:mod:`.arm_model`). (≈ 520 lines: the composer Task and the Environment are
+one plant, its dm_env path and its fast path side by side.)
 """
 
 from __future__ import annotations
