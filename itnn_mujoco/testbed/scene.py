@@ -14,7 +14,10 @@ Robots
 ``mjcf``
     Any arm from a model file whose controlled joints each carry a torque
     motor (``<motor>``, or ``<general>`` with fixed gain and no bias) with a
-    ctrlrange (the torque limit). The shipped ``two_link.xml`` is one.
+    ctrlrange (the torque limit), optionally with finger joints driven by
+    position servos. The file is compiled with its own meaning first
+    (:mod:`~itnn_mujoco.testbed.robot_model`); the shipped ``two_link.xml`` and
+    ``panda.xml`` are two. docs/robots.md lists every rule the loader checks.
 
 Compiled names carry the composer prefixes (``jaco_arm/joint_1``,
 ``jaco_arm/jaco_hand/pinchsite``, the box's free joint ``box/``);
@@ -24,6 +27,7 @@ Compiled names carry the composer prefixes (``jaco_arm/joint_1``,
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import mujoco
@@ -33,6 +37,12 @@ from dm_control.entities.manipulators import kinova
 from dm_control.entities.manipulators.kinova import jaco_arm as _jaco_arm
 
 from itnn_mujoco.errors import ConfigError, ModelError
+from itnn_mujoco.testbed.robot_model import (
+    RobotModel,
+    check_same_in_scene,
+    load_robot_model,
+    rule,
+)
 from itnn_mujoco.testbed.task import MODELS_DIR, TaskSpec
 
 __all__ = [
@@ -158,6 +168,9 @@ class Scene:
         joint_names: Full names of the controlled joints in the compiled model.
         tool_site: Full name of the tool site.
         finger_joint_names: Full names of the finger joints.
+        default_seed: rad, the IK seed when the task gives none.
+        robot_model: An mjcf robot's model as loaded (its reference compiled alone).
+        seed_source: Where the IK seed comes from, for messages.
     """
 
     spec: TaskSpec
@@ -173,6 +186,8 @@ class Scene:
     default_seed: tuple[float, ...]
     default_max_velocity: tuple[float, ...]
     default_max_acceleration: tuple[float, ...]
+    robot_model: RobotModel | None = None
+    seed_source: str = "robot.seed"
 
     @property
     def mjcf_model(self) -> mjcf.RootElement:
@@ -200,12 +215,14 @@ class Scene:
             key = f"robot.joints[{i}]"
             jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
             if jid < 0:
-                raise ConfigError(key, name, "a joint of the model", spec.source)
+                raise ConfigError(key, name, f"a joint of the model {rule('joint')}", spec.source)
             if model.jnt_type[jid] not in (
                 int(mujoco.mjtJoint.mjJNT_HINGE),
                 int(mujoco.mjtJoint.mjJNT_SLIDE),
             ):
-                raise ConfigError(key, _short(name), "a hinge or slide joint", spec.source)
+                raise ConfigError(
+                    key, _short(name), f"a hinge or slide joint {rule('joint')}", spec.source
+                )
             aid = _torque_motor(model, jid, _short(name), key, spec)
             joint_ids.append(jid)
             qadr.append(model.jnt_qposadr[jid])
@@ -217,14 +234,25 @@ class Scene:
                 and not model.jnt_limited[jid]
             )
         fq, fd, fa = [], [], []
-        for name in self.finger_joint_names:
+        for i, name in enumerate(self.finger_joint_names):
             jid = model.joint(name).id
             fq.append(model.jnt_qposadr[jid])
             fd.append(model.jnt_dofadr[jid])
-            fa.append(model.actuator(name).id)
+            if spec.robot.kind == "jaco":
+                fa.append(model.actuator(name).id)
+            else:
+                fa.append(_finger_servo(model, jid, _short(name), f"robot.fingers[{i}]", spec))
         tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, self.tool_site)
         if tool < 0:
-            raise ConfigError("robot.tool_site", _short(self.tool_site), "a site of the model")
+            raise ConfigError(
+                "robot.tool_site",
+                _short(self.tool_site),
+                f"a site of the model {rule('tool-site')}",
+                spec.source,
+            )
+        if self.robot_model is not None:
+            frame = model.body(f"{self.arm.mjcf_model.model}/").id
+            check_same_in_scene(self.robot_model, model, frame, f"{spec.where()}: ")
         box_body = box_q = box_d = -1
         if self.box_joint_name is not None:
             bj = model.joint(self.box_joint_name).id
@@ -270,7 +298,7 @@ def _torque_motor(model: mujoco.MjModel, jid: int, name: str, key: str, spec: Ta
     ]
     expected = (
         "a joint driven by one torque motor (<motor>, or <general> with fixed gain, "
-        "no bias, no dynamics) with a ctrlrange"
+        f"no bias, no dynamics) with a ctrlrange {rule('torque-motor')}"
     )
     if not drivers:
         raise ConfigError(key, name, f"{expected}; it has no actuator", spec.source)
@@ -299,8 +327,42 @@ def _torque_motor(model: mujoco.MjModel, jid: int, name: str, key: str, spec: Ta
             f"{expected}; its motor {_short(aname)!r} has no ctrlrange around 0",
             spec.source,
         )
-    if model.actuator_gear[a, 0] != 1.0:
-        raise ConfigError(key, name, f"{expected}; its motor has gear ≠ 1", spec.source)
+    if model.actuator_gear[a, 0] != 1.0:  # the loader rewrites motors on controlled joints
+        raise ConfigError(
+            key, name, f"a motor of gear 1 {rule('gear')}; its motor has gear ≠ 1", spec.source
+        )
+    return a
+
+
+def _finger_servo(model: mujoco.MjModel, jid: int, name: str, key: str, spec: TaskSpec) -> int:
+    """The id of the one position servo driving finger joint ``jid``, or ConfigError."""
+    drivers = [
+        a
+        for a in range(model.nu)
+        if model.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_JOINT)
+        and model.actuator_trnid[a, 0] == jid
+    ]
+    expected = f"a finger joint driven by one position servo {rule('finger-servo')}"
+    if len(drivers) != 1:
+        raise ConfigError(key, name, f"{expected}; it has {len(drivers)} actuators", spec.source)
+    a = drivers[0]
+    if _actuator_kind(model, a) != "position servo":
+        raise ConfigError(
+            key, name, f"{expected}; its actuator is a {_actuator_kind(model, a)}", spec.source
+        )
+    g = spec.gripper
+    assert g is not None
+    lo, hi = model.actuator_ctrlrange[a]
+    for what in ("open", "closed"):
+        v = getattr(g, what)
+        if model.actuator_ctrllimited[a] and not lo <= v <= hi:
+            raise ConfigError(
+                f"gripper.{what}",
+                v,
+                f"a target in the ctrlrange [{lo:g}, {hi:g}] of finger {name!r}'s servo "
+                f"{rule('finger-servo')}",
+                spec.source,
+            )
     return a
 
 
@@ -350,7 +412,8 @@ def build_scene(spec: TaskSpec) -> Scene:
                 )
             tool = site.full_identifier
         fingers = tuple(j.full_identifier for j in hand.joints)
-        seed = robot.seed or JACO_HOME
+        seed, seed_source = JACO_HOME, "the Jaco's home posture"
+        robot_model = None
         vmax = tuple(
             float(_jaco_arm._LARGE_JOINT_MAX_VELOCITY)
             if j.name in _JACO_LARGE
@@ -359,26 +422,25 @@ def build_scene(spec: TaskSpec) -> Scene:
         )
         amax = (JACO_MAX_ACCELERATION,) * len(joints)
     else:
-        arm = _load_mjcf_robot(spec)
+        robot_model = load_robot_model(
+            robot.model, robot.joints, assets=robot.assets or None, source=spec.source
+        )
+        robot_model.root.model = re.sub(r"[^A-Za-z0-9_]", "_", Path(robot.model).stem)
+        arm = composer.ModelWrapperEntity(robot_model.root)
         frame = arena.attach(arm)
-        joints = []
-        for i, name in enumerate(robot.joints):
-            el = arm.mjcf_model.find("joint", name)
-            if el is None:
-                valid = ", ".join(j.name for j in arm.mjcf_model.find_all("joint") if j.name)
-                raise ConfigError(
-                    f"robot.joints[{i}]", name, f"a joint of {robot.model}: {valid}", spec.source
-                )
-            joints.append(el.full_identifier)
-        joints = tuple(joints)
+        joints = _find_joints(arm, robot.joints, "robot.joints", spec)
+        fingers = _find_joints(arm, robot.fingers, "robot.fingers", spec)
         site = arm.mjcf_model.find("site", robot.tool_site)
         if site is None:
             valid = ", ".join(s.name for s in arm.mjcf_model.find_all("site") if s.name)
             raise ConfigError(
-                "robot.tool_site", robot.tool_site, f"a site of {robot.model}: {valid}", spec.source
+                "robot.tool_site",
+                robot.tool_site,
+                f"a site of {robot.model}: {valid} {rule('tool-site')}",
+                spec.source,
             )
         tool = site.full_identifier
-        seed = robot.seed or (0.0,) * len(joints)
+        seed, seed_source = _default_seed(robot_model, robot.joints)
         vmax = (2.0,) * len(joints)
         amax = (8.0,) * len(joints)
     frame.pos = robot.base
@@ -407,18 +469,39 @@ def build_scene(spec: TaskSpec) -> Scene:
         default_seed=tuple(seed),
         default_max_velocity=vmax,
         default_max_acceleration=amax,
+        robot_model=robot_model,
+        seed_source=seed_source,
     )
 
 
-def _load_mjcf_robot(spec: TaskSpec) -> composer.Entity:
-    path = Path(spec.robot.model)
-    try:
-        root = mjcf.from_path(str(path))
-    except Exception as exc:
-        raise ConfigError(
-            "robot.model", str(path), f"a valid MJCF file ({exc})", spec.source
-        ) from None
-    return composer.ModelWrapperEntity(root)
+def _find_joints(
+    arm: composer.Entity, names: tuple[str, ...], key: str, spec: TaskSpec
+) -> tuple[str, ...]:
+    out = []
+    for i, name in enumerate(names):
+        el = arm.mjcf_model.find("joint", name)
+        if el is None:
+            valid = ", ".join(j.name for j in arm.mjcf_model.find_all("joint") if j.name)
+            raise ConfigError(
+                f"{key}[{i}]",
+                name,
+                f"a joint of {spec.robot.model}: {valid} {rule('joint')}",
+                spec.source,
+            )
+        out.append(el.full_identifier)
+    return tuple(out)
+
+
+def _default_seed(robot: RobotModel, joints: tuple[str, ...]) -> tuple[tuple[float, ...], str]:
+    """The model's keyframe ``home`` (else its first) at the joints, else the range centres."""
+    m = robot.alone
+    ids = [m.joint(name).id for name in joints]
+    if robot.home is not None:
+        k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+        label = f"keyframe {'home' if k >= 0 else (m.key(0).name or '0')!r} of the model"
+        return tuple(float(robot.home[m.jnt_qposadr[j]]) for j in ids), label
+    centre = [float(m.jnt_range[j].mean()) if m.jnt_limited[j] else 0.0 for j in ids]
+    return tuple(centre), "the centre of every joint range"
 
 
 def _make_box(spec: TaskSpec) -> composer.Entity:

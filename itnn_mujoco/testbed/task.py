@@ -18,6 +18,7 @@ Units: metres, seconds, radians, except ``yaw`` (degrees, easier to write).
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import re
 import tomllib
@@ -42,6 +43,7 @@ __all__ = [
     "WaypointSpec",
     "default_task_path",
     "load_task",
+    "resolve_assets",
     "resolve_model",
     "shipped_tasks",
     "task_from_mapping",
@@ -72,14 +74,26 @@ class RobotSpec:
     kind: Literal["jaco", "mjcf"] = doc(
         "jaco",
         "jaco: dm-control's Kinova Jaco arm and 3-finger hand, torque motors on the "
-        "6 arm joints; mjcf: an arm from a model file (torque motors on `joints`)",
+        "6 arm joints; mjcf: an arm from a model file (torque motors on `joints`, "
+        "docs/robots.md)",
     )
     model: str = doc(
         "",
         "mjcf: the model file, relative to the task file's folder or a file name in "
         "itnn_mujoco/testbed/models",
     )
+    assets: str = doc(
+        "",
+        "mjcf: the folder the model's <include> files and meshdir/texturedir are relative "
+        "to, instead of the model file's own; `package:NAME/sub/folder` is a folder inside "
+        "an installed Python package (found without importing it)",
+    )
     joints: tuple[str, ...] = doc((), "mjcf: the controlled joints, in order (jaco: fixed)")
+    fingers: tuple[str, ...] = doc(
+        (),
+        "mjcf: the gripper's finger joints, each driven by a position servo of the model "
+        "(they follow the [gripper] open/closed targets); empty: no gripper",
+    )
     tool_site: str = doc(
         "",
         "the site the waypoints place; jaco: a site of the hand, default pinchsite (between the "
@@ -89,7 +103,9 @@ class RobotSpec:
     seed: tuple[float, ...] = doc(
         (),
         "rad: posture the inverse kinematics of the first waypoint starts from (chooses "
-        "elbow and wrist branches); empty: the robot's home posture",
+        "elbow and wrist branches; a redundant arm's posture task pulls towards it); empty: "
+        "jaco: its home posture; mjcf: the model's keyframe `home` (else its first "
+        "keyframe), else the centre of every joint range (0 for an unlimited joint)",
     )
     max_velocity: tuple[float, ...] = doc(
         (),
@@ -106,11 +122,19 @@ class RobotSpec:
     def __post_init__(self) -> None:
         if self.kind == "mjcf":
             check(bool(self.model), "model", self.model, "a model file for kind = 'mjcf'")
+            check(
+                not set(self.fingers) & set(self.joints),
+                "fingers",
+                self.fingers,
+                "finger joints that are not among the controlled `joints`",
+            )
             check(bool(self.joints), "joints", self.joints, "the controlled joints' names")
             check(bool(self.tool_site), "tool_site", self.tool_site, "a site name")
         else:
             check(not self.model, "model", self.model, "no model for kind = 'jaco' (built in)")
             check(not self.joints, "joints", self.joints, "no joints for kind = 'jaco' (fixed)")
+            check(not self.assets, "assets", self.assets, "no assets for kind = 'jaco'")
+            check(not self.fingers, "fingers", self.fingers, "no fingers for kind = 'jaco' (fixed)")
         check(
             len(set(self.joints)) == len(self.joints),
             "joints",
@@ -154,25 +178,48 @@ class PlaceSpec:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class GripperSpec:
-    """The hand's finger servos and what open and closed mean."""
+    """The finger servos' targets: what open and closed mean.
 
-    open: float = doc(0.6, "rad: finger target when open (pre-shape around the box)")
-    closed: float = doc(1.2, "rad: finger target when closed (beyond contact: it squeezes)")
+    jaco: targets of the hand's 3 finger servos (rad, defaults 0.6 and 1.2),
+    whose gain and force limit are set here. mjcf: targets of the model's own
+    finger servos (their units: m for a slide, rad for a hinge; required), whose
+    gain and force range are the model's (``kp``/``force`` are refused).
+    """
+
+    open: float | None = doc(
+        None, "finger target when open (pre-shape around the box); jaco default 0.6 rad"
+    )
+    closed: float | None = doc(
+        None,
+        "finger target when closed (beyond contact: the servo squeezes); jaco default 1.2 rad",
+    )
     ramp: float = doc(0.4, "s: time the target takes to move between open and closed")
-    kp: float = doc(10.0, "N·m/rad: position gain of each finger servo")
-    force: float = doc(1.0, "N·m: force limit of each finger servo (the stock hand's)")
+    kp: float | None = doc(None, "jaco: N·m/rad, position gain of each finger servo (default 10)")
+    force: float | None = doc(
+        None, "jaco: N·m, force limit of each finger servo (default 1, the stock hand's)"
+    )
 
     def __post_init__(self) -> None:
-        check(0.15 <= self.open <= 1.35, "open", self.open, "a finger angle in [0.15, 1.35] rad")
-        check(
-            0.15 <= self.closed <= 1.35,
-            "closed",
-            self.closed,
-            "a finger angle in [0.15, 1.35] rad",
-        )
+        for key in ("open", "closed"):
+            v = getattr(self, key)
+            check(v is None or math.isfinite(v), key, v, "a finite finger target")
         check(self.ramp > 0, "ramp", self.ramp, "a positive duration")
-        check(self.kp > 0, "kp", self.kp, "a positive gain")
-        check(self.force > 0, "force", self.force, "a positive torque")
+        check(self.kp is None or self.kp > 0, "kp", self.kp, "a positive gain")
+        check(self.force is None or self.force > 0, "force", self.force, "a positive torque")
+
+    def for_jaco(self) -> GripperSpec:
+        """The settings with the Jaco hand's defaults filled in (checked against its range)."""
+        g = dataclasses.replace(
+            self,
+            open=0.6 if self.open is None else self.open,
+            closed=1.2 if self.closed is None else self.closed,
+            kp=10.0 if self.kp is None else self.kp,
+            force=1.0 if self.force is None else self.force,
+        )
+        for key in ("open", "closed"):
+            v = getattr(g, key)
+            check(0.15 <= v <= 1.35, key, v, "a finger angle in [0.15, 1.35] rad")
+        return g
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -218,7 +265,9 @@ class TaskSpec:
     robot: RobotSpec = doc(default_factory=RobotSpec, text="the robot")
     payload: PayloadSpec | None = doc(None, "the box and its pick position (absent: no box)")
     place: PlaceSpec | None = doc(None, "the place target (needs a payload)")
-    gripper: GripperSpec | None = doc(None, "finger servos (jaco only; absent: jaco defaults)")
+    gripper: GripperSpec | None = doc(
+        None, "finger servo targets (jaco: absent means its defaults; mjcf: needs robot.fingers)"
+    )
     waypoints: tuple[WaypointSpec, ...] = doc(text="tool waypoints, the first is the start")
     controller: ControllerConfig = doc(default_factory=ControllerConfig, text="controller settings")
     disturbances: DisturbanceSpec = doc(
@@ -243,9 +292,32 @@ class TaskSpec:
             first.duration,
             "no duration: the first waypoint is the start",
         )
-        if self.robot.kind == "jaco" and self.gripper is None:
-            object.__setattr__(self, "gripper", GripperSpec())
-        if self.robot.kind != "jaco":
+        if self.robot.kind == "jaco":
+            g = self.gripper if self.gripper is not None else GripperSpec()
+            try:
+                object.__setattr__(self, "gripper", g.for_jaco())
+            except ConfigError as exc:
+                raise ConfigError(f"gripper.{exc.key}", exc.value, exc.expected) from None
+        elif self.robot.fingers:
+            g = self.gripper
+            check(g is not None, "gripper", None, "a [gripper] table: robot.fingers are set")
+            assert g is not None
+            for key in ("open", "closed"):
+                check(
+                    getattr(g, key) is not None,
+                    f"gripper.{key}",
+                    None,
+                    "a finger target (the model's units) for robot.fingers",
+                )
+            for key in ("kp", "force"):
+                check(
+                    getattr(g, key) is None,
+                    f"gripper.{key}",
+                    getattr(g, key),
+                    "no value for an mjcf robot: its finger servos' gain and force range "
+                    "are the model's",
+                )
+        else:
             check(self.gripper is None, "gripper", "table", "no gripper: the robot has no hand")
         if self.place is not None:
             check(self.payload is not None, "place", "table", "a [payload] table as well")
@@ -454,6 +526,42 @@ def resolve_model(model: str, source: Path | None) -> Path:
     )
 
 
+PACKAGE_PREFIX = "package:"
+
+
+def resolve_assets(assets: str, source: Path | None) -> Path:
+    """The folder ``robot.assets`` names: ``package:NAME/sub/folder`` or a path.
+
+    A package folder is found with ``importlib.util.find_spec`` (the package is
+    not imported); a relative path is relative to the task file's folder.
+
+    Raises:
+        ConfigError: The package is not installed or the folder does not exist.
+    """
+    if assets.startswith(PACKAGE_PREFIX):
+        name, _, sub = assets[len(PACKAGE_PREFIX) :].partition("/")
+        try:
+            found = importlib.util.find_spec(name) if name else None
+        except (ImportError, ValueError):
+            found = None
+        if found is None or not found.submodule_search_locations:
+            raise ConfigError(
+                "robot.assets",
+                assets,
+                f"a folder of an installed Python package (is {name!r} installed? "
+                "pip install -e . installs the one the shipped tasks use)",
+                source,
+            )
+        folder = Path(next(iter(found.submodule_search_locations))) / sub
+    else:
+        folder = _expand(assets, "robot.assets", source)
+        if not folder.is_absolute() and source is not None:
+            folder = source.parent / folder
+    if not _is_dir(folder):
+        raise ConfigError("robot.assets", assets, f"an existing folder (no {folder})", source)
+    return folder.resolve()
+
+
 def load_task(path: str | Path | None = None) -> TaskSpec:
     """Read and validate a task file.
 
@@ -534,7 +642,8 @@ def task_from_mapping(data: Mapping[str, Any], *, source: str | Path | None = No
     object.__setattr__(spec, "source", src)
     if spec.robot.kind == "mjcf":
         model = resolve_model(spec.robot.model, src)
-        robot = dataclasses.replace(spec.robot, model=str(model))
+        assets = str(resolve_assets(spec.robot.assets, src)) if spec.robot.assets else ""
+        robot = dataclasses.replace(spec.robot, model=str(model), assets=assets)
         object.__setattr__(spec, "robot", robot)
     if not spec.name and src is not None:
         object.__setattr__(spec, "name", src.stem)

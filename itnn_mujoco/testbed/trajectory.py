@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from itnn_mujoco.errors import ConfigError, PlanningError
+from itnn_mujoco.testbed.robot_model import rule
 from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
 from itnn_mujoco.testbed.task import TaskSpec, ceil_to_step
 
@@ -177,14 +178,36 @@ def tool_targets(spec: TaskSpec) -> tuple[np.ndarray, np.ndarray]:
     return np.array(pos), np.array(quat)
 
 
+def _seed(scene: Scene, model: mujoco.MjModel, index: SceneIndex) -> tuple[np.ndarray, str]:
+    """The IK seed (n,) and where it comes from; rule ``seed``: one value per joint, in range."""
+    spec = scene.spec
+    given = bool(spec.robot.seed)
+    seed = np.asarray(spec.robot.seed if given else scene.default_seed, float)
+    source = "robot.seed" if given else scene.seed_source
+    if seed.shape != (index.n,):
+        raise ConfigError(
+            "robot.seed",
+            spec.robot.seed,
+            f"{index.n} joint angles (rad) {rule('seed')}",
+            spec.source,
+        )
+    for j, jid in enumerate(index.joint_ids):
+        lo, hi = model.jnt_range[jid]
+        if model.jnt_limited[jid] and not lo <= seed[j] <= hi:
+            raise ConfigError(
+                "robot.seed",
+                list(seed) if given else f"{source}: {list(np.round(seed, 4))}",
+                f"joint {model.joint(int(jid)).name.rsplit('/', 1)[-1]!r} within its range "
+                f"[{lo:.4g}, {hi:.4g}] (it is {seed[j]:.4g}) {rule('seed')}",
+                spec.source,
+            )
+    return seed, source
+
+
 def _initial_qpos(scene: Scene, model: mujoco.MjModel, index: SceneIndex) -> np.ndarray:
     spec = scene.spec
     q = model.qpos0.copy()
-    seed = np.asarray(spec.robot.seed or scene.default_seed, float)
-    if seed.shape != (index.n,):
-        raise ConfigError(
-            "robot.seed", spec.robot.seed, f"{index.n} joint angles (rad)", spec.source
-        )
+    seed, _ = _seed(scene, model, index)
     q[index.qpos_adr] = seed
     if spec.gripper is not None:
         q[index.finger_qpos_adr] = spec.gripper.open
@@ -240,29 +263,48 @@ def solve_waypoints(
     positions, quats = tool_targets(spec)
     solutions = np.zeros((len(spec.waypoints), n))
     previous = conf.q[index.qpos_adr].copy()
+    # A redundant arm (more joints than the pose has constraints) keeps a posture:
+    # a light pull towards the seed in the QP, then a final polish without it so
+    # the tool reaches the waypoint to the tolerance.
+    redundant = n > (6 if down else 3)
+    posture = None
+    if redundant:
+        posture = mink.PostureTask(model, cost=_POSTURE_COST)
+        posture.set_target(conf.q.copy())
     for i, (p, quat) in enumerate(zip(positions, quats, strict=True)):
-        frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(quat), p))
-        ok = False
-        err = np.full(6, np.inf)
-        for _ in range(max_iterations):
-            err = frame.compute_error(conf)
-            ok = np.linalg.norm(err[:3]) < position_tolerance and (
-                not down or np.linalg.norm(err[3:]) < orientation_tolerance
+        # A redundant arm's solutions of a pose form a family the solve can drift
+        # along (a 7-joint loop back to its first pose ended 0.18 rad away in
+        # joint 1): a repeated pose reuses the earlier joints, so the motion
+        # closes. A non-redundant arm's solution is isolated: solving again
+        # lands on the same joints to the IK tolerance (Jaco: 9 µrad).
+        same = [
+            h
+            for h in range(i)
+            if redundant
+            and np.array_equal(positions[h], p)
+            and (not down or np.array_equal(quats[h], quat))
+        ]
+        if same:
+            q = solutions[same[0]].copy()
+        else:
+            frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(quat), p))
+            ok, err = _solve(
+                conf,
+                frame,
+                posture,
+                dt,
+                limits,
+                constraints,
+                down,
+                max_iterations,
+                position_tolerance,
+                orientation_tolerance,
             )
-            if ok:
-                break
-            try:
-                v = mink.solve_ik(
-                    conf, [frame], dt, "daqp", damping=1e-5, limits=limits, constraints=constraints
-                )
-            except mink.NoSolutionFound:
-                break
-            conf.integrate_inplace(v, dt)
-        if not ok:
-            raise _unreachable(spec, i, p, err, down)
-        q = conf.q[index.qpos_adr].copy()
-        cont = index.continuous
-        q[cont] -= 2 * np.pi * np.round((q[cont] - previous[cont]) / (2 * np.pi))
+            if not ok:
+                raise _unreachable(scene, model, index, i, p, err, down, conf.q)
+            q = conf.q[index.qpos_adr].copy()
+            cont = index.continuous
+            q[cont] -= 2 * np.pi * np.round((q[cont] - previous[cont]) / (2 * np.pi))
         full = conf.q.copy()
         full[index.qpos_adr] = q
         conf.update(full)
@@ -271,19 +313,72 @@ def solve_waypoints(
     return solutions
 
 
-def _unreachable(spec: TaskSpec, i: int, p: np.ndarray, err: np.ndarray, down: bool):
+_POSTURE_COST = 1e-2
+"""Weight of the posture task against the tool pose task (cost 1 per m and rad):
+small, so it only chooses within the redundancy."""
+
+
+def _solve(conf, frame, posture, dt, limits, constraints, down, iterations, ptol, otol):
+    """Iterate mink's differential IK to the tolerance: (reached, last error (6,))."""
+    err = np.full(6, np.inf)
+    tasks = [frame] if posture is None else [frame, posture]
+    for it in range(iterations):
+        err = frame.compute_error(conf)
+        ok = np.linalg.norm(err[:3]) < ptol and (not down or np.linalg.norm(err[3:]) < otol)
+        if ok:
+            return True, err
+        if posture is not None and len(tasks) == 2:
+            # the posture's pull leaves a small pose error: polish without it near the end
+            near = np.linalg.norm(err[:3]) < 1e-3 and (not down or np.linalg.norm(err[3:]) < 1e-2)
+            if near or it > iterations // 2:
+                tasks = [frame]
+        try:
+            v = mink.solve_ik(
+                conf, tasks, dt, "daqp", damping=1e-5, limits=limits, constraints=constraints
+            )
+        except mink.NoSolutionFound:
+            break
+        conf.integrate_inplace(v, dt)
+    return False, err
+
+
+def _unreachable(
+    scene: Scene,
+    model: mujoco.MjModel,
+    index: SceneIndex,
+    i: int,
+    p: np.ndarray,
+    err: np.ndarray,
+    down: bool,
+    qfull: np.ndarray,
+) -> ConfigError:
+    spec = scene.spec
     pos_mm = 1e3 * float(np.linalg.norm(err[:3]))
     what = f"closest pose misses it by {pos_mm:.1f} mm"
     if down:
         what += f" and {math.degrees(float(np.linalg.norm(err[3:]))):.1f}°"
+    at_limit = []
+    for j, jid in enumerate(index.joint_ids):
+        if not model.jnt_limited[jid]:
+            continue
+        lo, hi = model.jnt_range[jid]
+        qj = qfull[index.qpos_adr[j]]
+        side = "lower" if qj - lo < 1e-3 else "upper" if hi - qj < 1e-3 else None
+        if side:
+            at_limit.append(f"joint {_short(index, model, j)!r} at its {side} limit {qj:.3f} rad")
+    if at_limit:
+        what += "; stopped by " + ", ".join(at_limit)
+    _, source = _seed(scene, model, index)
     wp = spec.waypoints[i]
     where = f" ({wp.name})" if wp.name else ""
     target = ", ".join(f"{x:.3f}" for x in p)
+    start = "the previous waypoint's solution" if i > 0 else f"the seed ({source})"
     return ConfigError(
         f"waypoints[{i}].offset",
         list(wp.offset),
         f"a tool pose the robot can reach within its joint ranges{where}: the target "
-        f"[{target}] m is unreachable (the {what})",
+        f"[{target}] m is unreachable from {start} (the {what}); another robot.seed may "
+        "choose a branch that reaches it",
         spec.source,
     )
 

@@ -4,6 +4,7 @@
      no gripper. Link lengths 0.4 m and 0.3 m; the tool site "tip" is at the end
      of the second link. qpos = 0 points the arm along +x (horizontal). -->
 <mujoco model="two_link">
+  <compiler angle="radian"/>  <!-- every angle below is in radians (MJCF's default is degrees) -->
   <default>
     <joint type="hinge" axis="0 -1 0" damping="0.05" armature="0.05"/>
     <geom type="capsule" contype="0" conaffinity="0" rgba="0.25 0.35 0.55 1"/>
