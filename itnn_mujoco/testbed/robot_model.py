@@ -82,9 +82,11 @@ class RobotModel:
         path: The model file.
         root: The dm-control MJCF of the robot (radians, clashing parts dropped).
         alone: The model file compiled alone by MuJoCo (the reference).
-        home: Joint positions (alone.nq,) of its keyframe ``home`` (else the
+        home: Joint positions by joint name of its keyframe ``home`` (else the
             first keyframe), ``None`` without keyframes.
         dropped: What was dropped from the file and why (one line each).
+        objects: The file's top-level free bodies, each a model of its own.
+        home_key: The name of the keyframe ``home`` came from.
     """
 
     path: Path
@@ -92,6 +94,8 @@ class RobotModel:
     alone: mujoco.MjModel
     home: np.ndarray | None
     dropped: tuple[str, ...]
+    objects: tuple[mjcf.RootElement, ...] = ()
+    home_key: str = ""
 
 
 def _rewrite_dirs(text: str, base: Path) -> str:
@@ -196,11 +200,17 @@ def _exact(root: mjcf.RootElement, alone: mujoco.MjModel) -> None:
                 joint.range = alone.jnt_range[j].copy()
 
 
-def _home(alone: mujoco.MjModel) -> np.ndarray | None:
+def _home(alone: mujoco.MjModel) -> dict[str, float] | None:
+    """Hinge and slide positions by name in keyframe ``home`` (else the first)."""
     if alone.nkey == 0:
         return None
-    k = mujoco.mj_name2id(alone, mujoco.mjtObj.mjOBJ_KEY, "home")
-    return alone.key_qpos[max(k, 0)].copy()
+    k = max(mujoco.mj_name2id(alone, mujoco.mjtObj.mjOBJ_KEY, "home"), 0)
+    return {
+        alone.joint(j).name: float(alone.key_qpos[k, alone.jnt_qposadr[j]])
+        for j in range(alone.njnt)
+        if int(alone.jnt_type[j]) in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        and alone.joint(j).name
+    }
 
 
 def _clear(element: mjcf.Element) -> None:
@@ -249,13 +259,21 @@ def load_robot_model(
     """
     path = Path(path)
     spec = _compile_alone(path, Path(assets) if assets else None, source)
-    alone = spec.compile()
+    alone = alone0 = spec.compile()
+    home = _home(alone)
     dropped = []
+    objects = _split_free_objects(spec, source, path)
+    if objects:
+        alone = spec.compile()  # the reference: the file alone, its free objects set apart
+        dropped.append(
+            f"{len(objects)} free object(s) at the top level: moved into the arena as free "
+            "entities (a <freejoint> must stay at the top level)"
+        )
     gear_notes = _unit_gear(spec, alone, joints)
     if gear_notes:
         spec.compile()
     root = None
-    if _as_written(spec, path, assets) and not gear_notes:
+    if _as_written(spec, path, assets) and not gear_notes and not objects:
         try:
             root = mjcf.from_path(str(path))
         except Exception:  # dm-control reads some files differently: use the canonical form
@@ -292,8 +310,67 @@ def load_robot_model(
         root.size.nkey = None
     root.compiler.angle = None  # radian, as MuJoCo's writer emitted it and as the arena's
     return RobotModel(
-        path=path, root=root, alone=alone, home=_home(alone), dropped=tuple(dropped + gear_notes)
+        path=path,
+        root=root,
+        alone=alone,
+        home=home,
+        dropped=tuple(dropped + gear_notes),
+        objects=tuple(objects),
+        home_key=_home_key(alone0),
     )
+
+
+def _home_key(alone: mujoco.MjModel) -> str:
+    if alone.nkey == 0:
+        return ""
+    k = max(mujoco.mj_name2id(alone, mujoco.mjtObj.mjOBJ_KEY, "home"), 0)
+    return alone.key(k).name or f"keyframe {k}"
+
+
+def _split_free_objects(
+    spec: mujoco.MjSpec, source: Path | None, path: Path
+) -> list[mjcf.RootElement]:
+    """Top-level bodies with a free joint, each as its own model (removed from ``spec``).
+
+    Attached inside the robot's frame a free joint would no longer be at the
+    top level; each object becomes an MJCF of its own (the file's assets and
+    classes, no actuators, sensors, tendons, equalities or keyframes), its
+    free joint left to the arena's ``add_free_entity``.
+    """
+    top = list(spec.worldbody.bodies)
+    free = [
+        i for i, b in enumerate(top) if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in b.joints)
+    ]
+    out = []
+    for i in free:
+        obj = spec.copy()
+        bodies = list(obj.worldbody.bodies)
+        for k, b in enumerate(bodies):
+            if k != i:
+                obj.delete(b)
+        for group in ("actuators", "sensors", "tendons", "equalities", "keys", "excludes", "pairs"):
+            for el in list(getattr(obj, group)):
+                obj.delete(el)
+        for j in list(bodies[i].joints):
+            if j.type == mujoco.mjtJoint.mjJNT_FREE:
+                obj.delete(j)
+        try:
+            obj.compile()
+            root = mjcf.from_xml_string(obj.to_xml(), model_dir=str(path.parent))
+        except Exception as exc:
+            raise ModelError(
+                f"{source or '<code>'}: robot.model = {str(path)!r}: its free body "
+                f"{top[i].name or i!r} does not compile on its own ({exc}) "
+                f"{rule('compiles-alone')}"
+            ) from None
+        _clear(root.visual)
+        _clear(root.option)
+        root.compiler.angle = None
+        root.model = f"{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}_{top[i].name or f'object{i}'}"
+        out.append(root)
+    for i in reversed(free):
+        spec.delete(top[i])
+    return out
 
 
 def check_same_in_scene(

@@ -428,6 +428,8 @@ def build_scene(spec: TaskSpec) -> Scene:
         robot_model.root.model = re.sub(r"[^A-Za-z0-9_]", "_", Path(robot.model).stem)
         arm = composer.ModelWrapperEntity(robot_model.root)
         frame = arena.attach(arm)
+        for obj in robot_model.objects:  # the file's free bodies, free in the arena
+            arena.add_free_entity(composer.ModelWrapperEntity(obj)).pos = robot.base
         joints = _find_joints(arm, robot.joints, "robot.joints", spec)
         fingers = _find_joints(arm, robot.fingers, "robot.fingers", spec)
         site = arm.mjcf_model.find("site", robot.tool_site)
@@ -497,9 +499,7 @@ def _default_seed(robot: RobotModel, joints: tuple[str, ...]) -> tuple[tuple[flo
     m = robot.alone
     ids = [m.joint(name).id for name in joints]
     if robot.home is not None:
-        k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
-        label = f"keyframe {'home' if k >= 0 else (m.key(0).name or '0')!r} of the model"
-        return tuple(float(robot.home[m.jnt_qposadr[j]]) for j in ids), label
+        return tuple(robot.home[name] for name in joints), f"keyframe {robot.home_key!r}"
     centre = [float(m.jnt_range[j].mean()) if m.jnt_limited[j] else 0.0 for j in ids]
     return tuple(centre), "the centre of every joint range"
 

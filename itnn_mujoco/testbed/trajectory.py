@@ -319,27 +319,36 @@ small, so it only chooses within the redundancy."""
 
 
 def _solve(conf, frame, posture, dt, limits, constraints, down, iterations, ptol, otol):
-    """Iterate mink's differential IK to the tolerance: (reached, last error (6,))."""
+    """Iterate mink's differential IK to the tolerance: (reached, last error (6,)).
+
+    With a posture task: first pose and posture together until the steps
+    stall (the posture settled within the redundancy, a small pose error
+    left by its pull), then the pose alone to the tolerance.
+    """
     err = np.full(6, np.inf)
     tasks = [frame] if posture is None else [frame, posture]
     for it in range(iterations):
         err = frame.compute_error(conf)
         ok = np.linalg.norm(err[:3]) < ptol and (not down or np.linalg.norm(err[3:]) < otol)
-        if ok:
+        if ok and len(tasks) == 1:
             return True, err
-        if posture is not None and len(tasks) == 2:
-            # the posture's pull leaves a small pose error: polish without it near the end
-            near = np.linalg.norm(err[:3]) < 1e-3 and (not down or np.linalg.norm(err[3:]) < 1e-2)
-            if near or it > iterations // 2:
-                tasks = [frame]
+        if len(tasks) == 2 and it >= iterations // 2:
+            tasks = [frame]
         try:
             v = mink.solve_ik(
                 conf, tasks, dt, "daqp", damping=1e-5, limits=limits, constraints=constraints
             )
         except mink.NoSolutionFound:
             break
+        if len(tasks) == 2 and np.abs(v).max() * dt < _POSTURE_SETTLED:
+            tasks = [frame]
+            continue
         conf.integrate_inplace(v, dt)
     return False, err
+
+
+_POSTURE_SETTLED = 1e-6
+"""rad: a posture-and-pose step smaller than this ends the posture phase."""
 
 
 def _unreachable(
