@@ -6,9 +6,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
+
+
+def run_reference(env, controller):
+    """One trial through the trial loop: q, applied torques u, box and tool per sample."""
+    cap = run_trial(env, controller, capture=True)[2]
+    return {"q": cap.q, "u": cap.torque, "box": cap.box, "tool": cap.tool}
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +85,7 @@ def test_redundancy_is_resolved_towards_the_home_posture(env):
 
 def test_computed_torque_carries_the_box_to_the_target(env):
     tr = env.trajectory
-    out = run_reference(env, ComputedTorque(env))
+    out = run_reference(env, ComputedTorque(env, omega=25.0))
     carry = tr.event("carry")
     assert env.box_to_target() < 0.005
     assert out["box"][carry.start : carry.arrive, 2].min() > 0.025 + 0.08  # lifted ≥ 8 cm
