@@ -67,7 +67,7 @@ def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:
         ),
         (
             ('tool_site = "tip"', 'tool_site = "tip"\ncolour = "red"'),
-            "robot.colour = 'red': expected one of the keys: base, joints, kind,",
+            "robot.colour = 'red': expected one of the keys: assets, base, fingers, joints, kind,",
         ),
         (("gamma = 10.0", 'gamma = "big"'), "controller.gamma = 'big': expected a number"),
         (
@@ -95,7 +95,7 @@ def test_negative_payload_mass(tmp_path, capsys):
 def test_missing_task_file(tmp_path, capsys):
     err = bad_input(capsys, "train", tmp_path / "nowhere.toml")
     assert f"task = '{tmp_path / 'nowhere.toml'}': expected an existing task file" in err
-    assert "jaco_pick_place, two_link" in err
+    assert "jaco_pick_place, panda_pick_place, two_link" in err
 
 
 def test_task_file_that_is_a_folder(tmp_path, capsys):

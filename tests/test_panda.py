@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment
 from itnn_mujoco.testbed.task import load_task
 
@@ -76,9 +76,22 @@ def test_redundancy_is_resolved_towards_the_home_posture(env):
         assert np.linalg.norm(N @ (home - q)) < 0.02 * np.linalg.norm(home - q)
 
 
+def _run(env, controller) -> dict[str, np.ndarray]:
+    tr = env.trajectory
+    out = {k: np.zeros((tr.N + 1, w)) for k, w in (("q", env.n), ("box", 3), ("tool", 3))}
+    out["u"] = np.zeros((tr.N, env.n))
+    env.reset()
+    for k in range(tr.N + 1):
+        q, qd = env.joint_state()
+        out["q"][k], out["box"][k], out["tool"][k] = q, env.box_position(), env.tool_position()
+        if k < tr.N:
+            out["u"][k] = env.step_torque(controller.torque(k, q, qd))
+    return out
+
+
 def test_computed_torque_carries_the_box_to_the_target(env):
     tr = env.trajectory
-    out = run_reference(env, ComputedTorque(env))
+    out = _run(env, ComputedTorque(env))
     carry = tr.event("carry")
     assert env.box_to_target() < 0.005
     assert out["box"][carry.start : carry.arrive, 2].min() > 0.025 + 0.08  # lifted ≥ 8 cm

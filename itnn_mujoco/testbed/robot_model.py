@@ -119,14 +119,23 @@ def _compile_alone(path: Path, assets: Path | None, source: Path | None) -> mujo
         else:
             spec = mujoco.MjSpec.from_string(_rewrite_dirs(path.read_text(), assets))
             base = assets
-        spec.compile()
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # the XML parser
         text = " ".join(str(exc).split())
         raise ConfigError(
             "robot.model",
             str(path),
-            f"a valid MJCF file that compiles alone with MuJoCo ({text}) {rule('compiles-alone')}",
+            f"a valid MJCF file ({text}) {rule('compiles-alone')}",
             source,
+        ) from None
+    try:
+        spec.compile()
+    except ValueError as exc:  # the compiler: "Error: mesh 'x' not found in geom 0"
+        text = "; ".join(
+            line.removeprefix("Error: ") for line in str(exc).splitlines() if line.strip()
+        )
+        raise ModelError(
+            f"{source or '<code>'}: robot.model = {str(path)!r}: the model does not compile: "
+            f"{text} {rule('compiles-alone')}"
         ) from None
     for attr in ("meshdir", "texturedir"):
         value = getattr(spec, attr) or getattr(spec.compiler, attr, "") or ""
