@@ -85,7 +85,7 @@ def test_redundancy_is_resolved_towards_the_home_posture(env):
 
 def test_computed_torque_carries_the_box_to_the_target(env):
     tr = env.trajectory
-    out = run_reference(env, ComputedTorque(env, omega=25.0))
+    out = run_reference(env, ComputedTorque(env))
     carry = tr.event("carry")
     assert env.box_to_target() < 0.005
     assert out["box"][carry.start : carry.arrive, 2].min() > 0.025 + 0.08  # lifted ≥ 8 cm
