@@ -5,6 +5,7 @@
     itnn eval runs/NAME
     itnn compare [TASK.toml] [--iterations N]
     itnn demo                      (the synthetic plant, no MuJoCo)
+    itnn sweep SPEC.toml|suite [--address HOST:PORT] [--workers N] [--iterations N]
 
 Bad input (a task file, an option, a checkpoint) prints one message naming
 the file, the key, the value and what was expected, and exits with 2
@@ -390,6 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_compare_parser(sub)
+    from itnn_mujoco.studies.engine import add_sweep_parser
+
+    add_sweep_parser(sub)
     return ap
 
 

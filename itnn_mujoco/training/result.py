@@ -15,7 +15,26 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["IterationRecord", "TrainingResult", "converged_iteration"]
+__all__ = ["TRIAL_COLUMNS", "IterationRecord", "TrainingResult", "converged_iteration"]
+
+TRIAL_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("iteration", "trial index i (0-based)"),
+    ("horizon", "instants the trial was allowed to run"),
+    ("reached", "last sample reached"),
+    ("full", "the whole trajectory was run (1) or not (0)"),
+    ("rms_joint_error", "rad, RMS of q_d − q over the samples reached"),
+    ("max_joint_error", "rad, max |q_d − q|"),
+    ("tool_error", "m, max distance of the tool from its desired position"),
+    ("box_error", "m, box-to-target distance at the end (empty unless full)"),
+    ("requested_torque_ratio", "max |u_j| / τ_j,max asked for by the controller"),
+    ("peak_torque_ratio", "max |u_j| / τ_j,max applied (after clipping)"),
+    ("saturated", "steps at which some torque was clipped"),
+    ("updated", "instants the batched update moved"),
+    ("modified", "steps at which the SVD modification was active"),
+    ("fault", "empty or why the trial was cut"),
+    ("wall_time", "s of wall-clock time of the trial incl. update"),
+)
+"""The columns of ``trials.csv`` (every run folder holds one), with their meaning."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +58,8 @@ class IterationRecord:
         wall_time: seconds of wall-clock time of the trial incl. update.
         sim_time: simulated seconds.
         events: descriptions of the segmentation events.
+        requested_torque_ratio: max |u_j| / τ_j,max of the torque the controller asked
+            for, before clipping (> 1: it saturated; NaN in records older than this field).
     """
 
     iteration: int
@@ -57,6 +78,7 @@ class IterationRecord:
     wall_time: float
     sim_time: float
     events: tuple[str, ...] = ()
+    requested_torque_ratio: float = math.nan
 
     def to_mapping(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -67,7 +89,13 @@ class IterationRecord:
     def from_mapping(cls, d: dict[str, Any]) -> IterationRecord:
         d = dict(d)
         d["events"] = tuple(d.get("events", ()))
-        for k in ("box_error", "tool_error", "rms_joint_error", "max_joint_error"):
+        for k in (
+            "box_error",
+            "tool_error",
+            "rms_joint_error",
+            "max_joint_error",
+            "requested_torque_ratio",
+        ):
             if d.get(k) is None:
                 d[k] = float("nan")
         return cls(**d)
@@ -165,6 +193,35 @@ class TrainingResult:
             d["omega_d"],
             [IterationRecord.from_mapping(r) for r in d["records"]],
         )
+
+    def write_trials(self, path: str | Path) -> Path:
+        """``trials.csv``: one row per trial, the columns of :data:`TRIAL_COLUMNS`.
+
+        Floats are written with ``repr`` (they read back bit-identical); a NaN is
+        an empty field. Written to a temporary file and renamed (never half a table).
+        """
+        import csv
+        import os
+        import tempfile
+
+        path = Path(path)
+        names = [c for c, _ in TRIAL_COLUMNS]
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=path.parent)
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            for r in self.records:
+                row = []
+                for c in names:
+                    v = getattr(r, c)
+                    if isinstance(v, bool):
+                        v = int(v)
+                    elif isinstance(v, float):
+                        v = "" if math.isnan(v) else repr(v)
+                    row.append(v)
+                w.writerow(row)
+        os.replace(tmp, path)
+        return path
 
     def plot(self, path: str | Path, *, title: str | None = None) -> Path:
         """Error-decay figure (RMS and max joint error, horizon) as a PNG."""

@@ -4,7 +4,8 @@ A run is a function of (task, controller configuration, run settings, seed):
 :func:`train` builds the environment, the problem and the controller, runs
 the trials and returns a :class:`~itnn_mujoco.training.result.TrainingResult`; with a
 run folder it also writes ``checkpoint.npz`` (atomically, after every trial),
-``summary.json`` and ``recording.rrd``. Nothing is global: two runs in one
+``summary.json``, ``trials.csv`` (one row per trial, for pandas and plots) and
+``recording.rrd``. Nothing is global: two runs in one
 process do not see each other.
 
 One trial (:func:`run_trial`): identical reset; for k = 0 … h−1 the
@@ -49,6 +50,7 @@ class RunSettings:
     record: bool = doc(True, "write recording.rrd")
     record_every: int = doc(10, "trials recorded in full: the first, the last and every m-th")
     final_eval: bool = doc(True, "after training, one trial with the networks frozen")
+    plot: bool = doc(True, "write error_decay.png (a sweep draws its own figures)")
 
     def __post_init__(self) -> None:
         check(self.iterations >= 1, "iterations", self.iterations, "an integer ≥ 1")
@@ -116,6 +118,7 @@ def run_trial(
     lim = np.asarray(env.torque_limits, float)
     h = ctrl.start_trial()
     torque = np.zeros((N, n))
+    requested = np.zeros((N, n))
     tool = np.full((N + 1, 3), np.nan)
     box = np.full((N + 1, 3), np.nan)
     data = env.data
@@ -172,6 +175,7 @@ def run_trial(
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
+        requested[k] = u
         q_true[k + 1] = q
         tool[k + 1] = data.site_xpos[tool_site]
         if box_adr >= 0:
@@ -197,6 +201,7 @@ def run_trial(
         else 0.0,
         box_error=env.box_to_target() if full else float("nan"),
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
+        requested_torque_ratio=float(np.max(np.abs(requested[:K]) / lim)) if K else 0.0,
         saturated=saturated,
         updated=report.n_updated,
         modified=report.n_modified,
@@ -372,6 +377,8 @@ def train(
             if result.final_eval is not None:
                 summary["final_eval"] = result.final_eval.to_mapping()
             _write_json(run_path / "summary.json", summary)
+            result.write_trials(run_path / "trials.csv")
+        if run_path is not None and result.records and settings.plot:
             try:
                 result.plot(run_path / "error_decay.png")
             except Exception as exc:  # a plot must never lose a run

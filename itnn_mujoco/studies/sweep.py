@@ -1,0 +1,532 @@
+"""Sweeps: a spec file, the cells it expands to, and what one cell computes.
+
+A sweep spec (TOML) names cases — a task file or a seeded family of task
+variants (:mod:`itnn_mujoco.testbed.variant`), ``--set``-style overrides and
+an optional grid of them — and the controllers, seeds and iteration counts
+to run each with::
+
+    name = "mine"
+    iterations = 150            # trials per cell (a case may override)
+    seeds = [0, 1]
+    controllers = ["tuned", "paper", "computed_torque"]
+
+    [[cases]]
+    name = "jaco"
+    task = "jaco_pick_place"    # a shipped name or a path relative to this file
+    set = ["controller.c=0.4"]  # overrides, as `itnn train --set`
+    grid = { "controller.threshold" = [0.1, 0.2] }   # one cell per value (product)
+    variants = { count = 8, seed = 1, mass = [0.1, 0.6], speed = [1.0, 1.3] }
+
+The cells are the product case × variant × grid point × controller × seed.
+A cell is one training run exactly as ``itnn train`` does it: a pure function
+of (task, controller configuration, seed), :func:`run_cell` calls
+:func:`~itnn_mujoco.training.runner.train` with ``RunSettings(seed,
+iterations)`` into the cell's run folder. ``computed_torque`` and the other
+non-learning baselines go through :func:`run_controller`, the one place that
+knows how a baseline is run (today the comparison's path,
+:mod:`itnn_mujoco.studies.comparison`).
+
+A cell's row (:func:`cell_row`) holds its identity (case, task, variant
+parameters, overrides, controller, seed, iterations) and its figures:
+
+* ``converged_iteration``: first trial from which every trial is full and
+  within Ω_D (empty if none);
+* ``final_rms``: the RMS joint error of the run's final trial (as
+  ``summary.json``'s ``final_rms_joint_error_rad``); ``late_rms``: the median
+  RMS of the last 15 trials, ``late_full`` how many of them were full;
+* ``worst_after``: the largest max joint error of the trials from
+  ``converged_iteration`` on;
+* ``saturated_before`` / ``saturated_after``: steps with a clipped torque
+  in the trials before / from ``converged_iteration`` (never converged: all
+  before, none after);
+* ``bursts``: trials whose RMS exceeds 3× the lowest RMS of the 10 trials
+  before them (it and those 10 all full, so that every RMS covers the same
+  samples);
+* ``faults``, ``first_fault``; ``wall_time`` (s);
+* ``status``: ``ok``, ``infeasible`` (the variant's waypoints cannot be
+  reached or its motion planned: ``message`` gives the planner's reason)
+  or ``failed`` (the run raised: ``message`` gives the exception).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import re
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from itnn_mujoco.errors import ConfigError, ItnnError, PlanningError
+
+__all__ = [
+    "BASELINE_CONTROLLERS",
+    "LATE",
+    "NN_CONTROLLERS",
+    "SPECS_DIR",
+    "Cell",
+    "SweepSpec",
+    "cell_row",
+    "expand",
+    "load_sweep",
+    "result_figures",
+    "run_cell",
+    "run_controller",
+    "shipped_sweeps",
+]
+
+SPECS_DIR = Path(__file__).resolve().parent / "specs"
+"""The shipped sweep specs (``itnn sweep suite`` finds ``specs/suite.toml``)."""
+NN_CONTROLLERS = ("tuned", "paper")
+"""The iterative NN controller: the task's settings, or their plain-paper counterpart."""
+BASELINE_CONTROLLERS = ("computed_torque", "pd_gravity", "arimoto_ilc", "adaptive_rbf")
+"""The baselines a cell can run instead (:mod:`itnn_mujoco.controllers.baselines`)."""
+LATE = 15
+"""late_rms: the median RMS of this many last trials."""
+BURST_WINDOW, BURST_FACTOR = 10, 3.0
+"""A burst: RMS > BURST_FACTOR × the lowest RMS of the BURST_WINDOW trials before."""
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+=-]*$")
+_SPEC_KEYS = {
+    "name",
+    "description",
+    "iterations",
+    "seeds",
+    "controllers",
+    "record",
+    "plot",
+    "cases",
+}
+_CASE_KEYS = {
+    "name",
+    "label",
+    "task",
+    "set",
+    "grid",
+    "variants",
+    "iterations",
+    "seeds",
+    "controllers",
+    "note",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """One training run of a sweep.
+
+    Attributes:
+        id: the cell's folder name, ``CASE[-vI][-gJ]-CONTROLLER-sSEED``.
+        case: the case's name; ``label`` its longer name (tables).
+        task: the task, variant drawn and overrides applied.
+        controller: ``tuned``, ``paper`` or a baseline's name.
+        seed, iterations, record, plot: the run's settings.
+        overrides: the ``--set`` items applied (case and grid point).
+        variant: the variant's index (None: the base task), ``params`` its draws.
+    """
+
+    id: str
+    case: str
+    label: str
+    task: Any
+    controller: str
+    seed: int
+    iterations: int
+    record: bool
+    overrides: tuple[str, ...] = ()
+    variant: int | None = None
+    params: dict[str, float] = dataclasses.field(default_factory=dict)
+    plot: bool = False  # error_decay.png in the run folder (no figure depends on it)
+
+    @property
+    def key(self) -> str:
+        """A digest of everything the cell's figures depend on (resume checks it)."""
+        doc = {
+            "task": self.task.to_mapping(),
+            "controller": self.controller,
+            "seed": self.seed,
+            "iterations": self.iterations,
+            "record": self.record,
+        }
+        text = json.dumps(doc, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def identity(self) -> dict[str, Any]:
+        """The row's identity columns."""
+        out: dict[str, Any] = {
+            "cell": self.id,
+            "case": self.case,
+            "label": self.label,
+            "task": self.task.name,
+            "variant": self.variant,
+            "controller": self.controller,
+            "seed": self.seed,
+            "iterations": self.iterations,
+            "overrides": " ".join(self.overrides),
+        }
+        for k in ("pick_x", "pick_y", "place_x", "place_y", "shift_x", "shift_y", "shift_z"):
+            out[k] = self.params.get(k)
+        out["mass"] = self.params.get("mass")
+        out["speed"] = self.params.get("speed")
+        out["key"] = self.key
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep spec: its name, source file and cells."""
+
+    name: str
+    description: str
+    source: Path | None
+    cells: tuple[Cell, ...]
+    cases: tuple[dict[str, Any], ...]
+
+
+def shipped_sweeps() -> dict[str, Path]:
+    """The sweep specs that ship with the package, by name."""
+    return {p.stem: p for p in sorted(SPECS_DIR.glob("*.toml"))}
+
+
+def _find_spec(path: str | Path) -> Path:
+    p = Path(path).expanduser()
+    if p.is_file():
+        return p
+    shipped = shipped_sweeps()
+    if p.suffix == "" and len(p.parts) == 1 and p.name in shipped:
+        return shipped[p.name]
+    raise ConfigError(
+        "sweep", str(path), "an existing sweep spec (TOML) or a shipped one: " + ", ".join(shipped)
+    )
+
+
+def load_sweep(path: str | Path, *, iterations: int | None = None) -> SweepSpec:
+    """Read a sweep spec and expand it into cells (tasks loaded, variants drawn).
+
+    Args:
+        path: a spec file or the name of a shipped spec (``"suite"``).
+        iterations: overrides every case's iteration count (a quick look).
+
+    Raises:
+        ConfigError: a bad key or value (the message names the file and key), a
+            task that does not load, a variant the task refuses.
+    """
+    file = _find_spec(path)
+    try:
+        data = tomllib.loads(file.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError("<file>", str(file), f"a readable TOML file ({exc})", file) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("<file>", str(file), f"valid TOML ({exc})", file) from None
+    return expand(data, source=file, iterations=iterations)
+
+
+def _list(value: Any, key: str, kind: type, src: Path | None) -> list:
+    if isinstance(value, kind):
+        value = [value]
+    if not isinstance(value, list) or not value or not all(isinstance(v, kind) for v in value):
+        raise ConfigError(key, value, f"a non-empty list of {kind.__name__}", src)
+    return value
+
+
+def expand(
+    data: dict[str, Any], *, source: Path | None = None, iterations: int | None = None
+) -> SweepSpec:
+    """The cells of a parsed spec (see the module docstring)."""
+    from itnn_mujoco.cli import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.testbed.variant import VariantSpec, draw_variant
+
+    src = source
+    unknown = set(data) - _SPEC_KEYS
+    if unknown:
+        raise ConfigError(sorted(unknown)[0], "…", "one of " + ", ".join(sorted(_SPEC_KEYS)), src)
+    name = data.get("name") or (src.stem if src else "")
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ConfigError("name", name, "a folder name (letters, digits, _ . - + =)", src)
+    top_iter = data.get("iterations", 150)
+    top_seeds = data.get("seeds", [0])
+    top_ctrl = data.get("controllers", ["tuned"])
+    record = data.get("record", False)
+    plot = data.get("plot", False)
+    for k, v in (("record", record), ("plot", plot)):
+        if not isinstance(v, bool):
+            raise ConfigError(k, v, "true or false", src)
+    cases = data.get("cases")
+    if not isinstance(cases, list) or not cases:
+        raise ConfigError("cases", cases, "a non-empty array of [[cases]] tables", src)
+    cells: list[Cell] = []
+    seen: set[str] = set()
+    here = src.parent if src else Path.cwd()
+    for ci, case in enumerate(cases):
+        key = f"cases[{ci}]"
+        if not isinstance(case, dict):
+            raise ConfigError(key, case, "a table", src)
+        bad = set(case) - _CASE_KEYS
+        if bad:
+            raise ConfigError(
+                f"{key}.{sorted(bad)[0]}", "…", "one of " + ", ".join(sorted(_CASE_KEYS)), src
+            )
+        cname = case.get("name")
+        if not isinstance(cname, str) or not _NAME.match(cname):
+            raise ConfigError(f"{key}.name", cname, "a case name (letters, digits, _ . - + =)", src)
+        if cname in seen:
+            raise ConfigError(f"{key}.name", cname, "a name no other case has", src)
+        seen.add(cname)
+        label = case.get("label", cname)
+        task_ref = case.get("task")
+        if not isinstance(task_ref, str):
+            raise ConfigError(f"{key}.task", task_ref, "a task file or shipped task name", src)
+        cand = here / task_ref
+        base = load_task(cand if cand.is_file() else task_ref)
+        sets = [str(s) for s in _list(case.get("set", []) or [""], f"{key}.set", str, src) if s]
+        n_iter = iterations if iterations is not None else case.get("iterations", top_iter)
+        if not isinstance(n_iter, int) or isinstance(n_iter, bool) or n_iter < 1:
+            raise ConfigError(f"{key}.iterations", n_iter, "an integer ≥ 1", src)
+        seeds = _list(case.get("seeds", top_seeds), f"{key}.seeds", int, src)
+        if any(s < 0 for s in seeds):
+            raise ConfigError(f"{key}.seeds", seeds, "integers ≥ 0", src)
+        ctrls = _list(case.get("controllers", top_ctrl), f"{key}.controllers", str, src)
+        for c in ctrls:
+            if c not in NN_CONTROLLERS + BASELINE_CONTROLLERS:
+                raise ConfigError(
+                    f"{key}.controllers",
+                    c,
+                    "one of " + ", ".join(NN_CONTROLLERS + BASELINE_CONTROLLERS),
+                    src,
+                )
+        grid = case.get("grid", {})
+        if not isinstance(grid, dict):
+            raise ConfigError(f"{key}.grid", grid, "a table of KEY = [values]", src)
+        axes = [
+            [f"{k}={_toml_value(v)}" for v in _list(vals, f"{key}.grid.{k}", object, src)]
+            for k, vals in grid.items()
+        ]
+        points = list(itertools.product(*axes)) if axes else [()]
+        vtable = case.get("variants")
+        if vtable is not None:
+            if not isinstance(vtable, dict):
+                raise ConfigError(f"{key}.variants", vtable, "a table", src)
+            vspec = VariantSpec.from_mapping(vtable, source=src, prefix=f"{key}.variants")
+            indices: list[int | None] = list(range(vspec.first, vspec.first + vspec.count))
+        else:
+            vspec, indices = None, [None]
+        for vi in indices:
+            if vi is None:
+                vtask, params = base, {}
+            else:
+                v = draw_variant(base, vspec, vi, where=f"{key} ({cname})")
+                vtask, params = v.task, v.params
+            for gi, point in enumerate(points):
+                over = (*sets, *point)
+                task = apply_overrides(vtask, list(over))
+                if vi is not None:
+                    task = task.replace(name=vtask.name)
+                for ctrl in ctrls:
+                    for seed in seeds:
+                        cid = cname
+                        cid += f"-v{vi}" if vi is not None else ""
+                        cid += f"-g{gi}" if len(points) > 1 else ""
+                        cid += f"-{ctrl}-s{seed}"
+                        cells.append(
+                            Cell(
+                                cid,
+                                cname,
+                                label,
+                                task,
+                                ctrl,
+                                seed,
+                                n_iter,
+                                record,
+                                tuple(over),
+                                vi,
+                                params,
+                                plot,
+                            )
+                        )
+    return SweepSpec(name, str(data.get("description", "")), src, tuple(cells), tuple(cases))
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+# ------------------------------------------------------------------ one cell
+def run_controller(
+    task: Any,
+    controller: str,
+    settings: Any,
+    *,
+    run_dir: Path | None,
+    env: Any = None,
+) -> Any:
+    """One run of ``controller`` on ``task``: the only place that knows how.
+
+    ``tuned`` / ``paper``: :func:`~itnn_mujoco.training.runner.train` exactly as
+    ``itnn train --scheme`` calls it. A baseline: the comparison's path (a
+    non-learning one simulates two trials, checked equal, and replicates them),
+    then ``summary.json``, ``trials.csv`` and ``error_decay.png`` in the run folder.
+    """
+    from itnn_mujoco.training.runner import train
+
+    if controller in NN_CONTROLLERS:
+        cfg = task.controller.for_scheme(controller)
+        return train(task, cfg, settings, run_dir=run_dir, env=env)
+    from itnn_mujoco.studies.comparison import _run_baseline
+    from itnn_mujoco.testbed.environment import make_environment
+
+    env = env if env is not None else make_environment(task)
+    omega_d = task.controller.segments.omega_d
+    run = _run_baseline(controller, env, {}, settings.iterations, 2, task.name, omega_d)
+    result = run.result
+    if run_dir is not None:
+        from itnn_mujoco.training.runner import _write_json
+
+        run_dir.mkdir(parents=True, exist_ok=True)
+        summary = result.summary()
+        summary["interrupted"] = False
+        summary["note"] = (
+            f"{controller}: simulated {run.measured_trials} trials, the rest replicated"
+            if not run.learns
+            else ""
+        )
+        _write_json(run_dir / "summary.json", summary)
+        result.write_trials(run_dir / "trials.csv")
+        if settings.plot:
+            result.plot(run_dir / "error_decay.png")
+    return result
+
+
+def _infeasible(exc: ItnnError) -> bool:
+    if isinstance(exc, PlanningError):
+        return True
+    return isinstance(exc, ConfigError) and (
+        exc.key.startswith("waypoints") or exc.key.startswith("robot.max_")
+    )
+
+
+def run_cell(cell: Cell, run_dir: Path | None) -> dict[str, Any]:
+    """Run one cell and return its row (identity + figures); never raises but on Ctrl-C.
+
+    The row's figures depend only on (task, controller, seed, iterations): not on
+    where or in which process it ran.
+    """
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.training.runner import RunSettings
+
+    t0 = time.perf_counter()
+    row = cell.identity()
+    settings = RunSettings(
+        iterations=cell.iterations,
+        scheme="paper" if cell.controller == "paper" else "tuned",
+        seed=cell.seed,
+        record=cell.record,
+        plot=cell.plot,
+    )
+    try:
+        env = make_environment(cell.task)
+    except ItnnError as exc:
+        row.update(_empty_figures())
+        row["status"] = "infeasible" if _infeasible(exc) else "failed"
+        row["message"] = str(exc)
+        row["wall_time"] = time.perf_counter() - t0
+        return row
+    try:
+        result = run_controller(cell.task, cell.controller, settings, run_dir=run_dir, env=env)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:
+        row.update(_empty_figures())
+        row["status"] = "failed"
+        row["message"] = f"{type(exc).__name__}: {exc}"
+        row["wall_time"] = time.perf_counter() - t0
+        return row
+    row.update(result_figures(result))
+    row["status"] = "ok"
+    row["message"] = ""
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+FIGURES = (
+    "trials",
+    "converged_iteration",
+    "final_rms",
+    "final_max",
+    "late_rms",
+    "late_full",
+    "worst_after",
+    "saturated_before",
+    "saturated_after",
+    "bursts",
+    "faults",
+    "first_fault",
+    "box_error",
+    "peak_torque_ratio",
+)
+"""The figure columns of a row (besides status, message, wall_time)."""
+
+
+def _empty_figures() -> dict[str, Any]:
+    return {k: None for k in FIGURES}
+
+
+def _nan_none(v: float) -> float | None:
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+
+def result_figures(result: Any) -> dict[str, Any]:
+    """The figure columns of a :class:`~itnn_mujoco.training.result.TrainingResult`."""
+    recs = result.records
+    summary = result.summary()
+    conv = result.converged_iteration
+    rms = np.array([r.rms_joint_error for r in recs])
+    full = np.array([r.full for r in recs])
+    late = recs[-LATE:]
+    after = recs[conv:] if conv is not None else []
+    before = recs[:conv] if conv is not None else recs
+    bursts = 0
+    for i in range(BURST_WINDOW, len(recs)):
+        if full[i - BURST_WINDOW : i + 1].all():
+            if rms[i] > BURST_FACTOR * rms[i - BURST_WINDOW : i].min():
+                bursts += 1
+    faults = [r for r in recs if r.fault]
+    return {
+        "trials": len(recs),
+        "converged_iteration": conv,
+        "final_rms": summary["final_rms_joint_error_rad"],
+        "final_max": summary["final_max_joint_error_rad"],
+        "late_rms": float(np.median([r.rms_joint_error for r in late])) if late else None,
+        "late_full": int(sum(r.full for r in late)),
+        "worst_after": max((r.max_joint_error for r in after), default=None),
+        "saturated_before": int(sum(r.saturated for r in before)),
+        "saturated_after": int(sum(r.saturated for r in after)) if conv is not None else None,
+        "bursts": bursts,
+        "faults": len(faults),
+        "first_fault": f"trial {faults[0].iteration}: {faults[0].fault}" if faults else "",
+        "box_error": _nan_none(summary["box_to_target_error_m"]),
+        "peak_torque_ratio": _nan_none(summary["peak_torque_ratio"]),
+    }
+
+
+def cell_row(cell: Cell, result: Any, wall_time: float = math.nan) -> dict[str, Any]:
+    """The row of a cell whose run is ``result`` (e.g. read back from ``itnn train``)."""
+    row = cell.identity()
+    row.update(result_figures(result))
+    row.update(status="ok", message="", wall_time=wall_time)
+    return row

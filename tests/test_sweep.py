@@ -1,0 +1,342 @@
+"""Sweeps: a real Ray cluster gives the rows of serial runs and of `itnn train`, bit for bit;
+a killed sweep finishes with the same table; an unreachable variant is a row with its reason."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from itnn_mujoco.cli import main
+from itnn_mujoco.studies.engine import cell_rows, run_sweep
+from itnn_mujoco.studies.sweep import cell_row, load_sweep, result_figures
+from itnn_mujoco.training.checkpoint import load_checkpoint
+from itnn_mujoco.training.result import IterationRecord, TrainingResult
+
+REPO = Path(__file__).resolve().parents[1]
+PY = sys.executable
+RAY = str(Path(PY).with_name("ray"))
+
+SPEC = """
+name = "tiny"
+iterations = {iterations}
+seeds = {seeds}
+controllers = ["tuned", "paper", "computed_torque"]
+
+[[cases]]
+name = "two_link"
+task = "two_link"
+"""
+
+
+def write_spec(folder: Path, iterations: int = 8, name: str = "tiny", seeds="[0, 1]") -> Path:
+    p = folder / f"{name}.toml"
+    p.write_text(SPEC.format(iterations=iterations, seeds=seeds).replace('"tiny"', f'"{name}"'))
+    return p
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env.setdefault("MUJOCO_GL", "egl")
+    env["RAY_USAGE_STATS_ENABLED"] = "0"
+    return env
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _session_processes(sid: int) -> list:
+    import psutil
+
+    out = []
+    for proc in psutil.process_iter():
+        try:
+            if os.getsid(proc.pid) == sid and proc.status() != psutil.STATUS_ZOMBIE:
+                out.append(proc)
+        except (OSError, psutil.Error):
+            pass
+    return out
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    """A real Ray head on 127.0.0.1 with 2 CPUs in a temporary folder; stopped at the end.
+
+    ``ray stop`` would stop every Ray process of the machine (other users' too), so
+    the head runs in a session of its own (``ray start --block``) and exactly that
+    session's processes are stopped.
+    """
+    port = _free_port()
+    tmp = tempfile.mkdtemp(prefix="ray-itnn-")  # short: Ray's socket paths must stay < 108
+    log = open(Path(tmp) / "ray_start.log", "w")
+    proc = subprocess.Popen(
+        [
+            RAY,
+            "start",
+            "--head",
+            "--port",
+            str(port),
+            "--node-ip-address",
+            "127.0.0.1",
+            "--temp-dir",
+            tmp,
+            "--num-cpus",
+            "2",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+            "--block",
+        ],
+        env=_env(),
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    address = f"127.0.0.1:{port}"
+    try:
+        deadline = time.time() + 60
+        while True:
+            r = subprocess.run(
+                [RAY, "status", "--address", address], capture_output=True, env=_env()
+            )
+            if r.returncode == 0:
+                break
+            if proc.poll() is not None or time.time() > deadline:
+                raise RuntimeError(f"ray start failed: {(Path(tmp) / 'ray_start.log').read_text()}")
+            time.sleep(0.5)
+        yield address
+    finally:
+        sid = proc.pid
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(sid, sig)
+            except ProcessLookupError:
+                break
+            deadline = time.time() + 5
+            while _session_processes(sid) and time.time() < deadline:
+                time.sleep(0.2)
+            if not _session_processes(sid):
+                break
+        proc.wait(10)
+        log.close()
+        assert not _session_processes(sid)
+
+
+def _rows(folder: Path) -> dict[str, dict]:
+    """Every row file, without the wall time (the one figure that may differ)."""
+    out = {}
+    for p in sorted((folder / "cells").glob("*.json")):
+        row = json.loads(p.read_text())
+        row.pop("wall_time")
+        out[row["cell"]] = row
+    return out
+
+
+def _table(folder: Path) -> pd.DataFrame:
+    return pd.read_parquet(folder / "table.parquet").drop(columns=["wall_time"])
+
+
+def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
+    spec_file = write_spec(tmp_path)
+    spec = load_sweep(spec_file)
+    assert len(spec.cells) == 6
+    rc = main(["sweep", str(spec_file), "--address", ray_cluster, "--root", str(tmp_path / "ray")])
+    assert rc == 0
+    run_sweep(spec, root=tmp_path / "serial", workers=1, progress=False)
+    on_ray, serial = _rows(tmp_path / "ray" / "tiny"), _rows(tmp_path / "serial" / "tiny")
+    assert on_ray == serial
+    assert all(r["status"] == "ok" for r in on_ray.values())
+    pd.testing.assert_frame_equal(
+        _table(tmp_path / "ray" / "tiny"), _table(tmp_path / "serial/tiny")
+    )
+    # the same cells by `itnn train`: the rows computed from its checkpoint are the same
+    for cell in spec.cells:
+        if cell.controller == "computed_torque":
+            continue
+        rc = main(
+            [
+                "train",
+                "two_link",
+                "--iterations",
+                "8",
+                "--seed",
+                str(cell.seed),
+                "--scheme",
+                cell.controller,
+                "--no-record",
+                "--quiet",
+                "--runs",
+                str(tmp_path / "train"),
+                "--name",
+                cell.id,
+            ]
+        )
+        assert rc == 0
+        _, meta = load_checkpoint(tmp_path / "train" / cell.id / "checkpoint.npz")
+        row = json.loads(json.dumps(cell_row(cell, TrainingResult.from_mapping(meta["result"]))))
+        row.pop("wall_time")
+        assert row == on_ray[cell.id], cell.id
+        # and the run folders hold the same per-trial table, wall time aside
+        a = pd.read_csv(tmp_path / "train" / cell.id / "trials.csv").drop(columns="wall_time")
+        b = pd.read_csv(tmp_path / "ray" / "tiny" / cell.id / "trials.csv")
+        pd.testing.assert_frame_equal(a, b.drop(columns="wall_time"))
+    # the seeds differ only through random draws: the two-link task has none, so equal rows
+    # across seeds would not tell a seed from another: the identity columns do
+    assert on_ray["two_link-tuned-s0"]["seed"] == 0 and on_ray["two_link-tuned-s1"]["seed"] == 1
+
+
+def _run_and_kill(args: list[str], folder: Path, sig: int, total: int) -> tuple[int, int]:
+    p = subprocess.Popen(
+        [PY, "-m", "itnn_mujoco.cli", "sweep", *args],
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.time() + 120
+    cells = folder / "cells"
+    while time.time() < deadline:
+        n = len([p for p in cells.glob("*.json") if not p.name.startswith(".")])
+        if n >= 1:
+            break
+        time.sleep(0.02)
+    assert n < total, "the sweep finished before it could be interrupted"
+    p.send_signal(sig)
+    p.communicate(timeout=60)
+    return n, p.returncode
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The kill tests' sweep (3 cells of 30 trials), run straight through."""
+    folder = tmp_path_factory.mktemp("straight")
+    spec_file = write_spec(folder, iterations=30, name="kill", seeds="[0]")
+    run_sweep(load_sweep(spec_file), root=folder, workers=1, progress=False)
+    return spec_file, _table(folder / "kill")
+
+
+@pytest.mark.parametrize(
+    ("sig", "mode"),
+    [(signal.SIGINT, "ray"), (signal.SIGKILL, "ray"), (signal.SIGKILL, "serial")],
+)
+def test_a_killed_sweep_finishes_with_the_same_table(
+    ray_cluster, uninterrupted, tmp_path, sig, mode
+):
+    spec_file, straight = uninterrupted
+    spec = load_sweep(spec_file)
+    where = ["--address", ray_cluster] if mode == "ray" else ["--workers", "1"]
+    args = [str(spec_file), "--root", str(tmp_path / "killed"), "--quiet", *where]
+    folder = tmp_path / "killed" / "kill"
+    saved, rc = _run_and_kill(args, folder, sig, len(spec.cells))
+    assert rc == (130 if sig == signal.SIGINT else -signal.SIGKILL)
+    kept = cell_rows(spec, tmp_path / "killed")
+    assert len(kept) >= saved  # every finished cell is saved
+    assert main(["sweep", *args]) == 0
+    pd.testing.assert_frame_equal(_table(folder), straight)
+
+
+def test_an_unreachable_variant_is_a_row_with_its_reason(tmp_path):
+    spec_file = tmp_path / "far.toml"
+    spec_file.write_text(
+        """
+name = "far"
+iterations = 2
+[[cases]]
+name = "two_link_far"
+task = "two_link"
+# every waypoint 1 m further out: the 0.7 m arm cannot reach them
+variants = { count = 2, seed = 0, shift_box = [[1.0, 0.0, 0.0], [1.2, 0.0, 0.0]] }
+[[cases]]
+name = "two_link"
+task = "two_link"
+"""
+    )
+    table = run_sweep(load_sweep(spec_file), root=tmp_path, workers=1, progress=False)
+    far = table[table["case"] == "two_link_far"]
+    assert list(far["status"]) == ["infeasible", "infeasible"]
+    assert all("unreachable" in m and "waypoints[0].offset" in m for m in far["message"])
+    assert far["shift_x"].between(1.0, 1.2).all()
+    assert list(table[table["case"] == "two_link"]["status"]) == ["ok"]
+    assert "infeasible: " in (tmp_path / "far" / "summary.md").read_text()
+
+
+def test_a_cell_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    from itnn_mujoco.studies import sweep
+
+    spec = load_sweep(write_spec(tmp_path, iterations=2))
+    real = sweep.run_controller
+
+    def broken(task, controller, settings, **kw):
+        if controller == "paper" and settings.seed == 1:
+            raise RuntimeError("boom")
+        return real(task, controller, settings, **kw)
+
+    monkeypatch.setattr(sweep, "run_controller", broken)
+    table = run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    bad = table[table["status"] != "ok"]
+    assert list(bad["cell"]) == ["two_link-paper-s1"]
+    assert bad["message"].iloc[0] == "RuntimeError: boom"
+    assert (table["status"] == "ok").sum() == 5
+    # run again: the finished cells are kept, the failed one is retried on request
+    monkeypatch.setattr(sweep, "run_controller", real)
+    again = run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    assert (again["status"] == "ok").sum() == 5
+    again = run_sweep(spec, root=tmp_path, workers=1, progress=False, retry_failed=True)
+    assert (again["status"] == "ok").all()
+
+
+def test_a_changed_cell_runs_again(tmp_path):
+    spec = load_sweep(write_spec(tmp_path, iterations=2))
+    run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    longer = load_sweep(write_spec(tmp_path, iterations=3))
+    assert cell_rows(longer, tmp_path) == {}  # other keys: nothing to reuse
+    table = run_sweep(longer, root=tmp_path, workers=1, progress=False)
+    assert (table["trials"] == 3).all()
+
+
+def _records(**figs) -> list[IterationRecord]:
+    base = dict(
+        horizon=10,
+        reached=10,
+        full=True,
+        max_joint_error=1e-3,
+        tool_error=0.0,
+        box_error=0.0,
+        peak_torque_ratio=0.5,
+        saturated=0,
+        updated=0,
+        modified=0,
+        fault="",
+        wall_time=0.0,
+        sim_time=0.1,
+    )
+    rms = figs.pop("rms")
+    return [
+        IterationRecord(iteration=i, rms_joint_error=float(v), **{**base, **figs})
+        for i, v in enumerate(rms)
+    ]
+
+
+def test_bursts_and_late_figures_by_their_definitions():
+    # 20 steady trials at 1e-5, one at 3.5e-5 (a burst: > 3 × the lowest of the 10 before),
+    # one at 2.9e-5 right after (not a burst: 3 × 1e-5 = 3e-5 > 2.9e-5), then steady again
+    rms = [1e-5] * 20 + [3.5e-5, 2.9e-5] + [1e-5] * 8
+    result = TrainingResult("t", "tuned", {}, 0.005, _records(rms=rms))
+    f = result_figures(result)
+    assert f["bursts"] == 1
+    assert f["converged_iteration"] == 1
+    assert f["late_rms"] == float(np.median(rms[-15:]))
+    assert f["worst_after"] == 1e-3
+    assert f["saturated_after"] == 0 and f["saturated_before"] == 0
