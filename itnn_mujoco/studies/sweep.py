@@ -211,7 +211,8 @@ def load_sweep(path: str | Path, *, iterations: int | None = None) -> SweepSpec:
 
     Args:
         path: a spec file or the name of a shipped spec (``"suite"``).
-        iterations: overrides every case's iteration count (a quick look).
+        iterations: overrides every case's iteration count (a quick look); the
+            sweep is then named ``<name>-i<iterations>`` (its own folder).
 
     Raises:
         ConfigError: a bad key or value (the message names the file and key), a
@@ -224,7 +225,10 @@ def load_sweep(path: str | Path, *, iterations: int | None = None) -> SweepSpec:
         raise ConfigError("<file>", str(file), f"a readable TOML file ({exc})", file) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("<file>", str(file), f"valid TOML ({exc})", file) from None
-    return expand(data, source=file, iterations=iterations)
+    spec = expand(data, source=file, iterations=iterations)
+    if iterations is not None:
+        spec = dataclasses.replace(spec, name=f"{spec.name}-i{iterations}")
+    return spec
 
 
 def _list(value: Any, key: str, kind: type, src: Path | None) -> list:

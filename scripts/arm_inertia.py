@@ -1,0 +1,70 @@
+"""M⁻¹ along the motion of each task: how much a joint-torque change moves the arm.
+
+For every instant k of a task's planned trajectory with q̇_d(k) ≠ 0, the
+quadratic form v̂ᵀ M(q_d(k))⁻¹ v̂ along the motion's direction v̂ = q̇_d / |q̇_d|
+(kg⁻¹·m⁻², armature included), and the extreme singular values of M⁻¹. The
+iterative NN controller learns G ≈ τ·M⁻¹·(…): its γ and T must match the size
+of this figure, which differs by orders of magnitude from arm to arm.
+
+    python scripts/arm_inertia.py [TASK ...]      (default: every shipped task)
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.task import load_task, shipped_tasks
+
+
+def along_motion(task) -> dict[str, float]:
+    env = make_environment(task)
+    traj = env.trajectory
+    m, d = env.model, env.data
+    dof, qadr = env.index.dof_adr, env.index.qpos_adr
+    env.reset()
+    M = np.zeros((m.nv, m.nv))
+    quad, smin, smax = [], [], []
+    for k in range(0, traj.N + 1, 2):
+        d.qpos[qadr] = traj.q[k]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M)
+        Minv = np.linalg.inv(M[np.ix_(dof, dof)])
+        s = np.linalg.svd(Minv, compute_uv=False)
+        smin.append(s[-1])
+        smax.append(s[0])
+        v = traj.qd[k]
+        if np.linalg.norm(v) > 1e-6:
+            v = v / np.linalg.norm(v)
+            quad.append(float(v @ Minv @ v))
+    return {
+        "along_median": float(np.median(quad)),
+        "along_max": float(np.max(quad)),
+        "sigma_min": float(np.min(smin)),
+        "sigma_max": float(np.max(smax)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = (argv if argv is not None else sys.argv[1:]) or list(shipped_tasks())
+    rows = {n: along_motion(load_task(n)) for n in names}
+    ref = rows.get("jaco_pick_place", {}).get("along_median")
+    print("| task | v̂ᵀM⁻¹v̂ median | max | σ(M⁻¹) min … max | median / Jaco's |")
+    print("|---|---|---|---|---|")
+    for n, r in rows.items():
+        ratio = f"{r['along_median'] / ref:.0f}×" if ref else "—"
+        print(
+            f"| {n} | {r['along_median']:.3g} | {r['along_max']:.3g} | "
+            f"{r['sigma_min']:.3g} … {r['sigma_max']:.3g} | {ratio} |"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

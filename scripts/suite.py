@@ -1,0 +1,74 @@
+"""docs/suite.md: run the benchmark suite (what is not run yet) and write its page.
+
+    python scripts/suite.py                         the long suite (300 trials per cell)
+    python scripts/suite.py --iterations 100        a medium version (its own sweep folder)
+    python scripts/suite.py --address HOST:PORT     on a Ray cluster
+    python scripts/suite.py --docs-only             only rewrite the page from the table
+
+Cells already finished (same task, controller, seed, trials) are not run again: after a
+change of the controller's defaults, the changed cells run again and the page is
+rewritten. Writes docs/suite.md and its figures in docs/suite/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep, sweep_dir
+from itnn_mujoco.studies.report import write_doc
+from itnn_mujoco.studies.sweep import load_sweep
+
+REPO = Path(__file__).resolve().parents[1]
+
+INTRO = (
+    "Every shipped arm, seeded variants of the Jaco pick-and-place (pick and place drawn in "
+    "20 × 25 cm rectangles, box 0.1–0.6 kg, moves 1.0–1.3× faster), each run from zero "
+    "weights with the tuned scheme, the paper's plain scheme and, as the model-based "
+    "reference on the same case, computed torque with the exact (contact-free) model. Each "
+    "cell is one `itnn train` run (`itnn_mujoco/studies/specs/suite.toml`); the sweep's "
+    "table is `runs/sweeps/<name>/table.parquet`. M⁻¹ along the motion (`python "
+    "scripts/arm_inertia.py`): Jaco 0.415, three_dof 5.7 (14×), two_link 8.4 (20×), "
+    "light_arm 703 (1700× the Jaco's) kg⁻¹m⁻²."
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", default="suite", help="sweep spec (default: the shipped suite)")
+    ap.add_argument("--iterations", type=int, help="trials per cell (default: the spec's)")
+    ap.add_argument("--address", help="a Ray cluster to run on")
+    ap.add_argument("--workers", type=int, help="local parallel cells (default: every core)")
+    ap.add_argument("--root", default=str(DEFAULT_ROOT))
+    ap.add_argument("--out", default=str(REPO / "docs" / "suite.md"))
+    ap.add_argument("--docs-only", action="store_true", help="do not run cells")
+    args = ap.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    spec = load_sweep(args.spec, iterations=args.iterations)
+    if args.docs_only:
+        from itnn_mujoco.studies.engine import assemble
+
+        table = assemble(spec, args.root)
+    else:
+        table = run_sweep(spec, root=args.root, workers=args.workers, address=args.address)
+    shown = [a for a in argv if a != "--docs-only"]
+    command = " ".join(["python", "scripts/suite.py", *shown])
+    write_doc(
+        spec,
+        table,
+        sweep_dir(spec, args.root),
+        args.out,
+        command=command,
+        intro=INTRO,
+        figures_dir=Path(args.out).with_suffix(""),
+    )
+    print(f"wrote {args.out} ({len(table)} of {len(spec.cells)} cells)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
