@@ -1,8 +1,10 @@
 """Every departure measured against the paper's plain scheme, one at a time.
 
-Trains a task from zero weights under each configuration and prints a
-markdown table: converged_iteration, the final RMS and max joint error, the
-median RMS of the last 15 trials, saturated steps, wall time.
+Runs the shipped sweep spec ``ablation`` (itnn_mujoco/studies/specs/ablation.toml)
+for one task through the sweep engine (every case's task replaced by ``--task``;
+local Ray, every core; cells already run are reused) and prints the markdown
+table from the sweep's rows: converged_iteration, the final RMS and max joint
+error, the median RMS of the last 15 trials, saturated steps, wall time.
 
     python scripts/ablation.py [--task jaco_pick_place] [--iterations 150] [--out docs/ablation.md]
 """
@@ -11,35 +13,54 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
+import tomllib
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np
+import pandas as pd
 
-from itnn_mujoco.testbed.environment import make_environment
-from itnn_mujoco.testbed.task import load_task
-from itnn_mujoco.training.runner import RunSettings, train
+from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep
+from itnn_mujoco.studies.sweep import SPECS_DIR, expand
 
 
-def configs(base):
-    """(label, configuration) pairs: the plain scheme, each departure alone, tuned ± alignment."""
-    paper = base.for_scheme("paper")
-    tuned = base.for_scheme("tuned")
-    return [
-        ("paper (plain scheme)", paper),
-        ("paper + init = neighbour", paper.replace(init="neighbour")),
-        ("paper + window = 2", paper.replace(window=2)),
-        (
-            "paper + position learning (β 0.5, ℓ 0.05)",
-            paper.replace(position_learning=0.5, position_leakage=0.05),
-        ),
-        ("paper + svd_alignment", paper.replace(svd_alignment=True)),
-        ("paper + init + window", paper.replace(init="neighbour", window=2)),
-        ("tuned (default)", tuned),
-        ("tuned + svd_alignment", tuned.replace(svd_alignment=True)),
+def spec_for(task: str, iterations: int):
+    """The ablation spec with every case on ``task``, ``iterations`` trials per cell."""
+    data = tomllib.loads((SPECS_DIR / "ablation.toml").read_text())
+    data["name"] = f"ablation-{Path(task).stem}-i{iterations}"
+    data["iterations"] = iterations
+    for case in data["cases"]:
+        case["task"] = task
+    return expand(data, source=SPECS_DIR / "ablation.toml")
+
+
+def _g(v, spec=".3g") -> str:
+    return "—" if pd.isna(v) else format(v, spec)
+
+
+def table_markdown(table, task: str, iterations: int) -> str:
+    rows = [
+        f"Ablation on `{task}`, {iterations} trials from zero weights each "
+        f"(`python scripts/ablation.py --task {task} --iterations {iterations}`; the sweep "
+        "spec `itnn_mujoco/studies/specs/ablation.toml`).",
+        "",
+        "| configuration | converged_iteration | final RMS (rad) | final max (rad) "
+        "| late RMS: median of the last 15 (rad) | saturated steps | bursts | wall time (s) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    for _, r in table.iterrows():
+        if r["status"] != "ok":
+            rows.append(f"| {r['label']} | {r['status']}: {r['message']} | | | | | | |")
+            continue
+        conv = r["converged_iteration"]
+        after = r["saturated_after"]
+        sat = int(r["saturated_before"]) + (0 if pd.isna(after) else int(after))
+        rows.append(
+            f"| {r['label']} | {'never' if pd.isna(conv) else int(conv)} "
+            f"| {_g(r['final_rms'])} | {_g(r['final_max'])} | {_g(r['late_rms'])} "
+            f"| {sat} | {int(r['bursts'])} | {r['wall_time']:.1f} |"
+        )
+    return "\n".join(rows) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,39 +68,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default="jaco_pick_place")
     ap.add_argument("--iterations", type=int, default=150)
     ap.add_argument("--out", help="also write the table to this markdown file")
+    ap.add_argument("--workers", type=int, help="parallel cells (default: every core)")
+    ap.add_argument("--address", help="a Ray cluster to run on")
+    ap.add_argument("--root", default=str(DEFAULT_ROOT))
     args = ap.parse_args(argv)
-    task = load_task(args.task)
-    env = make_environment(task)
-    rows = [
-        f"Ablation on `{task.name}`, {args.iterations} trials from zero weights each "
-        f"(`python scripts/ablation.py --task {args.task} --iterations {args.iterations}`).",
-        "",
-        "| configuration | converged_iteration | final RMS (rad) | final max (rad) "
-        "| RMS last 15: median (rad) | saturated steps | wall time (s) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for label, cfg in configs(task.controller):
-        t0 = time.perf_counter()
-        res = train(
-            task,
-            cfg,
-            RunSettings(iterations=args.iterations, record=False, final_eval=False),
-            env=env,
-        )
-        wall = time.perf_counter() - t0
-        last = res.records[-1]
-        tail = [r.rms_joint_error for r in res.records[-15:] if r.full]
-        conv = res.converged_iteration
-        row = (
-            f"| {label} | {conv if conv is not None else 'never'} "
-            f"| {last.rms_joint_error:.3g}{'' if last.full else ' (not full)'} "
-            f"| {last.max_joint_error:.3g} | {np.median(tail) if tail else float('nan'):.3g} "
-            f"| {int(sum(r.saturated for r in res.records))} | {wall:.1f} |"
-        )
-        rows.append(row)
-        print(row, flush=True)
-    text = "\n".join(rows) + "\n"
-    print()
+    spec = spec_for(args.task, args.iterations)
+    table = run_sweep(
+        spec, root=args.root, workers=args.workers, address=args.address, progress=False
+    )
+    text = table_markdown(table, args.task, args.iterations)
     print(text)
     if args.out:
         Path(args.out).write_text(text)

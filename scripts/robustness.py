@@ -5,8 +5,8 @@ white / low-pass / per-trial-constant torques, a random or fixed
 initial-state error, a test payload mass, a payload change during training)
 at 2–3 levels, the tuned scheme trains from zero weights for ``--iterations``
 trials with fresh draws every trial (one seeded generator per case), then
-``--eval`` trials run with the networks frozen and the same disturbance (the
-test mass for the payload cases). The table gives the late error (last 10
+the run's frozen evaluation trial runs with the same disturbance (the test
+mass for the payload cases). The table gives the late error (last 10
 trials), the iteration from which every trial is full and within Ω_D
 (``converged``), the frozen figures and the box's distance to the target.
 
@@ -16,33 +16,34 @@ so the bound should grow in proportion to its level: the second table fits
 the log-log slope of the late error's excess over the undisturbed run
 against the level (1 = proportional).
 
-    python scripts/robustness.py [--task jaco_pick_place] [--iterations 80] [--eval 5]
+    python scripts/robustness.py [--task jaco_pick_place] [--iterations 80] [--eval 1]
                                  [--seed 0] [--out docs/robustness.md] [--only sensor,torque]
 
-The loop is the script's own (runner.run_trial with the
-itnn_mujoco.testbed.disturbance hooks), so it needs nothing of runner.train.
+The cases are the shipped sweep spec ``robustness``
+(itnn_mujoco/studies/specs/robustness.toml); the sweep engine runs them (each
+case one ``itnn train`` run: local Ray, every core, finished cells reused) and
+this script only writes the tables from the sweep's rows and the cells'
+``trials.csv``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
-import time
+import tomllib
 from pathlib import Path
 from typing import Any, NamedTuple
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
+import pandas as pd
 
-from itnn_mujoco.testbed.disturbance import payload_mass, trial_perturbations
-from itnn_mujoco.testbed.environment import make_environment
-from itnn_mujoco.testbed.task import TaskSpec, load_task, task_from_mapping
-from itnn_mujoco.training.result import IterationRecord, TrainingResult
-from itnn_mujoco.training.runner import make_controller, run_trial
+from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep, sweep_dir
+from itnn_mujoco.studies.sweep import SPECS_DIR, expand
+from itnn_mujoco.testbed.task import TaskSpec, load_task
 
 REPO = Path(__file__).resolve().parents[1]
 LAST = 10  # late error: the last LAST training trials
@@ -52,134 +53,69 @@ class Case(NamedTuple):
     kind: str  # the row group, e.g. "sensor noise"
     level: float  # the size, in `unit` (0: undisturbed)
     unit: str
-    table: dict[str, Any]  # the [disturbances] table
-    omega_d: float | None = None  # rad: Ω_D for this case (None: the task's)
-
-
-def cases(task: TaskSpec, change_at: int) -> list[Case]:
-    """The studied disturbances and levels (levels suited to the Jaco: Ω_D = 5 mrad)."""
-    out = [Case("none", 0.0, "", {})]
-    for s in (1e-4, 3e-4, 1e-3):  # encoders: q; q̇ from a differentiated, filtered signal
-        out.append(
-            Case("sensor noise q (q̇: 10×)", s, "rad", {"sensor": {"q_std": s, "qd_std": 10 * s}})
-        )
-    for s in (0.1, 0.3, 1.0):
-        out.append(Case("torque, white", s, "N·m", {"torque": {"std": s}}))
-    for s in (0.3, 1.0):
-        out.append(
-            Case("torque, low-pass 1 Hz", s, "N·m", {"torque": {"std": s, "kind": "lowpass"}})
-        )
-    for s in (0.3, 1.0):
-        out.append(
-            Case("torque, constant per trial", s, "N·m", {"torque": {"std": s, "kind": "constant"}})
-        )
-    for s in (0.002, 0.01, 0.03):
-        out.append(Case("initial error, random", s, "rad", {"initial": {"std": s}}))
-    for s in (0.01, 0.03):
-        out.append(Case("initial error, fixed", s, "rad", {"initial": {"offset": s}}))
-    # |e(1)| ≈ the initial error: Ω_D below it stops segmented training from extending
-    for s in (0.002, 0.01, 0.03):
-        out.append(
-            Case("initial error, random, Ω_D = 0.05 rad", s, "rad", {"initial": {"std": s}}, 0.05)
-        )
-    if task.payload is not None:
-        m0 = task.payload.mass
-        for m in (0.5 * m0, 2 * m0, 3 * m0):
-            out.append(
-                Case("test payload (trained 0.3 kg)", m, "kg", {"payload": {"eval_mass": m}})
-            )
-        for m in (2 * m0, 3 * m0):
-            out.append(
-                Case(
-                    f"payload change at trial {change_at}",
-                    m,
-                    "kg",
-                    {"payload": {"mass": m, "from_iteration": change_at}},
-                )
-            )
-    return out
 
 
 class Outcome(NamedTuple):
+    """One case's run: its row in the sweep table and its per-trial table."""
+
     case: Case
-    result: TrainingResult
-    evals: list[IterationRecord]
-    wall: float
+    row: Any  # pandas Series
+    trials: pd.DataFrame
+    omega_d: float
+
+    @property
+    def converged(self) -> int | None:
+        v = self.row["converged_iteration"]
+        return None if pd.isna(v) else int(v)
+
+    @property
+    def wall(self) -> float:
+        return float(self.row["wall_time"])
 
 
-def _train_key(table: dict[str, Any]) -> str:
-    """What determines the training (the test mass does not)."""
-    t = json.loads(json.dumps(table))
-    t.get("payload", {}).pop("eval_mass", None)
-    if not t.get("payload", True):
-        t.pop("payload")
-    return json.dumps(t, sort_keys=True)
-
-
-def run_case(env: Any, base: TaskSpec, case: Case, args, cache: dict) -> Outcome:
-    data = base.to_mapping()
-    data["disturbances"] = case.table
-    if case.omega_d is not None:
-        data["controller"].setdefault("segments", {})["omega_d"] = case.omega_d
-    task = task_from_mapping(data, source=base.source)
-    cfg = task.controller.for_scheme("tuned")
-    n, N, tau = env.n, env.trajectory.N, task.tau
-    t0 = time.perf_counter()
-    nominal = env.payload_mass
-    key = _train_key(case.table) + f"|{case.omega_d}"
-    ctrl = make_controller(env, cfg)
-    rng = np.random.default_rng(args.seed)
-    if key in cache:  # the same training (a test mass only): reuse it
-        state, records, rng_state = cache[key]
-        ctrl.load_state_dict(state)
-        rng.bit_generator.state = rng_state
-    else:
-        records = []
-        for i in range(args.iterations):
-            m = payload_mass(task, i)
-            if m is not None and m != env.payload_mass:
-                env.set_payload_mass(m)
-            pert = trial_perturbations(task.disturbances, n, N, tau, rng)
-            _, rec, _ = run_trial(env, ctrl, **pert._asdict())
-            records.append(rec)
-        state = {k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()}
-        cache[key] = (state, records, rng.bit_generator.state)
-    evals = []
-    m = payload_mass(task, None)
-    if m is not None and m != env.payload_mass:
-        env.set_payload_mass(m)
-    for _ in range(args.eval):
-        pert = trial_perturbations(task.disturbances, n, N, tau, rng)
-        _, rec, _ = run_trial(env, ctrl, learn=False, **pert._asdict())
-        evals.append(rec)
-    if nominal is not None and env.payload_mass != nominal:
-        env.set_payload_mass(nominal)
-    result = TrainingResult(task.name, "tuned", cfg.to_mapping(), cfg.segments.omega_d)
-    result.records.extend(records)
-    return Outcome(case, result, evals, time.perf_counter() - t0)
+def spec_for(task: TaskSpec, task_ref: str, iterations: int, seed: int, change_at: int, only):
+    """The shipped robustness spec on ``task`` (payload cases only if it has a payload)."""
+    data = tomllib.loads((SPECS_DIR / "robustness.toml").read_text())
+    data["name"] = f"robustness-{task.name}-i{iterations}-s{seed}"
+    data["iterations"] = iterations
+    data["seeds"] = [seed]
+    cases = []
+    for c in data["cases"]:
+        sets = [x.replace("from_iteration=40", f"from_iteration={change_at}") for x in c["set"]]
+        if any("payload" in x for x in sets) and task.payload is None:
+            continue
+        if c["name"] != "none" and only and not any(w in c["label"] for w in only):
+            continue
+        c = dict(c, task=task_ref, set=sets)
+        c["label"] = c["label"].replace("trial 40", f"trial {change_at}")
+        if "trained 0.3 kg" in c["label"] and task.payload is not None:
+            c["label"] = c["label"].replace("0.3 kg", f"{task.payload.mass:g} kg")
+        cases.append(c)
+    data["cases"] = cases
+    return expand(data, source=SPECS_DIR / "robustness.toml")
 
 
 # -- figures ----------------------------------------------------------------------------
 def late(o: Outcome) -> dict[str, float]:
-    recs = o.result.records[-LAST:]
-    full = [r for r in recs if r.full]
+    recs = o.trials.tail(LAST)
     return {
-        "full": len(full),
-        "rms": float(np.mean([r.rms_joint_error for r in recs])),
-        "max": float(np.max([r.max_joint_error for r in recs])),
-        "reached": float(np.mean([r.reached for r in recs])),
+        "full": int(recs["full"].sum()),
+        "rms": float(recs["rms_joint_error"].mean()),
+        "max": float(recs["max_joint_error"].max()),
+        "reached": float(recs["reached"].mean()),
     }
 
 
 def frozen(o: Outcome) -> dict[str, float]:
-    ev = o.evals
-    full = [r for r in ev if r.full]
-    box = [r.box_error for r in full if math.isfinite(r.box_error)]
+    r = o.row
+    full = bool(r["eval_full"]) if not pd.isna(r["eval_full"]) else False
+    box = r["eval_box_error"]
     return {
-        "full": len(full),
-        "rms": float(np.mean([r.rms_joint_error for r in ev])) if ev else math.nan,
-        "max": float(np.max([r.max_joint_error for r in ev])) if ev else math.nan,
-        "box": float(np.mean(box)) if box else math.nan,
+        "full": int(full),
+        "n": 0 if pd.isna(r["eval_full"]) else 1,
+        "rms": float(r["eval_rms"]) if not pd.isna(r["eval_rms"]) else math.nan,
+        "max": float(r["eval_max"]) if not pd.isna(r["eval_max"]) else math.nan,
+        "box": float(box) if full and not pd.isna(box) else math.nan,
     }
 
 
@@ -192,14 +128,15 @@ def _level(c: Case) -> str:
 
 
 def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
-    omega_d = outcomes[0].result.omega_d
+    omega_d = outcomes[0].omega_d
     lines = [
         "# Robustness: the tuned scheme under disturbances",
         "",
         f"Task `{task.name}` (N = {N} control steps of τ = {task.tau:g} s), tuned scheme, "
         f"zero initial weights, {args.iterations} training trials per case, then "
-        f"{args.eval} trials with the networks frozen and the same disturbance (new draws; the "
-        f"test mass for the test-payload rows); seed {args.seed}; Ω_D = {omega_d:g} rad.",
+        "the run's frozen evaluation trial with the same disturbance (a new draw; the "
+        f"test mass for the test-payload rows); seed {args.seed}; Ω_D = {omega_d:g} rad. "
+        "Each case is one cell of the sweep spec `itnn_mujoco/studies/specs/robustness.toml`.",
         "Made by",
         "",
         "    " + " ".join(["python", "scripts/robustness.py", *args.argv]),
@@ -222,14 +159,14 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
     ]
     for o in outcomes:
         lt, fz = late(o), frozen(o)
-        conv = o.result.converged_iteration
-        faults = sum(1 for r in o.result.records if r.fault) + sum(1 for r in o.evals if r.fault)
+        conv = o.converged
+        faults = int(o.row["faults"])
         box = "—" if math.isnan(fz["box"]) else f"{1000 * fz['box']:.1f}"
         lines.append(
             f"| {o.case.kind} | {_level(o.case)} | {'—' if conv is None else conv} | "
-            f"{lt['full']}/{min(LAST, len(o.result.records))} | {lt['reached']:.0f}/{N} | "
+            f"{lt['full']}/{min(LAST, len(o.trials))} | {lt['reached']:.0f}/{N} | "
             f"{_f(lt['rms'])} | "
-            f"{_f(lt['max'])} | {fz['full']}/{len(o.evals)} | {_f(fz['rms'])} | "
+            f"{_f(lt['max'])} | {fz['full']}/{fz['n']} | {_f(fz['rms'])} | "
             f"{_f(fz['max'])} | {box} | {faults} |"
         )
     lines += ["", *growth(outcomes, args.change_at), ""]
@@ -270,14 +207,14 @@ def growth(outcomes: list[Outcome], change_at: int) -> list[str]:
             levels = np.array([abs(o.case.level - m0) for o in group])
             err = np.array([frozen(o)["rms"] for o in group])
             excess = err - base_frozen["rms"]
-            comparable = all(frozen(o)["full"] == len(o.evals) for o in group)
+            comparable = all(frozen(o)["full"] == frozen(o)["n"] for o in group)
             signed = ", ".join(f"{o.case.level - m0:+g}" for o in group)
             label = f"Δm = {signed} {unit}"
         else:
             levels = np.array([o.case.level for o in group])
             err = np.array([late(o)["rms"] for o in group])
             excess = err - base["rms"]
-            comparable = all(late(o)["full"] == min(LAST, len(o.result.records)) for o in group)
+            comparable = all(late(o)["full"] == min(LAST, len(o.trials)) for o in group)
             label = f"{', '.join(f'{v:g}' for v in levels)} {unit}"
         ok = excess > 0
         slope = (
@@ -302,9 +239,9 @@ def growth(outcomes: list[Outcome], change_at: int) -> list[str]:
             "|---|---|---|",
         ]
         for o in group:
-            after = o.result.records[change_at:]
-            peak = max((r.max_joint_error for r in after), default=math.nan)
-            conv = o.result.converged_iteration
+            after = o.trials["max_joint_error"].iloc[change_at:]
+            peak = float(after.max()) if len(after) else math.nan
+            conv = o.converged
             if conv is None:
                 again = "— (not by the last trial)"
             elif conv < change_at:
@@ -319,36 +256,54 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default=None, help="task file or shipped name (default: the Jaco)")
     ap.add_argument("--iterations", type=int, default=80, help="training trials per case")
-    ap.add_argument("--eval", type=int, default=5, help="frozen trials per case")
+    ap.add_argument(
+        "--eval", type=int, default=1, help="frozen trials per case: 1 (the run's final_eval)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--change-at", type=int, default=40, help="trial of the payload change")
     ap.add_argument("--only", default="", help="comma-separated words: rows whose kind has one")
     ap.add_argument("--out", default=str(REPO / "docs" / "robustness.md"), help="'' for none")
+    ap.add_argument("--workers", type=int, help="parallel cases (default: every core)")
+    ap.add_argument("--address", help="a Ray cluster to run on")
+    ap.add_argument("--root", default=str(DEFAULT_ROOT))
     args = ap.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
-
+    if args.eval != 1:
+        ap.error(f"--eval {args.eval}: expected 1 (each case's run has one frozen trial)")
     task = load_task(args.task)
-    env = make_environment(task)
-    todo = cases(task, args.change_at)
-    if args.only:
-        words = [w.strip() for w in args.only.split(",") if w.strip()]
-        todo = [todo[0]] + [c for c in todo[1:] if any(w in c.kind for w in words)]
-    cache: dict = {}
+    only = [w.strip() for w in args.only.split(",") if w.strip()]
+    spec = spec_for(
+        task, args.task or "jaco_pick_place", args.iterations, args.seed, args.change_at, only
+    )
+    table = run_sweep(
+        spec, root=args.root, workers=args.workers, address=args.address, progress=False
+    )
+    folder = sweep_dir(spec, args.root)
     outcomes = []
-    for c in todo:
-        o = run_case(env, task, c, args, cache)
+    for cell, (_, row) in zip(spec.cells, table.iterrows(), strict=True):
+        if row["status"] != "ok":
+            print(f"{cell.id}: {row['status']}: {row['message']}", file=sys.stderr)
+            return 1
+        trials = pd.read_csv(folder / cell.id / "trials.csv")
+        kind = cell.label
+        o = Outcome(
+            Case(kind, cell.level or 0.0, cell.unit),
+            row,
+            trials,
+            cell.task.controller.segments.omega_d,
+        )
         lt = late(o)
         print(
-            f"{c.kind:32s} {_level(c):>12s}: late RMS {_f(lt['rms'])} max {_f(lt['max'])} "
-            f"full {lt['full']}/{LAST}, converged {o.result.converged_iteration} "
-            f"({o.wall:.0f} s)",
+            f"{kind:32s} {_level(o.case):>12s}: late RMS {_f(lt['rms'])} max {_f(lt['max'])} "
+            f"full {lt['full']}/{LAST}, converged {o.converged} ({o.wall:.0f} s)",
             file=sys.stderr,
             flush=True,
         )
         outcomes.append(o)
-    text = markdown(outcomes, args, task, env.trajectory.N)
+    env_n = int(outcomes[0].trials["horizon"].max())
+    text = markdown(outcomes, args, task, env_n)
     total = sum(o.wall for o in outcomes)
-    text = text.replace("Made by\n", f"Made in {total / 60:.0f} min (one core) by\n", 1)
+    text = text.replace("Made by\n", f"Made in {total / 60:.0f} min of cell time by\n", 1)
     print(text)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -149,6 +149,7 @@ def _table(folder: Path) -> pd.DataFrame:
     return pd.read_parquet(folder / "table.parquet").drop(columns=["wall_time"])
 
 
+@pytest.mark.slow
 def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
     spec_file = write_spec(tmp_path)
     spec = load_sweep(spec_file)
@@ -185,8 +186,12 @@ def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
             ]
         )
         assert rc == 0
-        _, meta = load_checkpoint(tmp_path / "train" / cell.id / "checkpoint.npz")
-        row = json.loads(json.dumps(cell_row(cell, TrainingResult.from_mapping(meta["result"]))))
+        run = tmp_path / "train" / cell.id
+        _, meta = load_checkpoint(run / "checkpoint.npz")
+        result = TrainingResult.from_mapping(meta["result"])
+        summary = json.loads((run / "summary.json").read_text())
+        result.final_eval = IterationRecord.from_mapping(summary["final_eval"])
+        row = json.loads(json.dumps(cell_row(cell, result)))
         row.pop("wall_time")
         assert row == on_ray[cell.id], cell.id
         # and the run folders hold the same per-trial table, wall time aside
@@ -227,6 +232,7 @@ def uninterrupted(tmp_path_factory):
     return spec_file, _table(folder / "kill")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("sig", "mode"),
     [(signal.SIGINT, "ray"), (signal.SIGKILL, "ray"), (signal.SIGKILL, "serial")],

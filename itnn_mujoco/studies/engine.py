@@ -164,6 +164,10 @@ _FLOAT_COLUMNS = (
     "worst_after",
     "box_error",
     "peak_torque_ratio",
+    "eval_rms",
+    "eval_max",
+    "eval_box_error",
+    "level",
     "wall_time",
 )
 
@@ -325,7 +329,15 @@ def _run_on_ray(
             logging_level="ERROR",
         )
         if address is None:
-            ray.init(address="local", num_cpus=workers or os.cpu_count(), **kw)
+            # Ray lowers its workers' priority (niceness 15) by default: a sweep's cells then
+            # starve beside any other work. Workers keep the driver's priority here (start
+            # the sweep with `nice` to lower it); a cluster sets it at `ray start`.
+            ray.init(
+                address="local",
+                num_cpus=workers or os.cpu_count(),
+                _system_config={"worker_niceness": 0},
+                **kw,
+            )
         else:
             ray.init(address=address, **kw)
     try:
@@ -385,6 +397,13 @@ def cmd_sweep(args: Any) -> int:
         )
     )
     print(f"itnn sweep: {spec.name}, {len(spec.cells)} cells on {where} -> {folder}")
+
+    def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C
+        raise KeyboardInterrupt
+
+    import signal
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         table = run_sweep(
             spec,
@@ -402,6 +421,8 @@ def cmd_sweep(args: Any) -> int:
             file=sys.stderr,
         )
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     counts = table["status"].value_counts().to_dict() if len(table) else {}
     print(
         f"  {len(table)} of {len(spec.cells)} cells: "

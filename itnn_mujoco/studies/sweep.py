@@ -43,6 +43,8 @@ parameters, overrides, controller, seed, iterations) and its figures:
   before them (it and those 10 all full, so that every RMS covers the same
   samples);
 * ``faults``, ``first_fault``; ``wall_time`` (s);
+* ``eval_full``, ``eval_rms``, ``eval_max``, ``eval_box_error``: the frozen
+  evaluation trial after training (``itnn train``'s ``final_eval``);
 * ``status``: ``ok``, ``infeasible`` (the variant's waypoints cannot be
   reached or its motion planned: ``message`` gives the planner's reason)
   or ``failed`` (the run raised: ``message`` gives the exception).
@@ -114,6 +116,8 @@ _CASE_KEYS = {
     "seeds",
     "controllers",
     "note",
+    "level",
+    "unit",
 }
 
 
@@ -143,6 +147,8 @@ class Cell:
     variant: int | None = None
     params: dict[str, float] = dataclasses.field(default_factory=dict)
     plot: bool = False  # error_decay.png in the run folder (no figure depends on it)
+    level: float | None = None  # the case's size in a study (e.g. a noise level), `unit`
+    unit: str = ""
 
     @property
     def key(self) -> str:
@@ -174,6 +180,8 @@ class Cell:
             out[k] = self.params.get(k)
         out["mass"] = self.params.get("mass")
         out["speed"] = self.params.get("speed")
+        out["level"] = self.level
+        out["unit"] = self.unit
         out["key"] = self.key
         return out
 
@@ -313,6 +321,11 @@ def expand(
             for k, vals in grid.items()
         ]
         points = list(itertools.product(*axes)) if axes else [()]
+        level, unit = case.get("level"), case.get("unit", "")
+        if level is not None and (isinstance(level, bool) or not isinstance(level, int | float)):
+            raise ConfigError(f"{key}.level", level, "a number (the case's size)", src)
+        if not isinstance(unit, str):
+            raise ConfigError(f"{key}.unit", unit, "a string", src)
         vtable = case.get("variants")
         if vtable is not None:
             if not isinstance(vtable, dict):
@@ -352,6 +365,8 @@ def expand(
                                 vi,
                                 params,
                                 plot,
+                                None if level is None else float(level),
+                                unit,
                             )
                         )
     return SweepSpec(name, str(data.get("description", "")), src, tuple(cells), tuple(cases))
@@ -482,6 +497,10 @@ FIGURES = (
     "first_fault",
     "box_error",
     "peak_torque_ratio",
+    "eval_full",
+    "eval_rms",
+    "eval_max",
+    "eval_box_error",
 )
 """The figure columns of a row (besides status, message, wall_time)."""
 
@@ -510,6 +529,7 @@ def result_figures(result: Any) -> dict[str, Any]:
             if rms[i] > BURST_FACTOR * rms[i - BURST_WINDOW : i].min():
                 bursts += 1
     faults = [r for r in recs if r.fault]
+    ev = result.final_eval
     return {
         "trials": len(recs),
         "converged_iteration": conv,
@@ -525,6 +545,11 @@ def result_figures(result: Any) -> dict[str, Any]:
         "first_fault": f"trial {faults[0].iteration}: {faults[0].fault}" if faults else "",
         "box_error": _nan_none(summary["box_to_target_error_m"]),
         "peak_torque_ratio": _nan_none(summary["peak_torque_ratio"]),
+        # the frozen evaluation trial train() runs after training (None without one)
+        "eval_full": None if ev is None else bool(ev.full),
+        "eval_rms": None if ev is None else _nan_none(ev.rms_joint_error),
+        "eval_max": None if ev is None else _nan_none(ev.max_joint_error),
+        "eval_box_error": None if ev is None else _nan_none(ev.box_error),
     }
 
 
