@@ -6,8 +6,9 @@ initial-state error, a test payload mass, a payload change during training)
 at 2–3 levels, the tuned scheme trains from zero weights for ``--iterations``
 trials with fresh draws every trial (one seeded generator per case), then
 the run's frozen evaluation trial runs with the same disturbance (the test
-mass for the payload cases). The table gives the late error (last 10
-trials), the iteration from which every trial is full and within Ω_D
+mass for the payload cases). The table gives the late error (the median
+RMS of the full trials among the last 15: itnn_mujoco.training.figures.late_error),
+the iteration from which every trial is full and within Ω_D
 (``converged``), the frozen figures and the box's distance to the target.
 
 The paper's eq. (31) bounds the limit error by a quantity proportional to
@@ -44,9 +45,10 @@ import pandas as pd
 from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep, sweep_dir
 from itnn_mujoco.studies.sweep import SPECS_DIR, expand
 from itnn_mujoco.testbed.task import TaskSpec, load_task
+from itnn_mujoco.training.figures import LATE_TRIALS, late_error
 
 REPO = Path(__file__).resolve().parents[1]
-LAST = 10  # late error: the last LAST training trials
+LAST = LATE_TRIALS  # late error: the last LAST training trials
 
 
 class Case(NamedTuple):
@@ -98,9 +100,10 @@ def spec_for(task: TaskSpec, task_ref: str, iterations: int, seed: int, change_a
 # -- figures ----------------------------------------------------------------------------
 def late(o: Outcome) -> dict[str, float]:
     recs = o.trials.tail(LAST)
+    le = late_error(list(o.trials.itertuples()), LAST)
     return {
-        "full": int(recs["full"].sum()),
-        "rms": float(recs["rms_joint_error"].mean()),
+        "full": le.trials - le.not_full,
+        "rms": math.nan if le.median is None else le.median,
         "max": float(recs["max_joint_error"].max()),
         "reached": float(recs["reached"].mean()),
     }
@@ -145,7 +148,8 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
         "Ω_D (— if none); *full* counts the full-horizon trials among the last "
         f"{LAST} training trials and among the frozen ones; RMS and max are the joint error "
         "q_d − q of the true state (rad) over the last "
-        f"{LAST} training trials (mean of RMS, max of max) and over the frozen trials; *box* is "
+        f"{LAST} training trials (the late error: median RMS of the full ones; max of max) "
+        "and over the frozen trial; *box* is "
         "the box's distance to the place target after a frozen full trial (mm); *reached* is "
         "the mean last sample reached (the errors cover those samples only). The noise "
         "does not repeat from trial to trial, so iterative learning cannot learn it away: "
@@ -153,8 +157,9 @@ def markdown(outcomes: list[Outcome], args, task: TaskSpec, N: int) -> str:
         "only after a trial within Ω_D: a disturbance that keeps the error above Ω_D keeps "
         "the horizon where the first trials split it (reached < N).",
         "",
-        "| disturbance | level | converged | full, last 10 | reached, last 10 | RMS, last 10 | "
-        "max, last 10 | full, frozen | RMS, frozen | max, frozen | box (mm) | faults |",
+        f"| disturbance | level | converged | full, last {LAST} | reached, last {LAST} | "
+        f"RMS, last {LAST} | max, last {LAST} | full, frozen | RMS, frozen | max, frozen | "
+        "box (mm) | faults |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for o in outcomes:
@@ -182,7 +187,7 @@ def growth(outcomes: list[Outcome], change_at: int) -> list[str]:
         "Eq. (31) of the paper bounds lim sup ‖e‖ by a multiple of the modelling error, so a "
         "disturbance that adds to it should raise the error in proportion to its level. "
         "Slope: least-squares fit of log(excess) against log(level), where excess is the "
-        f"late RMS error (mean over the last {LAST} training trials) minus that of the "
+        f"late error (median RMS of the full trials among the last {LAST}) minus that of the "
         f"undisturbed run ({_f(base['rms'])} rad); for a test payload, the frozen RMS error "
         f"minus the undisturbed one ({_f(base_frozen['rms'])} rad) against the size of "
         "Δm = m − m_trained. "

@@ -20,7 +20,6 @@ import pytest
 from itnn_mujoco.cli import main
 from itnn_mujoco.studies.engine import cell_rows, run_sweep
 from itnn_mujoco.studies.sweep import cell_row, load_sweep, result_figures
-from itnn_mujoco.training.checkpoint import load_checkpoint
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
 REPO = Path(__file__).resolve().parents[1]
@@ -163,39 +162,31 @@ def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
     pd.testing.assert_frame_equal(
         _table(tmp_path / "ray" / "tiny"), _table(tmp_path / "serial/tiny")
     )
-    # the same cells by `itnn train`: the rows computed from its checkpoint are the same
+    # the same cells by `itnn train` (--scheme, --controller): rows from its summary.json
     for cell in spec.cells:
-        if cell.controller == "computed_torque":
-            continue
-        rc = main(
-            [
-                "train",
-                "two_link",
-                "--iterations",
-                "8",
-                "--seed",
-                str(cell.seed),
-                "--scheme",
-                cell.controller,
-                "--no-record",
-                "--quiet",
-                "--runs",
-                str(tmp_path / "train"),
-                "--name",
-                cell.id,
-            ]
+        how = (
+            ["--controller", cell.controller]
+            if cell.controller == "computed_torque"
+            else ["--scheme", cell.controller]
         )
+        argv = ["train", "two_link", "--iterations", "8", "--seed", str(cell.seed), *how]
+        rc = main([*argv, "--no-record", "--quiet", "--runs", str(tmp_path), "--name", cell.id])
         assert rc == 0
-        run = tmp_path / "train" / cell.id
-        _, meta = load_checkpoint(run / "checkpoint.npz")
-        result = TrainingResult.from_mapping(meta["result"])
+        run = tmp_path / cell.id
         summary = json.loads((run / "summary.json").read_text())
-        result.final_eval = IterationRecord.from_mapping(summary["final_eval"])
+        result = TrainingResult(
+            summary["task"],
+            summary["scheme"],
+            summary["config"],
+            cell.task.controller.segments.omega_d,
+            [IterationRecord.from_mapping(r) for r in summary["records"]],
+            IterationRecord.from_mapping(summary["final_eval"]),
+        )
         row = json.loads(json.dumps(cell_row(cell, result)))
         row.pop("wall_time")
         assert row == on_ray[cell.id], cell.id
         # and the run folders hold the same per-trial table, wall time aside
-        a = pd.read_csv(tmp_path / "train" / cell.id / "trials.csv").drop(columns="wall_time")
+        a = pd.read_csv(run / "trials.csv").drop(columns="wall_time")
         b = pd.read_csv(tmp_path / "ray" / "tiny" / cell.id / "trials.csv")
         pd.testing.assert_frame_equal(a, b.drop(columns="wall_time"))
     # the seeds differ only through random draws: the two-link task has none, so equal rows

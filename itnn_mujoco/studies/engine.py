@@ -347,7 +347,10 @@ def _run_on_ray(
         while pending:
             state["running"] = min(len(pending), cpus)
             show()
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            # a short timeout: Ctrl-C is seen within a second, not when a cell ends
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+            if not ready:
+                continue
             ref = ready[0]
             cell = pending.pop(ref)
             try:

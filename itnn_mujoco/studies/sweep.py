@@ -22,9 +22,10 @@ A cell is one training run exactly as ``itnn train`` does it: a pure function
 of (task, controller configuration, seed), :func:`run_cell` calls
 :func:`~itnn_mujoco.training.runner.train` with ``RunSettings(seed,
 iterations)`` into the cell's run folder. ``computed_torque`` and the other
-non-learning baselines go through :func:`run_controller`, the one place that
-knows how a baseline is run (today the comparison's path,
-:mod:`itnn_mujoco.studies.comparison`).
+other baselines run as ``itnn train --controller NAME`` does
+(:func:`run_controller`). A non-learning controller gives the same trial every
+time (identical reset, deterministic physics): ``controller_iterations = {
+computed_torque = 20 }`` gives it fewer trials than the learning cells.
 
 A cell's row (:func:`cell_row`) holds its identity (case, task, variant
 parameters, overrides, controller, seed, iterations) and its figures:
@@ -33,15 +34,15 @@ parameters, overrides, controller, seed, iterations) and its figures:
   within Ω_D (empty if none);
 * ``final_rms``: the RMS joint error of the run's final trial (as
   ``summary.json``'s ``final_rms_joint_error_rad``); ``late_rms``: the median
-  RMS of the last 15 trials, ``late_full`` how many of them were full;
+  RMS of the full trials among the last 15, ``late_full`` how many of them were
+  full (:func:`~itnn_mujoco.training.figures.late_error`);
 * ``worst_after``: the largest max joint error of the trials from
   ``converged_iteration`` on;
 * ``saturated_before`` / ``saturated_after``: steps with a clipped torque
   in the trials before / from ``converged_iteration`` (never converged: all
   before, none after);
-* ``bursts``: trials whose RMS exceeds 3× the lowest RMS of the 10 trials
-  before them (it and those 10 all full, so that every RMS covers the same
-  samples);
+* ``bursts``: full trials whose RMS exceeds 3× the lowest RMS of the full
+  trials among the 10 before them (:func:`~itnn_mujoco.training.figures.bursts`);
 * ``faults``, ``first_fault``; ``wall_time`` (s);
 * ``eval_full``, ``eval_rms``, ``eval_max``, ``eval_box_error``: the frozen
   evaluation trial after training (``itnn train``'s ``final_eval``);
@@ -63,9 +64,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from itnn_mujoco.errors import ConfigError, ItnnError, PlanningError
+from itnn_mujoco.training.figures import LATE_TRIALS, bursts, late_error
 
 __all__ = [
     "BASELINE_CONTROLLERS",
@@ -89,10 +89,8 @@ NN_CONTROLLERS = ("tuned", "paper")
 """The iterative NN controller: the task's settings, or their plain-paper counterpart."""
 BASELINE_CONTROLLERS = ("computed_torque", "pd_gravity", "arimoto_ilc", "adaptive_rbf")
 """The baselines a cell can run instead (:mod:`itnn_mujoco.controllers.baselines`)."""
-LATE = 15
-"""late_rms: the median RMS of this many last trials."""
-BURST_WINDOW, BURST_FACTOR = 10, 3.0
-"""A burst: RMS > BURST_FACTOR × the lowest RMS of the BURST_WINDOW trials before."""
+LATE = LATE_TRIALS
+"""late_rms: the median RMS of the full trials among this many last trials."""
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+=-]*$")
 _SPEC_KEYS = {
@@ -103,6 +101,7 @@ _SPEC_KEYS = {
     "controllers",
     "record",
     "plot",
+    "controller_iterations",
     "cases",
 }
 _CASE_KEYS = {
@@ -270,6 +269,17 @@ def expand(
     for k, v in (("record", record), ("plot", plot)):
         if not isinstance(v, bool):
             raise ConfigError(k, v, "true or false", src)
+    ctrl_iter = data.get("controller_iterations", {})
+    if not isinstance(ctrl_iter, dict) or not all(
+        k in BASELINE_CONTROLLERS and isinstance(v, int) and not isinstance(v, bool) and v >= 1
+        for k, v in ctrl_iter.items()
+    ):
+        raise ConfigError(
+            "controller_iterations",
+            ctrl_iter,
+            "a table of baseline = trials ≥ 1 (" + ", ".join(BASELINE_CONTROLLERS) + ")",
+            src,
+        )
     cases = data.get("cases")
     if not isinstance(cases, list) or not cases:
         raise ConfigError("cases", cases, "a non-empty array of [[cases]] tables", src)
@@ -359,7 +369,7 @@ def expand(
                                 task,
                                 ctrl,
                                 seed,
-                                n_iter,
+                                min(n_iter, ctrl_iter.get(ctrl, n_iter)),
                                 record,
                                 tuple(over),
                                 vi,
@@ -391,41 +401,18 @@ def run_controller(
     run_dir: Path | None,
     env: Any = None,
 ) -> Any:
-    """One run of ``controller`` on ``task``: the only place that knows how.
+    """One run of ``controller`` on ``task``, exactly as ``itnn train`` makes it.
 
-    ``tuned`` / ``paper``: :func:`~itnn_mujoco.training.runner.train` exactly as
-    ``itnn train --scheme`` calls it. A baseline: the comparison's path (a
-    non-learning one simulates two trials, checked equal, and replicates them),
-    then ``summary.json``, ``trials.csv`` and ``error_decay.png`` in the run folder.
+    ``tuned`` / ``paper``: ``itnn train --scheme``; a baseline: ``itnn train
+    --controller NAME`` (:func:`~itnn_mujoco.training.runner.train` with
+    ``controller=``).
     """
     from itnn_mujoco.training.runner import train
 
     if controller in NN_CONTROLLERS:
         cfg = task.controller.for_scheme(controller)
         return train(task, cfg, settings, run_dir=run_dir, env=env)
-    from itnn_mujoco.studies.comparison import _run_baseline
-    from itnn_mujoco.testbed.environment import make_environment
-
-    env = env if env is not None else make_environment(task)
-    omega_d = task.controller.segments.omega_d
-    run = _run_baseline(controller, env, {}, settings.iterations, 2, task.name, omega_d)
-    result = run.result
-    if run_dir is not None:
-        from itnn_mujoco.training.runner import _write_json
-
-        run_dir.mkdir(parents=True, exist_ok=True)
-        summary = result.summary()
-        summary["interrupted"] = False
-        summary["note"] = (
-            f"{controller}: simulated {run.measured_trials} trials, the rest replicated"
-            if not run.learns
-            else ""
-        )
-        _write_json(run_dir / "summary.json", summary)
-        result.write_trials(run_dir / "trials.csv")
-        if settings.plot:
-            result.plot(run_dir / "error_decay.png")
-    return result
+    return train(task, task.controller, settings, controller=controller, run_dir=run_dir, env=env)
 
 
 def _infeasible(exc: ItnnError) -> bool:
@@ -518,16 +505,9 @@ def result_figures(result: Any) -> dict[str, Any]:
     recs = result.records
     summary = result.summary()
     conv = result.converged_iteration
-    rms = np.array([r.rms_joint_error for r in recs])
-    full = np.array([r.full for r in recs])
-    late = recs[-LATE:]
+    late = late_error(recs, LATE)
     after = recs[conv:] if conv is not None else []
     before = recs[:conv] if conv is not None else recs
-    bursts = 0
-    for i in range(BURST_WINDOW, len(recs)):
-        if full[i - BURST_WINDOW : i + 1].all():
-            if rms[i] > BURST_FACTOR * rms[i - BURST_WINDOW : i].min():
-                bursts += 1
     faults = [r for r in recs if r.fault]
     ev = result.final_eval
     return {
@@ -535,12 +515,12 @@ def result_figures(result: Any) -> dict[str, Any]:
         "converged_iteration": conv,
         "final_rms": summary["final_rms_joint_error_rad"],
         "final_max": summary["final_max_joint_error_rad"],
-        "late_rms": float(np.median([r.rms_joint_error for r in late])) if late else None,
-        "late_full": int(sum(r.full for r in late)),
+        "late_rms": late.median,
+        "late_full": late.trials - late.not_full,
         "worst_after": max((r.max_joint_error for r in after), default=None),
         "saturated_before": int(sum(r.saturated for r in before)),
         "saturated_after": int(sum(r.saturated for r in after)) if conv is not None else None,
-        "bursts": bursts,
+        "bursts": len(bursts(recs)),
         "faults": len(faults),
         "first_fault": f"trial {faults[0].iteration}: {faults[0].fault}" if faults else "",
         "box_error": _nan_none(summary["box_to_target_error_m"]),
