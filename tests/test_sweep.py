@@ -337,3 +337,34 @@ def test_bursts_and_late_figures_by_their_definitions():
     assert f["late_rms"] == float(np.median(rms[-15:]))
     assert f["worst_after"] == 1e-3
     assert f["saturated_after"] == 0 and f["saturated_before"] == 0
+
+
+def test_the_suite_spec_covers_what_it_claims():
+    spec = load_sweep("suite")
+    cases = {c.case for c in spec.cells}
+    assert {"jaco", "jaco_variants", "two_link", "three_dof", "light_arm", "panda"} <= cases
+    variants = [c for c in spec.cells if c.case == "jaco_variants" and c.controller == "tuned"]
+    assert len(variants) >= 8
+    mass = [c.params["mass"] for c in variants]
+    speed = [c.params["speed"] for c in variants]
+    assert 0.1 <= min(mass) and max(mass) <= 0.6 and max(mass) - min(mass) > 0.25
+    assert 1.0 <= min(speed) and max(speed) <= 1.3 and max(speed) - min(speed) > 0.15
+    for case in cases:  # every case with the tuned and paper scheme and computed torque
+        ctrls = {c.controller for c in spec.cells if c.case == case}
+        assert ctrls == {"tuned", "paper", "computed_torque"}, case
+    assert all(c.iterations == 300 for c in spec.cells if c.controller != "computed_torque")
+
+
+def test_suite_short_runs_and_writes_its_page(tmp_path):
+    from itnn_mujoco.studies.report import write_doc
+
+    spec = load_sweep("suite-short")
+    table = run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    assert len(table) == 6 and (table["status"] == "ok").all()
+    page = write_doc(
+        spec, table, tmp_path / spec.name, tmp_path / "doc" / "suite.md", command="(test)"
+    )
+    text = page.read_text()
+    assert "| two-link arm | computed_torque |" in text and "    (test)" in text
+    for name in ("distributions.png", "two_link_decay.png", "jaco_variants_decay.png"):
+        assert (tmp_path / "doc" / "suite" / name).stat().st_size > 10_000
