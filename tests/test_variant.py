@@ -67,7 +67,7 @@ def test_speed_factor_time_scales_every_move():
 
 
 def test_varying_what_the_task_lacks_is_an_error():
-    with pytest.raises(ConfigError, match=r"a base task with a \[payload\]"):
+    with pytest.raises(ConfigError, match=r"has no \[payload\]"):
         draw_variant(load_task("two_link"), VariantSpec(count=1, mass=[0.1, 0.2]), 0)
     with pytest.raises(ConfigError, match="pick_box"):
         VariantSpec(count=1, pick_box=[[0.1, 0.2]])

@@ -340,13 +340,16 @@ def _run_on_ray(
             )
         else:
             ray.init(address=address, **kw)
+    pending: dict[Any, Cell] = {}
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_cell_worker)
         pending = {remote.remote(c, str((folder / c.id).resolve())): c for c in todo}
         cpus = int(ray.cluster_resources().get("CPU", 1))
         while pending:
-            state["running"] = min(len(pending), cpus)
-            show()
+            running = min(len(pending), cpus)
+            if running != state["running"]:
+                state["running"] = running
+                show()
             # a short timeout: Ctrl-C is seen within a second, not when a cell ends
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
             if not ready:
@@ -369,7 +372,7 @@ def _run_on_ray(
                 )
             finished(cell, row)
     except KeyboardInterrupt:
-        for ref in list(locals().get("pending", {})):
+        for ref in list(pending):
             try:
                 ray.cancel(ref, force=True)
             except Exception:

@@ -348,7 +348,12 @@ def expand(
             if vi is None:
                 vtask, params = base, {}
             else:
-                v = draw_variant(base, vspec, vi, where=f"{key} ({cname})")
+                try:
+                    v = draw_variant(base, vspec, vi, where=f"{key} ({cname})")
+                except ConfigError as exc:
+                    if exc.source is not None:
+                        raise
+                    raise ConfigError(exc.key, exc.value, exc.expected, src) from None
                 vtask, params = v.task, v.params
             for gi, point in enumerate(points):
                 over = (*sets, *point)

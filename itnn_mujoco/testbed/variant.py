@@ -118,7 +118,12 @@ def draw_variant(base: TaskSpec, spec: VariantSpec, index: int, *, where: str = 
     data = base.to_mapping()
     params: dict[str, float] = {}
     if spec.pick_box or spec.place_box or spec.mass:
-        check(base.payload is not None, "variants", where, "a base task with a [payload]")
+        check(
+            base.payload is not None,
+            "variants",
+            where,
+            f"no pick_box, place_box or mass: task {base.name} has no [payload]",
+        )
     if spec.pick_box:
         (x0, y0), (x1, y1) = spec.pick_box
         pos = [_uniform(u[0], x0, x1), _uniform(u[1], y0, y1)]
