@@ -5,7 +5,8 @@ seed): :func:`train` builds the environment and the controller (the NN
 controller, or any of :mod:`itnn_mujoco.controllers.registry` by name), runs
 the trials through the one trial loop (:func:`~itnn_mujoco.training.loop.run_trial`)
 and returns a :class:`~itnn_mujoco.training.result.TrainingResult`; with a run
-folder it also writes ``summary.json``, ``recording.rrd`` and, for a
+folder it also writes ``summary.json``, ``trials.csv`` (one row per trial, for
+pandas and plots), ``recording.rrd`` and, for a
 controller that learns, ``checkpoint.npz`` (atomically, after every trial).
 Nothing is global: two runs in one process do not see each other.
 """
@@ -54,6 +55,7 @@ class RunSettings:
     record: bool = doc(True, "write recording.rrd")
     record_every: int = doc(10, "trials recorded in full: the first, the last and every m-th")
     final_eval: bool = doc(True, "after training, one trial with the networks frozen")
+    plot: bool = doc(True, "write error_decay.png (a sweep draws its own figures)")
 
     def __post_init__(self) -> None:
         check(self.iterations >= 1, "iterations", self.iterations, "an integer ≥ 1")
@@ -249,6 +251,8 @@ def train(
             if result.final_eval is not None:
                 summary["final_eval"] = result.final_eval.to_mapping()
             _write_json(run_path / "summary.json", summary)
+            result.write_trials(run_path / "trials.csv")
+        if run_path is not None and result.records and settings.plot:
             try:
                 result.plot(run_path / "error_decay.png")
             except Exception as exc:  # a plot must never lose a run
