@@ -23,10 +23,8 @@ import argparse
 import datetime as _dt
 import json
 import os
-import re
 import signal
 import sys
-import tomllib
 import traceback
 from pathlib import Path
 from typing import Any
@@ -38,71 +36,12 @@ from itnn_mujoco.errors import (
     ConfigError,
     ItnnError,
 )
+from itnn_mujoco.testbed.overrides import apply_overrides
 
-__all__ = ["EXIT_INTERRUPTED", "main"]
+__all__ = ["EXIT_INTERRUPTED", "apply_overrides", "main"]
 
 EXIT_INTERRUPTED = 130
 """Exit code after Ctrl-C (128 + SIGINT)."""
-
-
-def _parse_value(text: str) -> Any:
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-_KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
-
-
-def _key_steps(key: str, value: str) -> list[str | int]:
-    """``waypoints[1].hold`` → ``["waypoints", 1, "hold"]``."""
-    steps: list[str | int] = []
-    for part in key.split("."):
-        m = _KEY_PART.match(part.strip())
-        if m is None:
-            raise ConfigError(
-                f"--set {key}", value, "KEY=VALUE with a KEY like controller.c or waypoints[1].hold"
-            )
-        steps.append(m[1])
-        steps += [int(i) for i in re.findall(r"\[(\d+)\]", m[2])]
-    return steps
-
-
-def apply_overrides(task: Any, overrides: list[str]) -> Any:
-    """``key.sub=value`` overrides of a task (``waypoints[1].hold=0.2`` for an array of
-    tables), validated like the task file."""
-    if not overrides:
-        return task
-    from itnn_mujoco.testbed.task import task_from_mapping
-
-    data = task.to_mapping()
-    for item in overrides:
-        if "=" not in item:
-            raise ConfigError("--set", item, "KEY=VALUE, e.g. controller.c=0.4")
-        key, value = item.split("=", 1)
-        key, value = key.strip(), value.strip()
-        steps = _key_steps(key, value)
-        node: Any = data
-        for j, step in enumerate(steps):
-            last = j == len(steps) - 1
-            if isinstance(step, int):
-                if not isinstance(node, list):
-                    raise ConfigError(f"--set {key}", value, "an index only into an array")
-                if step >= len(node):
-                    raise ConfigError(
-                        f"--set {key}", value, f"an index below {len(node)} (the array's length)"
-                    )
-            elif not isinstance(node, dict):
-                raise ConfigError(f"--set {key}", value, "a key inside a table")
-            if last:
-                node[step] = _parse_value(value)
-            elif isinstance(step, int):
-                node = node[step]
-            else:
-                node = node.setdefault(step, {})
-    src = f"{task.source} with --set {' '.join(overrides)}" if task.source else "--set"
-    return task_from_mapping(data, source=src)
 
 
 def _print_summary(summary: dict, run_dir: Path | None) -> None:
@@ -419,12 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--iterations", type=int, default=60)
     d.set_defaults(func=cmd_demo)
 
-    try:
-        from itnn_mujoco.studies.compare import add_compare_parser
-    except ImportError:
-        pass
-    else:
-        add_compare_parser(sub)
+    from itnn_mujoco.studies.compare import add_compare_parser
+
+    add_compare_parser(sub)
     from itnn_mujoco.studies.engine import add_sweep_parser
 
     add_sweep_parser(sub)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import itnn_mujoco
 from itnn_mujoco import cli
 from itnn_mujoco.cli import EXIT_INTERRUPTED, main
 from itnn_mujoco.errors import EXIT_BAD_INPUT, EXIT_FAILURE
@@ -95,7 +96,10 @@ def test_negative_payload_mass(tmp_path, capsys):
 def test_missing_task_file(tmp_path, capsys):
     err = bad_input(capsys, "train", tmp_path / "nowhere.toml")
     assert f"task = '{tmp_path / 'nowhere.toml'}': expected an existing task file" in err
-    assert "jaco_pick_place, panda_pick_place, two_link" in err
+    shipped = sorted(
+        p.stem for p in (Path(itnn_mujoco.__file__).parent / "testbed" / "tasks").glob("*.toml")
+    )
+    assert ", ".join(shipped) in err and "two_link" in shipped  # every shipped task, named
 
 
 def test_task_file_that_is_a_folder(tmp_path, capsys):

@@ -250,7 +250,7 @@ def expand(
     data: dict[str, Any], *, source: Path | None = None, iterations: int | None = None
 ) -> SweepSpec:
     """The cells of a parsed spec (see the module docstring)."""
-    from itnn_mujoco.cli import apply_overrides
+    from itnn_mujoco.testbed.overrides import apply_overrides
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.testbed.variant import VariantSpec, draw_variant
 
