@@ -271,3 +271,31 @@ def test_every_rule_is_documented():
 
 def test_manipulator_path_is_the_wheels():
     assert MANIPULATOR.is_file() and os.sep + "dm_control" + os.sep in str(MANIPULATOR)
+
+
+@pytest.mark.parametrize(
+    "compiler",
+    [
+        '<compiler angle="radian" boundmass="0.001" boundinertia="1e-6"/>',
+        '<compiler angle="degree" inertiafromgeom="true" eulerseq="XYZ"/>',
+    ],
+)
+def test_the_files_inertia_settings_survive_the_arenas_compiler(tmp_path, compiler):
+    xml = TWO_LINK.replace('<compiler angle="radian"/>', compiler)
+    if "degree" in compiler:
+        xml = xml.replace('range="-2.8 2.8"', 'range="-160 160"')
+        xml = xml.replace('euler="1.5708 0 0"', 'euler="90 0 0"')
+    # an explicit inertial that inertiafromgeom="true" overrides with the geom's
+    xml = xml.replace(
+        '<geom name="link_2"',
+        '<inertial pos="0.1 0 0" mass="0.9" diaginertia="0.01 0.01 0.001"/>\n<geom name="link_2"',
+    )
+    path = tmp_path / "arm.xml"
+    path.write_text(xml)
+    alone = mujoco.MjModel.from_xml_path(str(path))
+    m = build_scene(_task(path)).compile().model.ptr
+    for name in ("link_1", "link_2"):
+        s, a = m.body(f"arm/{name}").id, alone.body(name).id
+        assert m.body_mass[s] == pytest.approx(alone.body_mass[a], rel=1e-12)
+        np.testing.assert_allclose(m.body_inertia[s], alone.body_inertia[a], rtol=1e-9)
+        np.testing.assert_allclose(m.body_ipos[s], alone.body_ipos[a], atol=1e-12)

@@ -181,12 +181,14 @@ def _unit_gear(spec: mujoco.MjSpec, alone: mujoco.MjModel, joints: tuple[str, ..
 
 
 def _exact(root: mjcf.RootElement, alone: mujoco.MjModel) -> None:
-    """Body poses, joint axes and ranges at full precision from the compiled reference.
+    """Body poses and inertias, joint axes and ranges at full precision from the reference.
 
     MuJoCo's XML writer keeps 6-7 significant digits (a range of ±160° became
     ±2.79253 rad, 3 µrad off); the compiled model has them exactly. Bodies
     are numbered depth-first in document order, as ``find_all`` lists them;
-    a body's joints follow in order.
+    a body's joints follow in order. Explicit inertials carry what the file's
+    inertia settings (inertiafromgeom, settotalmass, boundmass, mesh
+    inertia) computed, so the arena's <compiler> cannot change them.
     """
     bodies = root.worldbody.find_all("body")
     if len(bodies) != alone.nbody - 1:
@@ -197,6 +199,18 @@ def _exact(root: mjcf.RootElement, alone: mujoco.MjModel) -> None:
                 setattr(body, attr, None)
         body.pos = alone.body_pos[b].copy()
         body.quat = alone.body_quat[b].copy()
+        if alone.body_mass[b] > 0:  # the inertia the file's own compiler settings gave
+            values = {
+                "pos": alone.body_ipos[b].copy(),
+                "quat": alone.body_iquat[b].copy(),
+                "mass": float(alone.body_mass[b]),
+                "diaginertia": alone.body_inertia[b].copy(),
+            }
+            if body.inertial is None:
+                body.add("inertial", **values)
+            else:
+                body.inertial.fullinertia = None
+                body.inertial.set_attributes(**values)
         joints = [j for j in body.all_children() if j.tag in ("joint", "freejoint")]
         if len(joints) != alone.body_jntnum[b]:
             continue
@@ -229,6 +243,10 @@ def _clear(element: mjcf.Element) -> None:
     attrs = {name: None for name in element.get_attributes()}
     if attrs:
         element.set_attributes(**attrs)
+
+
+_AS_WRITTEN_COMPILER = {"angle", "eulerseq", "autolimits", "meshdir", "texturedir", "assetdir"}
+"""<compiler> attributes a file read as written may set (checked against the arena's)."""
 
 
 def _as_written(spec: mujoco.MjSpec, path: Path, assets: str | Path | None) -> bool:
@@ -287,6 +305,8 @@ def load_robot_model(
             root = mjcf.from_path(str(path))
         except Exception:  # dm-control reads some files differently: use the canonical form
             root = None
+        if root is not None and set(root.compiler.get_attributes()) - _AS_WRITTEN_COMPILER:
+            root = None  # inertia or bound settings of its own: the canonical form
     try:
         if root is None:
             root = mjcf.from_xml_string(spec.to_xml(), model_dir=str(path.parent))
@@ -317,7 +337,11 @@ def load_robot_model(
         )
     if root.size.nkey is not None:
         root.size.nkey = None
-    root.compiler.angle = None  # radian, as MuJoCo's writer emitted it and as the arena's
+    # Radians as MuJoCo's writer emitted them and as the arena's; asset files are
+    # read at parse time; inertias are explicit in the canonical form: what is
+    # left of the file's <compiler> would only clash with the arena's.
+    for attr in set(root.compiler.get_attributes()) - {"meshdir", "texturedir", "assetdir"}:
+        setattr(root.compiler, attr, None)
     return RobotModel(
         path=path,
         root=root,
