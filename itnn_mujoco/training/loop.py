@@ -103,6 +103,7 @@ def run_trial(
     states = np.zeros((N + 1, m))
     states[0] = x_true
     torque = np.zeros((N, n))
+    requested = np.zeros((N, n))
     x = x_true if sensor is None else sensor(0, x_true)
     fault, stopped_at, saturated = "", None, 0
     lo = -lim
@@ -137,6 +138,7 @@ def run_trial(
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
+        requested[k] = u
         states[k + 1] = x_true
         trace.sample(k + 1)
         if ctrl.observe(k, applied, x):
@@ -155,6 +157,7 @@ def run_trial(
         max_joint_error=float(np.abs(e[1:]).max()) if K else 0.0,
         **trace.figures(K, full),
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
+        requested_torque_ratio=float(np.max(np.abs(requested[:K]) / lim)) if K else 0.0,
         saturated=saturated,
         updated=report.n_updated,
         # controllers without the SVD modification report none: 0 steps modified
