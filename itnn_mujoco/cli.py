@@ -43,6 +43,29 @@ EXIT_INTERRUPTED = 130
 """Exit code after Ctrl-C (128 + SIGINT)."""
 
 
+class UsageError(ItnnError):
+    """A command-line usage error (argparse's own): printed as one line, exit 2.
+
+    Attributes:
+        prog: the (sub)command, e.g. ``"itnn train"``.
+    """
+
+    def __init__(self, prog: str, message: str) -> None:
+        self.prog = prog
+        super().__init__(message)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line ``itnn train: error: …`` (no usage block).
+
+    ``--help`` still prints the usage; sub-parsers are of this class too.
+    """
+
+    def error(self, message: str) -> Any:  # argparse calls this and expects no return
+        hint = " (itnn --help lists the commands)" if self.prog == "itnn" else ""
+        raise UsageError(self.prog, f"{message}{hint}")
+
+
 def _parse_value(text: str) -> Any:
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -103,26 +126,62 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
     return task_from_mapping(data, source=src)
 
 
-def _print_summary(summary: dict, run_dir: Path | None) -> None:
+def _fmt(value: Any, unit: str = "") -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.4g}{unit}"
+    return f"{value}{unit}"
+
+
+def _peak(summary: dict) -> str:
+    """Applied (≤ 1: clipped) and requested peak torque ratio of the final trial."""
+    text = f"{_fmt(summary['peak_torque_ratio'])} applied"
+    req = summary.get("requested_peak_torque_ratio")
+    return text + (f", {_fmt(req)} requested" if req is not None else "")
+
+
+def _saturation(summary: dict) -> str:
+    total = summary.get("saturated_steps")
+    per = summary.get("saturated_steps_per_joint") or []
+    if total is None:
+        return "—"
+    return f"{total}" + (f" (per joint: {' '.join(str(v) for v in per)})" if per else "")
+
+
+def _print_summary(summary: dict, run_dir: Path | None, *, recorded: bool = True) -> None:
+    """The figures of ``summary.json``, with units, and which trial they come from."""
+    conv = summary["converged_iteration"]
+    final_i = summary.get("final_iteration")
+    full = summary.get("final_full_horizon", False)
+    if final_i is None:
+        source = "—"
+    elif full and final_i == 0:
+        source = "trial 0, before any learning (the only full-horizon trial)"
+    elif full:
+        source = f"trial {final_i} (the last full-horizon trial)"
+    else:
+        source = f"trial {final_i}, partial: no trial ran the full horizon"
     rows = [
         ("iterations", summary["iterations"]),
-        ("converged_iteration", summary["converged_iteration"]),
-        ("final RMS joint error (rad)", summary["final_rms_joint_error_rad"]),
-        ("final max joint error (rad)", summary["final_max_joint_error_rad"]),
-        ("final tool error (m)", summary["final_tool_error_m"]),
-        ("box-to-target error (m)", summary["box_to_target_error_m"]),
-        ("peak torque ratio", summary["peak_torque_ratio"]),
+        ("converged_iteration", "not converged" if conv is None else conv),
+        ("final figures from", source),
+        ("final RMS joint error", _fmt(summary["final_rms_joint_error_rad"], " rad")),
+        ("final max joint error", _fmt(summary["final_max_joint_error_rad"], " rad")),
+        ("final tool error", _fmt(summary["final_tool_error_m"], " m")),
+        ("box-to-target error", _fmt(summary["box_to_target_error_m"], " m")),
+        ("peak torque ratio", _peak(summary)),
+        ("saturated steps, all trials", _saturation(summary)),
         ("faults", summary["faults"]),
-        ("wall time (s)", summary["wall_time_s"]),
-        ("simulated time (s)", summary["simulated_time_s"]),
+        ("wall time", _fmt(summary["wall_time_s"], " s")),
+        ("simulated time", _fmt(summary["simulated_time_s"], " s")),
     ]
     width = max(len(r[0]) for r in rows)
     for name, value in rows:
-        if isinstance(value, float):
-            value = f"{value:.4g}"
         print(f"  {name:<{width}}  {value}")
     if run_dir is not None:
-        print(f"  run folder: {run_dir}  (open {run_dir / 'recording.rrd'} with `rerun`)")
+        hint = f"  (open {run_dir / 'recording.rrd'} with `rerun`)" if recorded else ""
+        print(f"  run folder: {run_dir}{hint}")
 
 
 def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
@@ -172,46 +231,145 @@ def _check_run_name(name: str) -> None:
         raise ConfigError("--name", name, "a folder name (no '/', not '.' or '..')")
 
 
+def _split_scheme(sets: list[str], scheme: str | None) -> tuple[str | None, list[str]]:
+    """``--set controller.scheme=…`` is ``--scheme …``: take it out of the overrides.
+
+    Returns (the command line's scheme or None, the other overrides).
+    """
+    rest, found = [], []
+    for item in sets:
+        key, _, value = item.partition("=")
+        if key.strip() == "controller.scheme":
+            found.append(_parse_value(value.strip()))
+        else:
+            rest.append(item)
+    for v in found:
+        if v not in ("tuned", "paper"):
+            raise ConfigError("--set controller.scheme", v, "'tuned' or 'paper'")
+    given = ([scheme] if scheme else []) + found
+    if len(set(given)) > 1:
+        raise ConfigError(
+            "--set controller.scheme",
+            found[-1],
+            f"the same scheme as --scheme {scheme} (or only one of the two)",
+        )
+    return (given[0] if given else None), rest
+
+
+def _with_scheme(cfg: Any, scheme: str) -> Any:
+    """``cfg`` with every departure set to ``scheme``'s value (the open values kept)."""
+    from itnn_mujoco.core.config import ControllerConfig
+
+    paper = cfg.for_scheme("paper")
+    if scheme == "paper":
+        return paper
+    tuned = ControllerConfig()
+    return paper.replace(**{k: getattr(tuned, k) for k in tuned.departures})
+
+
+def _file_scheme(task: Any) -> str:
+    """The ``[controller] scheme`` the task file names (``"tuned"`` when it names none)."""
+    if task.source is None:
+        return "tuned"
+    try:
+        raw = tomllib.loads(Path(task.source).read_text())
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return "tuned"
+    table = raw.get("controller", {})
+    scheme = table.get("scheme", "tuned") if isinstance(table, dict) else "tuned"
+    return scheme if scheme in ("tuned", "paper") else "tuned"
+
+
+def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int]:
+    """(run folder, task, config, settings, trials done) of ``--resume``."""
+    from itnn_mujoco.training.runner import RunSettings
+
+    given = [
+        opt
+        for opt, value in (
+            ("TASK", args.task),
+            ("--set", args.set),
+            ("--scheme", args.scheme),
+            ("--seed", args.seed),
+            ("--name", args.name),
+            ("--record-every", args.record_every),
+            ("--no-record", args.no_record or None),
+            ("--overwrite", args.overwrite or None),
+        )
+        if value is not None
+    ]
+    if given:
+        raise ConfigError(
+            "--resume",
+            args.resume,
+            f"no {', '.join(given)}: a resumed run keeps the task and settings of its "
+            "checkpoint (only --iterations may change)",
+        )
+    run_dir = Path(args.resume)
+    arrays, meta, task, cfg = _load_run(run_dir)
+    done = int(arrays.get("iteration", 0))
+    try:
+        saved = dict(meta["settings"])
+        if args.iterations is not None:
+            if args.iterations < done:
+                raise ConfigError(
+                    "--iterations",
+                    args.iterations,
+                    f"at least the {done} trials {run_dir} has done (a resumed run "
+                    "continues; it cannot be shortened)",
+                )
+            saved["iterations"] = args.iterations
+        settings = RunSettings(**saved)
+    except (KeyError, TypeError) as exc:
+        raise CheckpointError(
+            f"{run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
+        ) from None
+    return run_dir, task, cfg, settings, done
+
+
+def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
+    """The summary of a run that has nothing left to do, else None."""
+    if done < settings.iterations:
+        return None
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("interrupted") or summary.get("iterations") != done:
+        return None
+    if settings.final_eval and "final_eval" not in summary:
+        return None
+    return summary
+
+
 def cmd_train(args: argparse.Namespace) -> int:
+    from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.runner import RunSettings, train
 
+    done = 0
     if args.resume:
-        given = [
-            opt
-            for opt, value in (
-                ("TASK", args.task),
-                ("--set", args.set),
-                ("--scheme", args.scheme),
-                ("--seed", args.seed),
-                ("--name", args.name),
-                ("--record-every", args.record_every),
-                ("--no-record", args.no_record or None),
-                ("--overwrite", args.overwrite or None),
+        run_dir, task, cfg, settings, done = _resume_settings(args)
+        summary = _finished(run_dir, settings, done)
+        if summary is not None:
+            print(
+                f"itnn train: {run_dir} is complete ({done} of {settings.iterations} trials and "
+                f"its evaluation trial): nothing to do, no file changed. To train on, resume "
+                f"with --iterations M, M > {done}. Its summary:"
             )
-            if value is not None
-        ]
-        if given:
-            raise ConfigError(
-                "--resume",
-                args.resume,
-                f"no {', '.join(given)}: a resumed run keeps the task and settings of its "
-                "checkpoint (only --iterations may change)",
-            )
-        run_dir = Path(args.resume)
-        _, meta, task, cfg = _load_run(run_dir)
-        try:
-            saved = dict(meta["settings"])
-            if args.iterations is not None:
-                saved["iterations"] = args.iterations
-            settings = RunSettings(**saved)
-        except (KeyError, TypeError) as exc:
-            raise CheckpointError(
-                f"{run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
-            ) from None
+            _print_summary(summary, run_dir, recorded=settings.record)
+            return 0
     else:
-        scheme = args.scheme or "tuned"
-        task = apply_overrides(load_task(args.task), args.set or [])
+        # the scheme rule (README, "The paper's scheme and the departures"): the task file's
+        # [controller] table (its scheme, then its keys), then the command line (--scheme or
+        # --set controller.scheme, then every other --set); a scheme sets every departure,
+        # a key named after it is kept
+        cli_scheme, sets = _split_scheme(args.set or [], args.scheme)
+        task = load_task(args.task)
+        if cli_scheme is not None:
+            task = task.replace(controller=_with_scheme(task.controller, cli_scheme))
+        task = apply_overrides(task, sets)
+        scheme = cli_scheme or _file_scheme(task)
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
             scheme=scheme,
@@ -219,7 +377,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             record=not args.no_record,
             record_every=args.record_every if args.record_every is not None else 10,
         )
-        cfg = task.controller.for_scheme(scheme)
+        cfg = task.controller
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         name = args.name or f"{task.name}-{scheme}-{stamp}"
         _check_run_name(name)
@@ -236,9 +394,17 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"a new run name ({run_dir} exists: use "
                 f"--resume {run_dir} to continue it, or --overwrite)",
             )
+    env = make_environment(task)  # plans the trajectory: its errors come before any output
+    extra = (
+        f" + {', '.join(cfg.departures)}" if settings.scheme == "paper" and cfg.departures else ""
+    )
+    if args.resume:
+        what = f"resuming at trial {done} of {settings.iterations}"
+    else:
+        what = f"{settings.iterations} trials"
     print(
-        f"itnn train: task {task.name} ({task.source}), scheme {settings.scheme}, "
-        f"{settings.iterations} trials -> {run_dir}"
+        f"itnn train: task {task.name} ({task.source}), scheme {settings.scheme}{extra}, "
+        f"{what} -> {run_dir}"
     )
     if task.disturbances.active:
         print(f"  disturbances: {task.disturbances.describe()}")
@@ -256,6 +422,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             resume=bool(args.resume),
             progress=not args.quiet,
             on_trial=_fault_logger(args.quiet),
+            env=env,
         )
     except KeyboardInterrupt:
         print(
@@ -267,7 +434,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     summary = json.loads((run_dir / "summary.json").read_text())
-    _print_summary(summary, run_dir)
+    _print_summary(summary, run_dir, recorded=settings.record)
     del result
     return 0
 
@@ -293,19 +460,20 @@ def cmd_eval(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
     else:
         print(f"itnn eval: {task.name}, networks after {doc['trained_iterations']} trials, frozen")
-        for key in (
-            "reached",
-            "full",
-            "rms_joint_error",
-            "max_joint_error",
-            "tool_error",
-            "box_error",
-            "peak_torque_ratio",
-            "saturated",
-            "fault",
-        ):
-            v = doc[key]
-            print(f"  {key:<18} {v:.4g}" if isinstance(v, float) else f"  {key:<18} {v}")
+        rows = [
+            ("reached", f"{doc['reached']} of {env.trajectory.N} samples"),
+            ("full", doc["full"]),
+            ("rms_joint_error", _fmt(doc["rms_joint_error"], " rad")),
+            ("max_joint_error", _fmt(doc["max_joint_error"], " rad")),
+            ("tool_error", _fmt(doc["tool_error"], " m")),
+            ("box_error", _fmt(doc["box_error"], " m")),
+            ("peak_torque_ratio", _fmt(doc["peak_torque_ratio"])),
+            ("saturated", f"{doc['saturated']} steps"),
+        ]
+        if doc["fault"]:
+            rows.append(("fault", doc["fault"]))
+        for key, v in rows:
+            print(f"  {key:<18} {v}")
     return 0
 
 
@@ -335,8 +503,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shipped_names() -> list[str]:
+    from itnn_mujoco.testbed.task import shipped_tasks
+
+    return list(shipped_tasks())
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="itnn",
         description=(
             "Train, evaluate and compare the singularity-free iterative-training NN "
@@ -345,13 +519,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = ap.add_subparsers(dest="command", required=True)
 
-    t = sub.add_parser("train", help="train from zero weights (default: the Jaco pick-and-place)")
-    t.add_argument("task", nargs="?", help="task file (TOML) or shipped task name")
+    t = sub.add_parser(
+        "train",
+        help="train from zero weights (default: the Jaco pick-and-place)",
+        description=(
+            "Train the iterative NN controller from zero weights on a task and write "
+            "runs/NAME/ (checkpoint.npz, summary.json, error_decay.png, recording.rrd)."
+        ),
+    )
+    t.add_argument(
+        "task",
+        nargs="?",
+        help="task file (TOML) or shipped task name (default: jaco_pick_place; shipped: "
+        + ", ".join(_shipped_names())
+        + ")",
+    )
     t.add_argument("--iterations", type=int, help="number of trials (default 150)")
     t.add_argument(
         "--scheme",
         choices=("tuned", "paper"),
-        help="tuned defaults (the default) or the paper's plain scheme",
+        help="tuned defaults (the default) or the paper's plain scheme; applied before "
+        "--set, so --set controller.window=2 after --scheme paper is kept",
     )
     t.add_argument("--name", help="run folder name (default: TASK-SCHEME-TIME)")
     t.add_argument("--runs", default="runs", help="folder of run folders (default: runs)")
@@ -375,13 +563,27 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 
-    e = sub.add_parser("eval", help="one trial with the learned networks frozen")
+    e = sub.add_parser(
+        "eval",
+        help="one trial with the learned networks frozen",
+        description="One trial of a run folder's checkpoint with the networks frozen "
+        "(no update); prints its figures (rad, m).",
+    )
     e.add_argument("run", help="run folder (runs/NAME)")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")
     e.set_defaults(func=cmd_eval)
 
-    d = sub.add_parser("demo", help="the synthetic 2-state plant: paper vs tuned scheme")
-    d.add_argument("--iterations", type=int, default=60)
+    d = sub.add_parser(
+        "demo",
+        help="the synthetic 2-state plant: paper vs tuned scheme",
+        description=(
+            "Train the controller on itnn_mujoco.testbed.synthetic's nonlinear 2-state plant "
+            "(no MuJoCo) from zero weights, once with the paper's plain scheme and once with "
+            "the tuned one, and print for each the first trial from which the whole horizon "
+            "stays within Ω_D and the last trial's max error."
+        ),
+    )
+    d.add_argument("--iterations", type=int, default=60, help="trials per scheme (default 60)")
     d.set_defaults(func=cmd_demo)
 
     try:
@@ -395,20 +597,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _parse(parser: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
+    prog = f"itnn {args.command}"
     for name in ("iterations", "record_every"):
         v = getattr(args, name, None)
         if v is not None and v < 1:
-            parser.error(f"--{name.replace('_', '-')} {v}: expected an integer ≥ 1")
+            raise UsageError(prog, f"--{name.replace('_', '-')} {v}: expected an integer ≥ 1")
     seed = getattr(args, "seed", None)
     if seed is not None and seed < 0:
-        parser.error(f"--seed {seed}: expected an integer ≥ 0")
+        raise UsageError(prog, f"--seed {seed}: expected an integer ≥ 0")
     return args
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (0, 1, 2 or 130), never raises.
 
-    Exit codes: 0 done; 2 bad input (argparse's own usage errors too); 1 a
+    Exit codes: 0 done; 2 bad input (argparse's own usage errors too, as one line
+    ``itnn CMD: error: …``); 1 a
     failure of the program; 130 interrupted by Ctrl-C.
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -417,10 +621,13 @@ def main(argv: list[str] | None = None) -> int:
         parser = build_parser()
         try:
             args = _parse(parser, argv)
-        except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        except SystemExit as exc:  # argparse: --help or --version (0)
             return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
         command = f"itnn {args.command}"
         return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"{exc.prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except ItnnError as exc:
         print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

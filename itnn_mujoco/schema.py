@@ -11,6 +11,7 @@ value and what was expected.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -20,7 +21,7 @@ from typing import Any, TypeVar, get_args, get_origin
 
 from itnn_mujoco.errors import MISSING, ConfigError
 
-__all__ = ["check", "doc", "from_mapping", "to_mapping"]
+__all__ = ["check", "check_finite", "doc", "from_mapping", "to_mapping"]
 
 T = TypeVar("T")
 
@@ -38,6 +39,52 @@ def check(ok: bool, key: str, value: Any, expected: str) -> None:
     """Raise :class:`ConfigError` for ``key`` unless ``ok``."""
     if not ok:
         raise ConfigError(key, value, expected)
+
+
+@functools.cache
+def _float_fields(cls: type) -> tuple[tuple[str, bool], ...]:
+    """(name, is_tuple) of the fields of ``cls`` typed ``float`` or ``tuple[float, ...]``
+    (also inside ``X | None``)."""
+    out = []
+    for name, tp in typing.get_type_hints(cls).items():
+        args = get_args(tp) if get_origin(tp) in (typing.Union, types.UnionType) else (tp,)
+        for a in args:
+            if a is float:
+                out.append((name, False))
+            elif get_origin(a) is tuple and get_args(a) and get_args(a)[0] is float:
+                out.append((name, True))
+    return tuple(out)
+
+
+def _finite_number(v: Any) -> bool:
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer beyond the float range
+        return False
+
+
+def check_finite(obj: Any) -> None:
+    """Refuse a NaN, an infinity or a non-number in any float field of a settings object.
+
+    Called first by every settings class's ``__post_init__``, so a settings
+    object built directly in code is checked like one read from a file
+    (which :func:`from_mapping` already refuses). ``None`` passes where the
+    field allows it.
+
+    Raises:
+        ConfigError: naming the field, the value and "a finite number".
+    """
+    for name, is_tuple in _float_fields(type(obj)):
+        v = getattr(obj, name)
+        if v is None:
+            continue
+        if is_tuple:
+            ok = isinstance(v, tuple) and all(_finite_number(x) for x in v)
+            check(ok, name, v, "finite numbers")
+        else:
+            check(_finite_number(v), name, v, "a finite number")
 
 
 def _type_name(tp: Any) -> str:

@@ -8,6 +8,7 @@ the file, the key, the value and what was expected.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -184,8 +185,12 @@ def test_bad_train_option(capsys, argv, message):
     ],
 )
 def test_usage_errors_exit_2(capsys, argv, message):
+    """One line, ``itnn CMD: error: …`` as the README promises: no argparse usage block."""
     err = bad_input(capsys, *argv)
-    assert "usage: itnn" in err and message in err, err
+    assert message in err, err
+    assert "usage:" not in err and err.count("\n") == 1, err
+    prog = "itnn train" if argv and argv[0] == "train" else "itnn"
+    assert err.startswith(f"{prog}: error: "), err
 
 
 def test_help_exits_0(capsys):
@@ -233,7 +238,12 @@ def test_corrupt_and_incomplete_checkpoints(tmp_path, capsys):
     run_dir.mkdir()
     (run_dir / "checkpoint.npz").write_bytes(b"not a zip file")
     err = bad_input(capsys, "eval", run_dir)
-    assert "unreadable checkpoint" in err
+    assert f"{run_dir / 'checkpoint.npz'}: not a checkpoint (not an .npz archive" in err
+    assert "allow_pickle" not in err
+    with open(run_dir / "checkpoint.npz", "wb") as fh:  # an .npz of Python objects
+        np.savez(fh, a=np.array([object()], dtype=object))
+    err = bad_input(capsys, "eval", run_dir)
+    assert "not a checkpoint (it holds Python objects" in err and "allow_pickle" not in err
     save_checkpoint(run_dir / "checkpoint.npz", {"W": np.zeros(1)}, {"task": "x"})
     for argv in (["eval", run_dir], ["train", "--resume", run_dir]):
         err = bad_input(capsys, *argv)
@@ -255,6 +265,128 @@ def test_checkpoint_of_another_shape(capsys, done_run, tmp_path):
 def test_eval_of_a_run(capsys, done_run):
     code, out, _ = run(capsys, "eval", done_run)
     assert code == 0 and "networks after 2 trials, frozen" in out
+    lines = {ln.split()[0]: ln for ln in out.splitlines()[1:]}
+    assert lines["rms_joint_error"].endswith(" rad") and lines["tool_error"].endswith(" m")
+    assert "of 350 samples" in lines["reached"]
+    assert "fault" not in lines  # no fault: no empty fault line
+
+
+def test_resume_of_a_finished_run_changes_nothing_and_says_so(capsys, done_run):
+    files = {p.name: p.read_bytes() for p in done_run.iterdir()}
+    code, out, _ = run(capsys, "train", "--resume", done_run, "--quiet")
+    assert code == 0
+    assert f"{done_run} is complete (2 of 2 trials" in out and "no file changed" in out
+    assert {p.name: p.read_bytes() for p in done_run.iterdir()} == files
+
+
+def test_resume_cannot_shorten_a_run(capsys, done_run):
+    err = bad_input(capsys, "train", "--resume", done_run, "--iterations", "1")
+    assert "--iterations = 1: expected at least the 2 trials" in err
+
+
+def test_resume_extends_a_run_and_says_from_where(capsys, tmp_path):
+    argv = ["train", "two_link", "--runs", tmp_path, "--name", "x", "--quiet", "--no-record"]
+    assert run(capsys, *argv, "--iterations", "2")[0] == 0
+    code, out, _ = run(capsys, "train", "--resume", tmp_path / "x", "--iterations", "3", "--quiet")
+    assert code == 0 and "resuming at trial 2 of 3" in out
+    summary = json.loads((tmp_path / "x" / "summary.json").read_text())
+    assert summary["iterations"] == 3
+
+
+def test_printed_summary(capsys, tmp_path):
+    argv = ["train", "two_link", "--runs", tmp_path, "--name", "s", "--quiet", "--no-record"]
+    code, out, _ = run(capsys, *argv, "--iterations", "2")
+    assert code == 0
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert f"saturated steps, all trials  {summary['saturated_steps']}" in out
+    assert "converged_iteration" in out and "None" not in out
+    if summary["converged_iteration"] is None:
+        assert "not converged" in out
+    i = summary["final_iteration"]
+    assert f"final figures from           trial {i}" in out
+    assert "recording.rrd" not in out  # --no-record: no recording to open
+
+
+# -- the scheme rule: file (scheme, then keys), then the command line (scheme, then --set) ------
+def _trained(capsys, tmp_path, *argv):
+    code, out, err = run(
+        capsys, "train", *argv, "--runs", tmp_path, "--name", "s", "--iterations", "1",
+        "--quiet", "--no-record", "--overwrite",
+    )  # fmt: skip
+    assert code == 0, err
+    return json.loads((tmp_path / "s" / "summary.json").read_text()), out
+
+
+def test_scheme_paper_keeps_the_set_overrides(capsys, tmp_path):
+    summary, out = _trained(
+        capsys, tmp_path, "two_link", "--scheme", "paper",
+        "--set", 'controller.init="neighbour"', "--set", "controller.window=5",
+    )  # fmt: skip
+    cfg = summary["config"]
+    assert cfg["init"] == "neighbour" and cfg["window"] == 5
+    assert cfg["position_learning"] == 0.0  # the other departures are off
+    assert summary["scheme"] == "paper" and summary["departures"] == ["init", "window"]
+    assert "scheme paper + init, window" in out
+
+
+def test_set_controller_scheme_paper_labels_the_run_paper(capsys, tmp_path):
+    summary, _ = _trained(capsys, tmp_path, "two_link", "--set", 'controller.scheme="paper"')
+    assert summary["scheme"] == "paper" and summary["departures"] == []
+    assert summary["config"]["init"] == "zero" and summary["config"]["window"] == 0
+
+
+def test_scheme_paper_in_a_task_file(capsys, tmp_path):
+    plain = write(tmp_path, TWO_LINK.replace("[controller]", '[controller]\nscheme = "paper"', 1))
+    summary, _ = _trained(capsys, tmp_path, plain)
+    assert summary["scheme"] == "paper" and summary["departures"] == []  # every departure off
+    named = write(
+        tmp_path,
+        TWO_LINK.replace("[controller]", '[controller]\nscheme = "paper"\nwindow = 3', 1),
+        "named.toml",
+    )
+    summary, _ = _trained(capsys, tmp_path, named)
+    assert summary["scheme"] == "paper" and summary["departures"] == ["window"]
+    assert summary["config"]["window"] == 3
+    # the command line comes after the file: --scheme paper turns the file's window off
+    summary, _ = _trained(capsys, tmp_path, named, "--scheme", "paper")
+    assert summary["departures"] == [] and summary["config"]["window"] == 0
+    summary, _ = _trained(capsys, tmp_path, named, "--scheme", "tuned")
+    assert summary["scheme"] == "tuned" and summary["config"]["window"] == 2
+
+
+def test_two_different_schemes_on_the_command_line_are_refused(capsys):
+    err = bad_input(
+        capsys, "train", "two_link", "--scheme", "tuned", "--set", 'controller.scheme="paper"'
+    )
+    assert "--set controller.scheme = 'paper': expected the same scheme as --scheme tuned" in err
+    err = bad_input(capsys, "train", "two_link", "--set", 'controller.scheme="fast"')
+    assert "--set controller.scheme = 'fast': expected 'tuned' or 'paper'" in err
+
+
+# -- nothing printed before a refusal -------------------------------------------------------
+def test_an_unreachable_place_prints_no_header(capsys, tmp_path):
+    from itnn_mujoco.testbed.task import default_task_path
+
+    text = default_task_path().read_text()
+    text = text.replace("position = [0.45, -0.15]", "position = [2.5, -0.15]", 1)
+    p = write(tmp_path, text, "far.toml")
+    code, out, err = run(capsys, "train", p, "--runs", tmp_path / "runs", "--quiet")
+    assert code == EXIT_BAD_INPUT and out == "", out
+    assert "place.position = [2.5, -0.15]: expected a tool pose" in err
+    assert not (tmp_path / "runs").exists()  # nothing created
+
+
+def test_compare_with_an_unknown_controller_prints_no_header(capsys, tmp_path):
+    code, out, err = run(capsys, "compare", "two_link", "--controllers", "foo", "--out", tmp_path)
+    assert code == EXIT_BAD_INPUT and out == "", out
+    assert "itnn compare: error: --controllers = 'foo': expected one of" in err
+
+
+def test_help_texts(capsys):
+    code, out, _ = run(capsys, "demo", "--help")
+    assert code == 0 and "synthetic" in out and "Ω_D" in out
+    code, out, _ = run(capsys, "train", "--help")
+    assert code == 0 and "default: jaco_pick_place" in " ".join(out.split())
 
 
 # -- failures, Ctrl-C, faults ---------------------------------------------------------------

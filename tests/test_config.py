@@ -1,8 +1,13 @@
 """Validated settings: messages name the file, the key, the value and what was expected."""
 
-import pytest
+import dataclasses
+import math
 
-from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from itnn_mujoco.core.config import BasisConfig, ControllerConfig, SegmentConfig
 from itnn_mujoco.errors import ConfigError
 
 
@@ -37,10 +42,23 @@ def test_bad_values_are_refused_with_a_clear_message(data, message):
     assert message in str(exc.value)
 
 
-def test_paper_scheme_has_no_departures():
-    assert ControllerConfig.paper().departures == ()
-    cfg = load({"scheme": "paper", "c": 0.3})
-    assert cfg.departures == () and cfg.c == 0.3
+# the paper's plain scheme, read off the paper (docs/algorithm.md §3, §7): unreached
+# instants start from zero weights, each instant learns from its own sample only, the
+# output target is the fixed z_d, plain least squares (no forgetting), LAPACK's SVD
+PAPER = dict(
+    init="zero",
+    window=0,
+    position_learning=0.0,
+    position_leakage=0.0,
+    forgetting=1.0,
+    svd_alignment=False,
+)
+
+
+def test_paper_scheme_is_the_papers():
+    for cfg in (ControllerConfig.paper(), load({"scheme": "paper", "c": 0.3})):
+        assert {k: getattr(cfg, k) for k in PAPER} == PAPER
+    assert load({"scheme": "paper", "c": 0.3}).c == 0.3
     assert set(ControllerConfig.paper(init="neighbour", window=2).departures) == {"init", "window"}
     assert set(ControllerConfig().departures) == {
         "init",
@@ -66,7 +84,8 @@ def test_config_is_frozen():
 def test_for_scheme_keeps_the_open_values_and_drops_departures():
     cfg = ControllerConfig(c=0.3, gamma=2.0, init="neighbour", position_learning=0.7)
     paper = cfg.for_scheme("paper")
-    assert paper.departures == () and paper.c == 0.3 and paper.gamma == 2.0
+    assert {k: getattr(paper, k) for k in PAPER} == PAPER
+    assert paper.c == 0.3 and paper.gamma == 2.0
     assert cfg.for_scheme("tuned") is cfg
     with pytest.raises(ConfigError, match="scheme"):
         cfg.for_scheme("fast")
@@ -95,3 +114,74 @@ def test_minimal_mapping_round_trips():
     assert small == {"c": 0.3, "init": "zero", "segments": {"omega": 0.3}}
     assert ControllerConfig.from_mapping(small) == cfg
     assert ControllerConfig().to_mapping(minimal=True) == {}
+
+
+# -- built directly in code: refused like a file (issue 13, item 9) ------------------
+def _number_fields(cls):
+    """(name, default) of every field whose default is a number or a tuple of numbers."""
+    out = []
+    for f in dataclasses.fields(cls):
+        d = f.default
+        if isinstance(d, float) or (isinstance(d, tuple) and d and isinstance(d[0], float)):
+            out.append((f.name, d))
+    return out
+
+
+NUMBER_FIELDS = [
+    (cls, name, default)
+    for cls in (ControllerConfig, BasisConfig, SegmentConfig)
+    for name, default in _number_fields(cls)
+]
+
+
+def test_every_float_setting_is_covered():
+    names = {(c.__name__, n) for c, n, _ in NUMBER_FIELDS}
+    assert {("ControllerConfig", "gain"), ("ControllerConfig", "Lambda")} <= names
+    assert {("ControllerConfig", "gamma"), ("ControllerConfig", "mu")} <= names
+    assert {("BasisConfig", "scale"), ("SegmentConfig", "omega")} <= names
+
+
+@given(
+    case=st.sampled_from(NUMBER_FIELDS),
+    bad=st.sampled_from([math.nan, math.inf, -math.inf]),
+    where=st.integers(0, 3),
+    extra=st.integers(0, 3),
+)
+@settings(max_examples=200, deadline=None)
+def test_any_non_finite_value_of_any_float_field_is_refused(case, bad, where, extra):
+    cls, name, default = case
+    if isinstance(default, tuple):  # a list of values, one of them bad
+        values = [default[0]] * (extra + 1)
+        values[where % len(values)] = bad
+        value = tuple(values)
+    else:
+        value = bad
+    with pytest.raises(ConfigError) as exc:
+        cls(**{name: value})
+    assert exc.value.key == name and "finite" in exc.value.expected
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"gain": (math.nan,)},
+        {"gamma": math.inf},
+        {"mu": math.inf},
+        {"Lambda": (math.inf,)},
+        {"Lambda": (10.0, math.nan)},
+        {"gamma": 10**400},
+        {"c": "0.5"},
+    ],
+)
+def test_controller_config_built_directly_refuses_what_a_file_would(kwargs):
+    with pytest.raises(ConfigError):
+        ControllerConfig(**kwargs)
+    key, value = next(iter(kwargs.items()))
+    data = {key: list(value) if isinstance(value, tuple) else value}
+    with pytest.raises(ConfigError):  # the file path refuses the same value
+        load(data)
+
+
+def test_finite_values_are_kept_as_written():
+    cfg = ControllerConfig(gamma=2, gain=(0.1, 0.2), Lambda=(5.0,), mu=1e300)
+    assert cfg.gamma == 2 and cfg.gain == (0.1, 0.2) and cfg.mu == 1e300

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from itnn_mujoco.core.modification import modify, theorem1_bound
-from itnn_mujoco.core.network import block_basis, coupling, drift
+from itnn_mujoco.core.network import block_basis, coupling
 
 
 def random_spd(rng, d):
@@ -39,34 +39,74 @@ def near_singular_case(rng):
     return n, L, F, W, phi, T, float(rng.uniform(0.05, 0.95))
 
 
+def strict_bound_from_the_definition(W, F, phi, T, c):
+    """c^{n−p} T^p σ'_min^{n−p} from docs/algorithm.md §4, written out here.
+
+    Φ = blockdiag(φ, …, φ) (nL × n), Ĝ = Ŵ_gᵀΦ, p = #{σ(Ĝ) > T},
+    M = F_nLᵀ Φ V₁[:, p:] with F_nL the last nL rows of F, σ' = σ(M).
+    """
+    L = phi.size
+    _d, n = W.shape
+    Phi = np.kron(np.eye(n), phi.reshape(L, 1))  # (nL, n)
+    G = W[L:].T @ Phi
+    _, s, Vt = np.linalg.svd(G)
+    p = int(np.sum(s > T))
+    if p == n:
+        return T**n, p
+    M = F[L:].T @ Phi @ Vt.T[:, p:]  # (d, n − p)
+    sp = np.linalg.svd(M, compute_uv=False)
+    return c ** (n - p) * T**p * sp.min() ** (n - p), p
+
+
 def test_theorem1_strict_on_1000_random_near_singular_cases(rng):
     worst = np.inf
     for _ in range(1200):
         n, _L, F, W, phi, T, c = near_singular_case(rng)
         mod = modify(W, F, phi, threshold=T, c=c)
-        assert mod.p < n
-        # the modified matrix is invertible and obeys the strict bound
-        assert mod.absdet > 0
-        assert np.isfinite(np.linalg.cond(mod.G_bar))
-        assert mod.absdet >= mod.bound * (1 - 1e-9), (n, mod.p, mod.absdet, mod.bound)
-        assert mod.bound == pytest.approx(
-            theorem1_bound(c, T, mod.p, n, mod.sigma_prime[-1]), rel=1e-12
-        )
-        assert mod.bound > 0
-        worst = min(worst, mod.absdet / mod.bound)
+        bound, p = strict_bound_from_the_definition(W, F, phi, T, c)
+        assert mod.p == p < n
+        # the modified matrix is invertible and obeys the strict bound (|det| by numpy)
+        absdet = abs(np.linalg.det(mod.G_bar))
+        assert absdet > 0 and np.isfinite(np.linalg.cond(mod.G_bar))
+        assert absdet >= bound * (1 - 1e-9), (n, p, absdet, bound)
+        assert mod.bound == pytest.approx(bound, rel=1e-9)  # the diagnostic logged per step
+        assert mod.absdet == pytest.approx(absdet, rel=1e-6)
+        assert bound > 0
+        worst = min(worst, absdet / bound)
         # ‖β‖₂ = c (eq. 23): λ has orthonormal columns, U₁ is orthogonal
         assert np.linalg.norm(mod.beta, 2) == pytest.approx(c, rel=1e-9)
     assert worst >= 1 - 1e-9
 
 
-def test_shortcut_formulas_match_W_bar(rng):
-    """Ḡ and f̄ computed from W̄ = Ŵ + Fβ (eq. 24) equal the returned ones."""
+def test_theorem1_bound_is_the_strict_form():
+    """The errata's strict form c^{n−p} T^p σ'^{n−p}, not the paper's c T^p σ'^{n−p}."""
+    assert theorem1_bound(0.5, 0.2, 1, 3, 0.1) == pytest.approx(0.5**2 * 0.2 * 0.1**2)
+    assert theorem1_bound(0.5, 0.2, 3, 3, 0.1) == pytest.approx(0.2**3)
+
+
+def test_modified_weights_are_a_valid_modification(rng):
+    """W̄ (eq. 24) has the properties Theorem 1 rests on, checked from W̄ alone.
+
+    W̄_gᵀΦ is the returned Ḡ and obeys the strict bound, W̄_fᵀφ is f̄, and
+    β := F⁻¹(W̄ − Ŵ) has the shape of eq. (17): ‖β‖₂ = c, zero on the p strong
+    left singular directions of Ĝ, c × orthonormal columns on the weak ones.
+    """
     for _ in range(200):
-        _n, _L, F, W, phi, T, c = near_singular_case(rng)
+        n, L, F, W, phi, T, c = near_singular_case(rng)
         mod = modify(W, F, phi, threshold=T, c=c)
-        np.testing.assert_allclose(mod.W_bar, W + F @ mod.beta, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(coupling(mod.W_bar, phi), mod.G_bar, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(drift(mod.W_bar, phi), mod.f_bar, rtol=1e-9, atol=1e-9)
+        Phi = np.kron(np.eye(n), phi.reshape(L, 1))
+        G_bar = mod.W_bar[L:].T @ Phi
+        np.testing.assert_allclose(G_bar, mod.G_bar, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(mod.W_bar[:L].T @ phi, mod.f_bar, rtol=1e-9, atol=1e-9)
+        bound, p = strict_bound_from_the_definition(W, F, phi, T, c)
+        assert abs(np.linalg.det(G_bar)) >= bound * (1 - 1e-9)
+        beta = np.linalg.solve(F, mod.W_bar - W)  # (d, n)
+        U1, _, _ = np.linalg.svd(W[L:].T @ Phi)
+        scale = max(1.0, np.abs(beta).max())
+        assert np.linalg.norm(beta, 2) == pytest.approx(c, rel=1e-6)
+        np.testing.assert_allclose(beta @ U1[:, :p], 0.0, atol=1e-6 * scale)
+        lam = beta @ U1[:, p:] / c  # (d, n − p): λ of eq. (20)
+        np.testing.assert_allclose(lam.T @ lam, np.eye(n - p), atol=1e-6)
 
 
 def test_beta_structure(rng):

@@ -111,7 +111,7 @@ def metric_iterations(path: Path) -> dict[str, list[int]]:
 def resume(run: Path, capsys) -> None:
     assert main(["train", "--resume", str(run), "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert f"{ITERATIONS} trials -> {run}" in out
+    assert "resuming at trial " in out and f" of {ITERATIONS} -> {run}" in out
 
 
 def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):

@@ -1,5 +1,6 @@
 """Training runs on the testbed: error decay, resume, summary, eval."""
 
+import itertools
 import json
 
 import numpy as np
@@ -36,14 +37,30 @@ def test_two_link_error_decays_below_one_percent_of_first_full_trial(two_link):
 
 
 def test_paper_scheme_is_reachable_and_learns(two_link):
+    """The plain scheme learns: each segment's error falls from outside Ω to within Ω_D,
+    so the horizon extends, and the sample where a trial leaves Ω moves on."""
     cfg = two_link.controller.for_scheme("paper")
-    assert cfg.departures == ()
+    assert (cfg.init, cfg.window, cfg.position_learning) == ("zero", 0, 0.0)
     res = train(
         two_link, cfg, RunSettings(iterations=25, record=False, final_eval=False, scheme="paper")
     )
+    N = res.records[0].reached
+    omega, omega_d = cfg.segments.omega, cfg.segments.omega_d
     assert res.records[0].full
-    # segmented training took over after trial 0 and the error stays bounded by Ω
-    assert all(r.max_joint_error <= 2 * cfg.segments.omega for r in res.records)
+    exits = [r.reached for r in res.records if r.horizon == N and not r.full]
+    assert len(exits) >= 5, exits
+    assert all(b > a for a, b in itertools.pairwise(exits)), exits  # the horizon extends
+    assert exits[-1] >= 3 * exits[0], exits
+    # within each segment [0, h): the error falls from outside Ω to within Ω_D
+    segments = {}
+    for r in res.records:
+        if r.horizon < N:
+            segments.setdefault(r.horizon, []).append(r.max_joint_error)
+    split_error = {r.reached: r.max_joint_error for r in res.records if r.horizon == N}
+    done = [h for h, errs in segments.items() if errs[-1] <= omega_d]
+    assert len(done) >= 4, segments
+    for h in done:
+        assert split_error[h] > omega and segments[h][-1] < 0.1 * split_error[h]
 
 
 def test_resume_continues_bit_for_bit(tmp_path, two_link):
@@ -69,6 +86,28 @@ def test_resume_continues_bit_for_bit(tmp_path, two_link):
     assert meta["result"]["records"][6]["iteration"] == 6
 
 
+def test_requested_torque_and_saturation_per_joint(two_link):
+    """The requested peak exceeds the limit where the applied one is clipped to it, and the
+    per-joint saturation counts are the steps at which that joint's applied torque sits at
+    its limit (counted here from the captured torques, not from the runner's counter)."""
+    env = make_environment(two_link)
+    ctrl = make_controller(env, two_link.controller.for_scheme("tuned"))
+    lim = np.asarray(env.torque_limits)
+    saturated_trials = 0
+    for _ in range(3):  # the first trials of two_link saturate (README: "while it learns")
+        _, rec, cap = run_trial(env, ctrl, capture=True)
+        at_limit = np.isclose(np.abs(cap.torque), lim, rtol=0, atol=1e-12)  # (K, n)
+        assert rec.saturated_per_joint == tuple(int(v) for v in at_limit.sum(axis=0))
+        assert rec.saturated == int(at_limit.any(axis=1).sum())
+        assert rec.peak_torque_ratio <= 1.0
+        if rec.saturated:
+            saturated_trials += 1
+            assert rec.peak_torque_ratio == 1.0 and rec.requested_peak_torque_ratio > 1.0
+        else:
+            assert rec.requested_peak_torque_ratio == rec.peak_torque_ratio
+    assert saturated_trials >= 1
+
+
 def test_summary_json_has_the_figures(tmp_path, two_link):
     cfg = two_link.controller.for_scheme("tuned")
     train(two_link, cfg, RunSettings(iterations=3, record=False), run_dir=tmp_path)
@@ -82,6 +121,12 @@ def test_summary_json_has_the_figures(tmp_path, two_link):
         "final_tool_error_m",
         "box_to_target_error_m",
         "peak_torque_ratio",
+        "requested_peak_torque_ratio",
+        "saturated_steps",
+        "saturated_steps_per_joint",
+        "departures",
+        "final_iteration",
+        "final_full_horizon",
         "wall_time_s",
         "simulated_time_s",
     ):
@@ -117,7 +162,11 @@ def test_jaco_pick_place_learns_from_zero_weights():
     tail = [r.rms_joint_error for r in res.records[-5:]]
     assert all(r.full for r in res.records[-5:]) and np.median(tail) < 1e-4, tail
     assert last.box_error < 0.005
-    assert last.peak_torque_ratio <= 1.0
+    # saturation dies out as it learns (it does not vanish: late bursts clip a few steps)
+    N = last.reached
+    early = sum(r.saturated for r in res.records[10:20])
+    late = sum(r.saturated for r in res.records[-10:])
+    assert late < 0.01 * 10 * N and late < 0.1 * early, (early, late)
     first_full_after_learning = next(r for r in res.records[1:] if r.full)
     assert last.rms_joint_error < 0.2 * first_full_after_learning.rms_joint_error
 

@@ -302,4 +302,72 @@ def test_every_leaf_replaced_by_every_nasty_value(name):
             for p in path[:-1]:
                 node = node[p]
             node[path[-1]] = bad
-            load_mapping(data)
+            assert_refused_or_kept(data, path, bad)
+
+
+# -- accepted means kept: a value the loader takes is the value that was written ----------
+def _read_back(spec: TaskSpec) -> dict:
+    """The loaded task as a mapping, with the controller table in full (not minimal)."""
+    out = spec.to_mapping()
+    out["controller"] = spec.controller.to_mapping()
+    return out
+
+
+def _same(written: Any, read: Any) -> bool:
+    """``read`` is what ``written`` says (an int read as a float, a single number as a
+    one-item list, a table with its unnamed keys filled in by their defaults)."""
+    if isinstance(written, dict):
+        return isinstance(read, dict) and all(
+            k in read and _same(v, read[k]) for k, v in written.items()
+        )
+    if isinstance(written, list):
+        return (
+            isinstance(read, list | tuple)
+            and len(read) == len(written)
+            and all(_same(w, r) for w, r in zip(written, read, strict=True))
+        )
+    if isinstance(written, bool) or isinstance(read, bool):
+        return type(written) is type(read) and written == read
+    if isinstance(written, int | float):
+        if isinstance(read, list | tuple) and len(read) == 1:
+            read = read[0]
+        return isinstance(read, int | float) and float(written) == float(read)
+    return type(written) is type(read) and written == read
+
+
+def assert_refused_or_kept(data: Any, path: tuple, written: Any) -> None:
+    spec = load_mapping(data)
+    if spec is None or path[-1] == "scheme":  # refused; a scheme's effect: test_cli
+        return
+    if path == ("name",) and written == "":  # documented: "default: the file name"
+        assert spec.name == "task"
+        return
+    node: Any = _read_back(spec)
+    for p in path:
+        if isinstance(p, int):
+            assert isinstance(node, list) and p < len(node), (path, written)
+        else:
+            assert isinstance(node, dict) and p in node, (path, written)
+        node = node[p]
+    assert _same(written, node), f"{'.'.join(map(str, path))} = {written!r} read as {node!r}"
+
+
+@st.composite
+def one_leaf_replaced(draw: st.DrawFn) -> tuple[dict, tuple, Any]:
+    import copy
+
+    data = copy.deepcopy(MAPPINGS[draw(st.sampled_from(sorted(MAPPINGS)))])
+    path = draw(st.sampled_from(_paths(data)))
+    value = draw(st.one_of(nasty, values))
+    node = data
+    for p in path[:-1]:
+        node = node[p]
+    node[path[-1]] = value
+    return data, path, value
+
+
+@SETTINGS
+@given(one_leaf_replaced())
+def test_a_replaced_value_is_refused_or_kept_as_written(case):
+    data, path, value = case
+    assert_refused_or_kept(data, path, value)

@@ -137,7 +137,8 @@ def test_unreachable_waypoint_is_refused_naming_the_waypoint(tmp_path):
         plan_trajectory(load_task(p))
     msg = str(exc.value)
     assert msg.startswith(f"{p}: waypoints[3].offset = [0.9, 0.0, 0.1]: expected a tool pose")
-    assert "(carry)" in msg and "[1.350, -0.150, 0.120] m is unreachable" in msg
+    assert "(carry)" in msg and "target [1.350, -0.150, 0.120] m" in msg
+    assert "is unreachable" in msg
 
 
 def test_too_short_duration_is_refused_with_the_minimum(tmp_path):
@@ -160,3 +161,19 @@ def test_wrong_seed_length(tmp_path):
     with pytest.raises(ConfigError) as exc:
         plan_trajectory(load_task(p))
     assert "robot.seed = (0.0, 1.0): expected 6 joint angles (rad)" in str(exc.value)
+
+
+def test_unreachable_place_position_is_blamed_on_place_position(tmp_path):
+    """The target is place.position + the waypoint's offset: a far place is the place's fault."""
+    text = default_task_path().read_text()
+    start = text.index("[place]")
+    line_start = text.index("position", start)
+    line_end = text.index("\n", line_start)
+    text = text[:line_start] + "position = [2.5, -0.15]" + text[line_end:]
+    p = tmp_path / "far_place.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        plan_trajectory(load_task(p))
+    msg = str(exc.value)
+    assert msg.startswith(f"{p}: place.position = [2.5, -0.15]: expected a tool pose"), msg
+    assert "waypoints[3].offset [0.0, 0.0, 0.1]" in msg  # the sum's other part is named too

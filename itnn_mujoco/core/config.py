@@ -38,7 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from itnn_mujoco.schema import check, doc, from_mapping, to_mapping
+from itnn_mujoco.schema import check, check_finite, doc, from_mapping, to_mapping
 
 __all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig"]
 
@@ -64,6 +64,7 @@ class BasisConfig:
     degree: int = doc(2, "high_order: all monomials of ξ of total degree ≤ degree")
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check(
             len(self.scale) >= 1 and all(s > 0 for s in self.scale),
             "scale",
@@ -101,6 +102,7 @@ class SegmentConfig:
     )
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check(self.omega > 0, "omega", self.omega, "a positive number")
         check(
             0 < self.omega_d < self.omega,
@@ -156,6 +158,7 @@ class ControllerConfig:
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check(self.gamma > 0, "gamma", self.gamma, "a positive number")
         check(0 < self.c < 1, "c", self.c, "a number in (0, 1)")
         check(self.threshold > 0, "threshold", self.threshold, "a positive number (T > 0)")

@@ -633,7 +633,13 @@ def cmd_compare(args: Any) -> int:
 
     task = load_task(args.task)
     out_dir = Path(args.out) if args.out else Path("runs") / "compare" / task.name
+    from itnn_mujoco.testbed.environment import make_environment
+
     keys = args.controllers.split(",") if args.controllers else None
+    for k in keys or ():  # refused before any output (compare() checks them too)
+        if k not in CONTROLLERS:
+            raise ConfigError("--controllers", k, "one of " + ", ".join(CONTROLLERS))
+    env = make_environment(task)  # plans the trajectory: its errors come before any output
     print(
         f"itnn compare: task {task.name} ({task.source}), {args.iterations} trials per "
         f"controller -> {out_dir}"
@@ -642,6 +648,7 @@ def cmd_compare(args: Any) -> int:
         task,
         args.iterations,
         controllers=keys,
+        env=env,
         log=None if args.quiet else lambda s: print(s, flush=True),
     )
     paths = result.write(out_dir)

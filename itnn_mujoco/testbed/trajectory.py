@@ -272,6 +272,13 @@ def solve_waypoints(
 
 
 def _unreachable(spec: TaskSpec, i: int, p: np.ndarray, err: np.ndarray, down: bool):
+    """The error for waypoint ``i``'s unreachable target ``p``.
+
+    A waypoint's target is its anchor (``payload.position`` for ``at = "pick"``,
+    ``place.position`` for ``at = "place"``, the world origin otherwise) plus its
+    ``offset``. The key blamed is the larger of the two (in the horizontal plane
+    for the anchor, from the robot's base at the origin); the message gives both.
+    """
     pos_mm = 1e3 * float(np.linalg.norm(err[:3]))
     what = f"closest pose misses it by {pos_mm:.1f} mm"
     if down:
@@ -279,11 +286,26 @@ def _unreachable(spec: TaskSpec, i: int, p: np.ndarray, err: np.ndarray, down: b
     wp = spec.waypoints[i]
     where = f" ({wp.name})" if wp.name else ""
     target = ", ".join(f"{x:.3f}" for x in p)
+    anchor = None
+    if wp.at == "pick" and spec.payload is not None:
+        anchor = ("payload.position", spec.payload.position)
+    elif wp.at == "place" and spec.place is not None:
+        anchor = ("place.position", spec.place.position)
+    offset_key = f"waypoints[{i}].offset"
+    if anchor is None:
+        key, value, parts = offset_key, list(wp.offset), ""
+    else:
+        a_key, a_val = anchor
+        parts = f" = {a_key} {list(a_val)} + {offset_key} {list(wp.offset)} (+ half the box)"
+        if np.linalg.norm(a_val) >= np.linalg.norm(wp.offset):
+            key, value = a_key, list(a_val)
+        else:
+            key, value = offset_key, list(wp.offset)
     return ConfigError(
-        f"waypoints[{i}].offset",
-        list(wp.offset),
-        f"a tool pose the robot can reach within its joint ranges{where}: the target "
-        f"[{target}] m is unreachable (the {what})",
+        key,
+        value,
+        f"a tool pose the robot can reach within its joint ranges: waypoint {i}{where}'s "
+        f"target [{target}] m{parts} is unreachable (the {what})",
         spec.source,
     )
 

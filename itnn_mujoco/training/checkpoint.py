@@ -74,11 +74,27 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no checkpoint here (expected a file written by itnn train)")
+    expected = "expected a checkpoint.npz written by itnn train"
+    try:
+        is_zip = zipfile.is_zipfile(path)
+    except OSError as exc:
+        raise CheckpointError(f"{path}: unreadable ({exc.strerror or exc})") from None
+    if not is_zip:  # np.load would try it as a pickle and advise allow_pickle
+        raise CheckpointError(f"{path}: not a checkpoint (not an .npz archive; {expected})")
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise CheckpointError(f"{path}: unreadable checkpoint ({exc})") from None
+    except ValueError as exc:
+        what = (
+            "it holds Python objects, which a checkpoint never does"
+            if "pickle" in str(exc)
+            else "an array in it cannot be read"
+        )
+        raise CheckpointError(f"{path}: not a checkpoint ({what}; {expected})") from None
+    except (OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+        raise CheckpointError(
+            f"{path}: not a checkpoint (a damaged .npz archive: {type(exc).__name__}; {expected})"
+        ) from None
     raw = arrays.pop("__meta__", None)
     if raw is None:
         raise CheckpointError(f"{path}: not an itnn_mujoco checkpoint (no metadata)")

@@ -31,8 +31,11 @@ class IterationRecord:
         max_joint_error: max |q_d − q|.
         tool_error: max distance between desired and actual tool position.
         box_error: box-to-target distance at the trial's end (NaN unless full).
-        peak_torque_ratio: max |τ_j| / τ_j,max over the trial.
+        peak_torque_ratio: max |τ_j| / τ_j,max of the applied (clipped) torque: ≤ 1.
         saturated: steps at which some torque was clipped to its limit.
+        requested_peak_torque_ratio: max |u_j| / τ_j,max of the torque the
+            controller asked for, before clipping (> 1 when it saturated).
+        saturated_per_joint: (n,) steps at which joint j's request was clipped.
         updated: instants the batched update moved (outside the dead zone).
         modified: steps at which the SVD modification was active (p < n).
         fault: "" or the reason the trial was cut (NaN state, instability).
@@ -57,16 +60,20 @@ class IterationRecord:
     wall_time: float
     sim_time: float
     events: tuple[str, ...] = ()
+    requested_peak_torque_ratio: float = 0.0
+    saturated_per_joint: tuple[int, ...] = ()
 
     def to_mapping(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["events"] = list(self.events)
+        d["saturated_per_joint"] = list(self.saturated_per_joint)
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
 
     @classmethod
     def from_mapping(cls, d: dict[str, Any]) -> IterationRecord:
         d = dict(d)
         d["events"] = tuple(d.get("events", ()))
+        d["saturated_per_joint"] = tuple(d.get("saturated_per_joint", ()))
         for k in ("box_error", "tool_error", "rms_joint_error", "max_joint_error"):
             if d.get(k) is None:
                 d[k] = float("nan")
@@ -140,12 +147,19 @@ class TrainingResult:
             "final_tool_error_m": fig("tool_error"),
             "box_to_target_error_m": fig("box_error"),
             "peak_torque_ratio": fig("peak_torque_ratio"),
+            "requested_peak_torque_ratio": fig("requested_peak_torque_ratio"),
             "faults": sum(1 for r in self.records if r.fault),
             "saturated_steps": int(sum(r.saturated for r in self.records)),
+            "saturated_steps_per_joint": self._saturated_per_joint(),
             "wall_time_s": float(sum(r.wall_time for r in self.records)),
             "simulated_time_s": float(sum(r.sim_time for r in self.records)),
             "config": self.config,
         }
+
+    def _saturated_per_joint(self) -> list[int]:
+        """Steps at which joint j's torque was clipped, summed over all trials."""
+        rows = [r.saturated_per_joint for r in self.records if r.saturated_per_joint]
+        return [int(v) for v in np.sum(rows, axis=0)] if rows else []
 
     def to_mapping(self) -> dict[str, Any]:
         return {

@@ -139,6 +139,8 @@ def run_trial(
     q_true = np.zeros((N + 1, n))
     q_true[0] = q
     fault, stopped_at, saturated = "", None, 0
+    saturated_joint = np.zeros(n, int)  # steps at which joint j's request was clipped
+    requested_peak = 0.0  # max_k max_j |u_j| / τ_j,max of the requested (unclipped) torque
     lo = -lim
     for k in range(h):
         try:
@@ -153,8 +155,11 @@ def run_trial(
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
         applied = np.minimum(np.maximum(u, lo), lim)
-        if (applied != u).any():
+        clipped = applied != u
+        if clipped.any():
             saturated += 1
+            saturated_joint += clipped
+            requested_peak = max(requested_peak, float(np.max(np.abs(u) / lim)))
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
@@ -198,6 +203,10 @@ def run_trial(
         box_error=env.box_to_target() if full else float("nan"),
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
         saturated=saturated,
+        requested_peak_torque_ratio=max(
+            requested_peak, float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0
+        ),
+        saturated_per_joint=tuple(int(v) for v in saturated_joint),
         updated=report.n_updated,
         modified=report.n_modified,
         fault=fault,
@@ -367,6 +376,7 @@ def train(
         if run_path is not None and result.records:
             summary = result.summary()
             summary["interrupted"] = interrupted
+            summary["departures"] = list(config.departures)  # from the paper's plain scheme
             if task.disturbances.active:
                 summary["disturbances"] = task.disturbances.describe()
             if result.final_eval is not None:
