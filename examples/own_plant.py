@@ -28,6 +28,8 @@ def main(trials: int) -> float:
         gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01)
     )
     ctrl = IterativeNNController(problem, config)  # zero weights: no model of f or G
+    omega_d = config.segments.omega_d
+    history = []  # (trial, ran the whole horizon, max error)
     for _ in range(trials):
         h = ctrl.start_trial()  # the horizon segmented training allows
         x = x_d[0].copy()  # identical reset
@@ -37,9 +39,31 @@ def main(trials: int) -> float:
             if ctrl.observe(k, u, x):  # the error left Ω: stop here
                 break
         report = ctrl.end_trial()  # batched dead-zone least squares over all instants
+        full = report.reached == N and not report.stopped
+        history.append((report.iteration, full, report.max_error))
+        if not full:
+            status = "left Ω, stopped" if report.stopped else f"segment [0, {report.horizon})"
+        else:
+            status = "within Ω_D" if report.max_error <= omega_d else "outside Ω_D"
+        events = [e.kind for e in report.events if e.kind != "converged"]
         print(
-            f"trial {report.iteration:3d}: reached {report.reached}/{N}, "
-            f"max error {report.max_error:.2e}, {[e.kind for e in report.events]}"
+            f"trial {report.iteration:3d}: reached {report.reached:3d}/{N}, max error "
+            f"{report.max_error:.2e} ({status}){' ' + ', '.join(events) if events else ''}"
+        )
+    # from which trial on every trial ran the whole horizon within Ω_D (trial 0 excluded)
+    conv = None
+    for i, full, err in reversed(history):
+        if not (full and err <= omega_d and i >= 1):
+            break
+        conv = i
+    if conv is None:
+        print(f"summary: {trials} trials; not converged (the last trials are not all within Ω_D)")
+    else:
+        late = np.array([err for i, _, err in history if i >= conv])
+        print(
+            f"summary: {trials} trials; from trial {conv} on every trial ran the whole horizon "
+            f"within Ω_D = {omega_d:g}; their max error: best {late.min():.2e}, worst "
+            f"{late.max():.2e}, last {late[-1]:.2e}"
         )
     return report.max_error
 

@@ -29,6 +29,42 @@ import tempfile
 import time
 from pathlib import Path
 
+VULKAN_HINT = (
+    "no Vulkan driver found: the viewer draws with Vulkan; without a GPU install Mesa's "
+    "software one (Debian/Ubuntu: apt-get install mesa-vulkan-drivers)"
+)
+
+_ICD_DIRS = ("/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d", "/usr/share/vulkan/icd.d")
+
+
+def vulkan_drivers(environ: dict[str, str] | None = None) -> list[str]:
+    """The Vulkan driver manifests (ICD files) the Vulkan loader would find.
+
+    ``VK_DRIVER_FILES`` / ``VK_ICD_FILENAMES`` (a path list) replace the
+    search; otherwise the standard folders and ``$XDG_DATA_DIRS/vulkan/icd.d``.
+    """
+    env = os.environ if environ is None else environ
+    listed = env.get("VK_DRIVER_FILES") or env.get("VK_ICD_FILENAMES")
+    if listed:
+        return [p for p in listed.split(os.pathsep) if p and Path(p).exists()]
+    dirs = list(_ICD_DIRS)
+    dirs += [f"{d}/vulkan/icd.d" for d in env.get("XDG_DATA_DIRS", "").split(os.pathsep) if d]
+    found = []
+    for d in dirs:
+        folder = Path(d)
+        if folder.is_dir():
+            found += sorted(str(p) for p in folder.glob("*.json"))
+    return found
+
+
+def _viewer_failure(code: int, log: str) -> str:
+    """One message for a viewer that exited: the driver hint when Vulkan is what failed."""
+    text = log.lower()
+    if any(w in text for w in ("vulkan", "no suitable adapter", "adapter", "wgpu")):
+        return f"the viewer exited with {code}: {VULKAN_HINT}"
+    last = [ln for ln in log.strip().splitlines() if ln.strip()][-3:]
+    return f"the viewer exited with {code}: " + " | ".join(last)
+
 
 def _free_port() -> int:
     with socket.socket() as s:
@@ -80,6 +116,8 @@ def screenshot(
     """Save a picture of ``recording`` to ``out``; returns the views' problem reports."""
     from rerun.experimental import ViewerClient
 
+    if not vulkan_drivers():
+        raise SystemExit(f"screenshot_recording: {VULKAN_HINT}")
     port = _free_port()
     cmd = [_rerun_executable(), "--headless", "--renderer", "vulkan", "--window-size", size]
     cmd += ["--port", str(port), "--hide-welcome-screen"]
@@ -95,7 +133,7 @@ def screenshot(
             if viewer.poll() is not None:
                 log.seek(0)
                 err = log.read().decode(errors="replace")
-                raise SystemExit(f"the viewer exited with {viewer.returncode}:\n{err[-2000:]}")
+                raise SystemExit(f"screenshot_recording: {_viewer_failure(viewer.returncode, err)}")
             try:
                 client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
                 client.get_state()
@@ -155,7 +193,7 @@ def main() -> None:
     ap.add_argument("--settle", type=float, default=3.0, help="seconds to wait before the shot")
     args = ap.parse_args()
     if not args.recording.is_file():
-        raise SystemExit(f"{args.recording}: no such file")
+        raise SystemExit(f"screenshot_recording: {args.recording}: no such file")
     t0 = time.perf_counter()
     reports = screenshot(
         args.recording,

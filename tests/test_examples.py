@@ -12,5 +12,14 @@ def test_own_plant_example_learns_from_zero_weights(capsys):
     spec.loader.exec_module(mod)
     final_max_error = mod.main(25)
     out = capsys.readouterr().out
-    assert "split" in out and "converged" in out  # segmented training, then the whole horizon
+    lines = out.strip().splitlines()
+    assert "split" in out and "within Ω_D" in out  # segmented training, then the whole horizon
     assert final_max_error < 0.01  # within Ω_D after 25 trials from zero weights
+    # each trial's status is what its figures say
+    for line in lines[:-1]:
+        err = float(line.split("max error ")[1].split()[0])
+        if "(within Ω_D)" in line:
+            assert "reached 200/200" in line and err <= 0.01, line
+        if "(outside Ω_D)" in line:
+            assert err > 0.01, line
+    assert lines[-1].startswith("summary: 25 trials; from trial "), lines[-1]

@@ -100,7 +100,9 @@ class RobotSpec:
         (), "rad/s²: joint acceleration limits for planning; empty: the robot's own"
     )
     orientation: Literal["down", "free"] = doc(
-        "down", "down: the tool points straight down (yaw per waypoint); free: position only"
+        "down",
+        "down: the tool site's +z axis points straight down (world −z), its x axis along "
+        "world +y turned by the waypoint's yaw about the vertical; free: position only",
     )
 
     def __post_init__(self) -> None:
