@@ -11,7 +11,10 @@ written by ``itnn compare``) or of a run folder (``checkpoint.npz`` of
   slope depends on where the count starts, which is why the README quotes
   none as a law;
 * the RMS joint error after convergence: median, min and max over those
-  trials, and how many of them saturated a torque (and their saturated steps).
+  trials, and how many of them saturated a torque (and their saturated steps);
+* the run as a whole: trial 0's RMS error, the full-horizon trials and the
+  box-to-target distance over them (median, max), saturated steps in all
+  trials and in the first 30.
 
     python scripts/error_decay.py                                  # both committed comparisons
     python scripts/error_decay.py docs/compare/two_link/comparison.json
@@ -65,9 +68,16 @@ def figures(name: str, records: list[dict], omega_d: float) -> dict:
     s_conv, n_conv = slope(records, conv) if conv is not None else (float("nan"), 0)
     s_all, n_all = slope(records, 1)
     s_since = slope(records, conv, conv - 1)[0] if conv is not None else float("nan")
+    box = np.array([r["box_error"] for r in records if r["full"] and r["box_error"] is not None])
     return {
         "run": name,
         "trials": len(records),
+        "rms_trial0": records[0]["rms_joint_error"],
+        "full_trials": sum(1 for r in records if r["full"]),
+        "box_error_full_median": float(np.median(box)) if box.size else None,
+        "box_error_full_max": float(box.max()) if box.size else None,
+        "saturated_steps": int(sum(r["saturated"] for r in records)),
+        "saturated_steps_first_30": int(sum(r["saturated"] for r in records[:30])),
         "converged_iteration": conv,
         "slope_after_convergence": s_conv,
         "trials_fitted_after_convergence": n_conv,
@@ -80,6 +90,11 @@ def figures(name: str, records: list[dict], omega_d: float) -> dict:
         "trials_after_convergence": len(after),
         "saturated_trials_after_convergence": sum(1 for s in sat if s),
         "saturated_steps_after_convergence": int(sum(sat)),
+        # recorded by runs since the records hold the requested (unclipped) torque
+        "requested_peak_after_convergence_max": max(
+            (r["requested_peak_torque_ratio"] for r in after if "requested_peak_torque_ratio" in r),
+            default=None,
+        ),
     }
 
 
@@ -129,6 +144,28 @@ def main(argv: list[str] | None = None) -> int:
             f"| {d['slope_since_convergence']:.2f} | {spread} "
             f"| {d['saturated_trials_after_convergence']} of {d['trials_after_convergence']} "
             f"({d['saturated_steps_after_convergence']} steps) |"
+        )
+    for d in docs:
+        if d["requested_peak_after_convergence_max"] is not None:
+            print(
+                f"\n{d['run']}: after convergence the largest requested torque is "
+                f"{d['requested_peak_after_convergence_max']:.2f} × its limit"
+            )
+    print()
+    print(
+        "| run | RMS trial 0 | full trials | box → target over full trials: median [max] "
+        "| saturated steps: all [first 30 trials] |"
+    )
+    print("|---|---|---|---|---|")
+    for d in docs:
+        box = (
+            f"{1e3 * d['box_error_full_median']:.2f} [{1e3 * d['box_error_full_max']:.2f}] mm"
+            if d["box_error_full_median"] is not None
+            else "—"
+        )
+        print(
+            f"| {d['run']} | {d['rms_trial0']:.3g} rad | {d['full_trials']} of {d['trials']} "
+            f"| {box} | {d['saturated_steps']} [{d['saturated_steps_first_30']}] |"
         )
     return 0
 
