@@ -56,7 +56,7 @@ def trained_controller(args: argparse.Namespace):
         env = make_environment(task)
         ctrl = make_controller(env, cfg)
         ctrl.load_state_dict(arrays)
-        return task, env, ctrl, f"checkpoint of {args.run} ({ctrl.iteration} trials)"
+        return task, env, ctrl, f"the checkpoint of {args.run} ({ctrl.iteration} trials)"
     task = load_task(args.task)
     cfg = task.controller.for_scheme(args.scheme)
     env = make_environment(task)
@@ -166,15 +166,16 @@ def draw(fig_doc: dict, path: Path, title: str) -> None:
     fig, (a, b, c) = plt.subplots(3, 1, figsize=(8, 8), sharex=True, constrained_layout=True)
     a.semilogy(t, s["s_hat"], color="tab:blue", lw=0.8)
     a.semilogy(t, s["s_minv"], color="k", lw=1.2, ls="--")
-    a.plot([], [], color="tab:blue", label="σ(Ĝ), learned")
-    a.plot([], [], color="k", ls="--", label="σ(M(q)⁻¹), arm block")
+    a.plot([], [], color="tab:blue", label=r"$\sigma(\hat G)$, learned")
+    a.plot([], [], color="k", ls="--", label=r"$\sigma(M(q)^{-1})$, arm block")
     a.set_ylabel("singular values")
     floor = 1e-4
     a.set_ylim(floor, 3.0)
     tiny = np.flatnonzero(s["s_hat"].min(axis=1) < floor)
     if tiny.size:
         a.annotate(
-            f"σ_min(Ĝ) < {floor:g} (down to {s['s_hat'].min():.0e}) at {tiny.size} instants, "
+            rf"$\sigma_{{min}}(\hat G)$ < {floor:g} (down to {s['s_hat'].min():.0e}) at "
+            f"{tiny.size} instants, "
             f"first t = {t[tiny[0]]:.2f} s",
             (0.01, 0.04),
             xycoords="axes fraction",
@@ -182,13 +183,20 @@ def draw(fig_doc: dict, path: Path, title: str) -> None:
         )
     a.legend(fontsize=8, loc="lower right")
     a.set_title(title, fontsize=10)
-    b.plot(t, s["rel_hat"], color="tab:blue", lw=0.8, label="‖Ĝ − M⁻¹‖₂ / ‖M⁻¹‖₂")
-    b.plot(t, s["rel_bar"], color="tab:orange", lw=0.8, label="‖Ḡ − M⁻¹‖₂ / ‖M⁻¹‖₂ (modified)")
+    rel = r"\|{} - M^{{-1}}\|_2 / \|M^{{-1}}\|_2"
+    b.plot(t, s["rel_hat"], color="tab:blue", lw=0.8, label="$" + rel.format(r"\hat G") + "$")
+    b.plot(
+        t,
+        s["rel_bar"],
+        color="tab:orange",
+        lw=0.8,
+        label="$" + rel.format(r"\overline{G}") + "$ (modified: what law (25) inverts)",
+    )
     b.set_ylabel("relative error")
     b.legend(fontsize=8)
     c.plot(t, s["rho"], color="tab:purple", lw=0.8)
     c.axhline(1.0, color="k", ls="--", lw=0.8)
-    c.set_ylabel("ρ(I − M⁻¹ Ḡ⁻¹)")
+    c.set_ylabel(r"$\rho(I - M^{-1}\overline{G}^{-1})$")
     c.set_xlabel("t (s) along the trajectory")
     for ax in (a, b, c):
         ax.grid(True, which="both", alpha=0.3)
@@ -214,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = figures(measure(env, ctrl))
     series = doc.pop("_series")
     doc = {"task": task.name, "weights": where, **doc}
-    draw({"_series": series}, Path(args.out), f"{task.name}: Ĝ after {where}")
+    draw({"_series": series}, Path(args.out), rf"{task.name}: $\hat G$ from {where}")
     print(f"# Ĝ against M(q)⁻¹ along the trajectory: {task.name}, {where}")
     print(f"# figure: {args.out}")
     for key, value in doc.items():
