@@ -1,6 +1,7 @@
 """The ``itnn`` command line.
 
     itnn train [TASK.toml] [--iterations N] [--scheme tuned|paper] [--name NAME]
+               [--controller nn|pd_gravity|computed_torque|ilc|adaptive_rbf|law11]
                [--set controller.c=0.4 ...] [--resume runs/NAME]
     itnn eval runs/NAME
     itnn compare [TASK.toml] [--iterations N]
@@ -200,7 +201,10 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     arrays, meta = load_checkpoint(ckpt)
     try:
         task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
+        if meta.get("controller", "nn") in ("nn", "law11"):
+            cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
+        else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
+            cfg = task.controller.for_scheme("tuned")
     except (KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{ckpt}: incomplete checkpoint (no {exc})") from None
     return arrays, meta, task, cfg
@@ -280,8 +284,8 @@ def _file_scheme(task: Any) -> str:
     return scheme if scheme in ("tuned", "paper") else "tuned"
 
 
-def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int]:
-    """(run folder, task, config, settings, trials done) of ``--resume``."""
+def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int, str]:
+    """(run folder, task, config, settings, trials done, controller) of ``--resume``."""
     from itnn_mujoco.training.runner import RunSettings
 
     given = [
@@ -290,6 +294,7 @@ def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int
             ("TASK", args.task),
             ("--set", args.set),
             ("--scheme", args.scheme),
+            ("--controller", args.controller),
             ("--seed", args.seed),
             ("--name", args.name),
             ("--record-every", args.record_every),
@@ -324,7 +329,7 @@ def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int
         raise CheckpointError(
             f"{run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
         ) from None
-    return run_dir, task, cfg, settings, done
+    return run_dir, task, cfg, settings, done, meta.get("controller", "nn")
 
 
 def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
@@ -343,13 +348,14 @@ def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from itnn_mujoco.controllers.registry import canonical
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.runner import RunSettings, train
 
     done = 0
     if args.resume:
-        run_dir, task, cfg, settings, done = _resume_settings(args)
+        run_dir, task, cfg, settings, done, controller = _resume_settings(args)
         summary = _finished(run_dir, settings, done)
         if summary is not None:
             print(
@@ -370,6 +376,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             task = task.replace(controller=_with_scheme(task.controller, cli_scheme))
         task = apply_overrides(task, sets)
         scheme = cli_scheme or _file_scheme(task)
+        controller = canonical(args.controller or "nn")
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
             scheme=scheme,
@@ -379,7 +386,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
         cfg = task.controller
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        name = args.name or f"{task.name}-{scheme}-{stamp}"
+        label = scheme if controller in ("nn", "law11") else controller
+        if controller == "law11":
+            label = f"law11-{scheme}"
+        name = args.name or f"{task.name}-{label}-{stamp}"
         _check_run_name(name)
         runs = Path(args.runs)
         if runs.exists() and not runs.is_dir():
@@ -395,17 +405,20 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"--resume {run_dir} to continue it, or --overwrite)",
             )
     env = make_environment(task)  # plans the trajectory: its errors come before any output
-    extra = (
-        f" + {', '.join(cfg.departures)}" if settings.scheme == "paper" and cfg.departures else ""
+    extra = ""
+    if settings.scheme == "paper" and cfg.departures:
+        extra = f" + {', '.join(cfg.departures)}"
+    what = f"scheme {settings.scheme}{extra}"
+    if controller == "law11":
+        what = f"controller law11 ({what})"
+    elif controller != "nn":
+        what = f"controller {controller}"
+    trials = (
+        f"resuming at trial {done} of {settings.iterations}"
+        if args.resume
+        else f"{settings.iterations} trials"
     )
-    if args.resume:
-        what = f"resuming at trial {done} of {settings.iterations}"
-    else:
-        what = f"{settings.iterations} trials"
-    print(
-        f"itnn train: task {task.name} ({task.source}), scheme {settings.scheme}{extra}, "
-        f"{what} -> {run_dir}"
-    )
+    print(f"itnn train: task {task.name} ({task.source}), {what}, {trials} -> {run_dir}")
     if task.disturbances.active:
         print(f"  disturbances: {task.disturbances.describe()}")
 
@@ -418,6 +431,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             task,
             cfg,
             settings,
+            controller=controller,
             run_dir=run_dir,
             resume=bool(args.resume),
             progress=not args.quiet,
@@ -440,13 +454,18 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    from itnn_mujoco.controllers.registry import build
     from itnn_mujoco.testbed.environment import make_environment
-    from itnn_mujoco.training.runner import make_controller, run_trial
+    from itnn_mujoco.training.loop import run_trial
 
     run_dir = Path(args.run)
-    arrays, _, task, cfg = _load_run(run_dir)
+    arrays, meta, task, cfg = _load_run(run_dir)
     env = make_environment(task)
-    ctrl = make_controller(env, cfg)
+    controller = meta.get("controller", "nn")
+    if controller == "nn":
+        ctrl = build("nn", env, cfg)
+    else:
+        ctrl = build(controller, env, task.controller.for_scheme("tuned"), **meta["config"])
     try:
         ctrl.load_state_dict(arrays)
     except (KeyError, ValueError) as exc:
@@ -480,7 +499,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
     from itnn_mujoco.core.controller import IterativeNNController
-    from itnn_mujoco.testbed.synthetic import SyntheticPlant, run_trial
+    from itnn_mujoco.testbed.synthetic import SyntheticPlant
+    from itnn_mujoco.training.loop import run_trial
 
     plant = SyntheticPlant(n=2, N=200)
     seg = SegmentConfig(omega=0.2, omega_d=0.01)
@@ -492,7 +512,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         ),
     ):
         ctrl = IterativeNNController(plant.problem(), cfg)
-        reports = [run_trial(plant, ctrl) for _ in range(args.iterations)]
+        reports = [run_trial(plant, ctrl)[0] for _ in range(args.iterations)]
         conv = next(
             (r.iteration for r in reports if any(e.kind == "converged" for e in r.events)), None
         )
@@ -540,6 +560,19 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("tuned", "paper"),
         help="tuned defaults (the default) or the paper's plain scheme; applied before "
         "--set, so --set controller.window=2 after --scheme paper is kept",
+    )
+    t.add_argument(
+        "--controller",
+        choices=(
+            "nn",
+            "law11",
+            "pd_gravity",
+            "computed_torque",
+            "ilc",
+            "arimoto_ilc",
+            "adaptive_rbf",
+        ),
+        help="the NN controller (the default) or a baseline, through the same trial loop",
     )
     t.add_argument("--name", help="run folder name (default: TASK-SCHEME-TIME)")
     t.add_argument("--runs", default="runs", help="folder of run folders (default: runs)")
