@@ -60,8 +60,10 @@ def schema_markdown() -> str:
     lines += [
         "## [controller]",
         "",
-        "The controller settings: `itnn_mujoco.core.config.ControllerConfig` "
-        '(`scheme = "paper"` starts from the paper\'s plain scheme).',
+        "The controller settings: `itnn_mujoco.core.config.ControllerConfig`. "
+        '`scheme = "paper"` starts from the paper\'s plain scheme (every departure off); '
+        "the keys the table names apply on top of it, so a departure named here stays on "
+        "(`--scheme` on the command line comes after the file: see the README).",
         "",
     ]
     return "\n".join(lines)
