@@ -372,10 +372,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         # a key named after it is kept
         cli_scheme, sets = _split_scheme(args.set or [], args.scheme)
         task = load_task(args.task)
+        file_scheme = _file_scheme(task)  # before --set renames the source
         if cli_scheme is not None:
             task = task.replace(controller=_with_scheme(task.controller, cli_scheme))
         task = apply_overrides(task, sets)
-        scheme = cli_scheme or _file_scheme(task)
+        scheme = cli_scheme or file_scheme
         controller = canonical(args.controller or "nn")
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,

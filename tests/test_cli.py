@@ -347,6 +347,8 @@ def test_scheme_paper_in_a_task_file(capsys, tmp_path):
     summary, _ = _trained(capsys, tmp_path, named)
     assert summary["scheme"] == "paper" and summary["departures"] == ["window"]
     assert summary["config"]["window"] == 3
+    summary, _ = _trained(capsys, tmp_path, named, "--set", "controller.c=0.4")
+    assert summary["scheme"] == "paper" and summary["departures"] == ["window"]
     # the command line comes after the file: --scheme paper turns the file's window off
     summary, _ = _trained(capsys, tmp_path, named, "--scheme", "paper")
     assert summary["departures"] == [] and summary["config"]["window"] == 0
