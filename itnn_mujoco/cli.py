@@ -544,7 +544,8 @@ def build_parser() -> argparse.ArgumentParser:
         "train",
         help="train from zero weights (default: the Jaco pick-and-place)",
         description=(
-            "Train the iterative NN controller from zero weights on a task and write "
+            "Train a controller on a task (default: the iterative NN controller, from zero "
+            "weights) and write "
             "runs/NAME/ (checkpoint.npz, summary.json, error_decay.png, recording.rrd)."
         ),
     )
