@@ -6,6 +6,7 @@
     itnn eval runs/NAME
     itnn compare [TASK.toml] [--iterations N]
     itnn demo                      (the synthetic plant, no MuJoCo)
+    itnn sweep SPEC.toml|suite [--address HOST:PORT] [--workers N] [--iterations N]
 
 Bad input (a task file, an option, a checkpoint) prints one message naming
 the file, the key, the value and what was expected, and exits with 2
@@ -138,7 +139,7 @@ def _fmt(value: Any, unit: str = "") -> str:
 def _peak(summary: dict) -> str:
     """Applied (≤ 1: clipped) and requested peak torque ratio of the final trial."""
     text = f"{_fmt(summary['peak_torque_ratio'])} applied"
-    req = summary.get("requested_peak_torque_ratio")
+    req = summary.get("requested_torque_ratio")
     return text + (f", {_fmt(req)} requested" if req is not None else "")
 
 
@@ -622,11 +623,14 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
 
     try:
-        from itnn_mujoco.studies.comparison import add_compare_parser
+        from itnn_mujoco.studies.compare import add_compare_parser
     except ImportError:
         pass
     else:
         add_compare_parser(sub)
+    from itnn_mujoco.studies.engine import add_sweep_parser
+
+    add_sweep_parser(sub)
     return ap
 
 

@@ -90,9 +90,9 @@ def figures(name: str, records: list[dict], omega_d: float) -> dict:
         "trials_after_convergence": len(after),
         "saturated_trials_after_convergence": sum(1 for s in sat if s),
         "saturated_steps_after_convergence": int(sum(sat)),
-        # recorded by runs since the records hold the requested (unclipped) torque
+        # in records that hold the requested (unclipped) torque (None or NaN in older ones)
         "requested_peak_after_convergence_max": max(
-            (r["requested_peak_torque_ratio"] for r in after if "requested_peak_torque_ratio" in r),
+            (r["requested_torque_ratio"] for r in after if r.get("requested_torque_ratio")),
             default=None,
         ),
     }

@@ -102,9 +102,9 @@ def test_requested_torque_and_saturation_per_joint(two_link):
         assert rec.peak_torque_ratio <= 1.0
         if rec.saturated:
             saturated_trials += 1
-            assert rec.peak_torque_ratio == 1.0 and rec.requested_peak_torque_ratio > 1.0
+            assert rec.peak_torque_ratio == 1.0 and rec.requested_torque_ratio > 1.0
         else:
-            assert rec.requested_peak_torque_ratio == rec.peak_torque_ratio
+            assert rec.requested_torque_ratio == rec.peak_torque_ratio
     assert saturated_trials >= 1
 
 
@@ -121,7 +121,7 @@ def test_summary_json_has_the_figures(tmp_path, two_link):
         "final_tool_error_m",
         "box_to_target_error_m",
         "peak_torque_ratio",
-        "requested_peak_torque_ratio",
+        "requested_torque_ratio",
         "saturated_steps",
         "saturated_steps_per_joint",
         "departures",

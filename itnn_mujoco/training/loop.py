@@ -103,10 +103,10 @@ def run_trial(
     states = np.zeros((N + 1, m))
     states[0] = x_true
     torque = np.zeros((N, n))
+    requested = np.zeros((N, n))
     x = x_true if sensor is None else sensor(0, x_true)
     fault, stopped_at, saturated = "", None, 0
     saturated_joint = np.zeros(n, int)  # steps at which joint j's request was clipped
-    requested_peak = 0.0  # max_k max_j |u_j| / limit_j of the requested (unclipped) control
     lo = -lim
     for k in range(h):
         try:
@@ -125,7 +125,6 @@ def run_trial(
         if clipped.any():
             saturated += 1
             saturated_joint += clipped
-            requested_peak = max(requested_peak, float(np.max(np.abs(u) / lim)))
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
@@ -142,6 +141,7 @@ def run_trial(
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
+        requested[k] = u
         states[k + 1] = x_true
         trace.sample(k + 1)
         if ctrl.observe(k, applied, x):
@@ -160,10 +160,8 @@ def run_trial(
         max_joint_error=float(np.abs(e[1:]).max()) if K else 0.0,
         **trace.figures(K, full),
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
+        requested_torque_ratio=float(np.max(np.abs(requested[:K]) / lim)) if K else 0.0,
         saturated=saturated,
-        requested_peak_torque_ratio=max(
-            requested_peak, float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0
-        ),
         saturated_per_joint=tuple(int(v) for v in saturated_joint),
         updated=report.n_updated,
         # controllers without the SVD modification report none: 0 steps modified
