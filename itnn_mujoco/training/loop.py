@@ -106,6 +106,7 @@ def run_trial(
     requested = np.zeros((N, n))
     x = x_true if sensor is None else sensor(0, x_true)
     fault, stopped_at, saturated = "", None, 0
+    saturated_joint = np.zeros(n, int)  # steps at which joint j's request was clipped
     lo = -lim
     for k in range(h):
         try:
@@ -120,8 +121,10 @@ def run_trial(
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
         applied = np.minimum(np.maximum(u, lo), lim)
-        if (applied != u).any():
+        clipped = applied != u
+        if clipped.any():
             saturated += 1
+            saturated_joint += clipped
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
@@ -159,6 +162,7 @@ def run_trial(
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
         requested_torque_ratio=float(np.max(np.abs(requested[:K]) / lim)) if K else 0.0,
         saturated=saturated,
+        saturated_per_joint=tuple(int(v) for v in saturated_joint),
         updated=report.n_updated,
         # controllers without the SVD modification report none: 0 steps modified
         modified=getattr(report, "n_modified", 0),
