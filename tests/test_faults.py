@@ -138,7 +138,14 @@ def test_nan_torque_from_the_controller_stops_the_trial(env, task, monkeypatch):
         u = act(k, x)
         return np.full_like(u, np.nan) if k == K_FAULT else u
 
+    observe_act = ctrl.observe_act  # the loop's fused observe(k) + act(k+1)
+
+    def bad_observe_act(k, u_applied, x, **kw):
+        stop, u = observe_act(k, u_applied, x, **kw)
+        return stop, (np.full_like(u, np.nan) if k + 1 == K_FAULT and u is not None else u)
+
     monkeypatch.setattr(ctrl, "act", bad_act)
+    monkeypatch.setattr(ctrl, "observe_act", bad_observe_act)
     report, rec, _ = run_trial(env, ctrl)
     assert rec.fault == f"non-finite torque at k={K_FAULT}"
     check_fault_isolated(ctrl, before, report, rec, K_FAULT, task.controller.window)

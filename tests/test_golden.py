@@ -5,6 +5,11 @@ and the RMS joint error of every trial, recorded before the package was laid
 out by layer (commit "Layout: package by layer"). A change of any array by one
 bit fails here. The figures are those of this machine kind (x86_64, numpy's
 OpenBLAS): another LAPACK build may legitimately differ in the last bits.
+
+The figures are those of the numpy reference path (``ITNN_KERNEL=0``): the
+compiled kernel (``core/kernel.py``, the default) agrees with it to round-off
+per step, and the learning amplifies round-off as a one-ulp change of the
+input does (``tests/test_kernel.py``), so its runs are not bit-identical to these.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_30_trials.json").r
 
 @pytest.mark.parametrize("case", sorted(GOLDEN))
 def test_thirty_trials_bit_identical(case, monkeypatch):
+    monkeypatch.setenv("ITNN_KERNEL", "0")  # the numpy reference path
     task_name, scheme = case.split("/")
     task = load_task(task_name)
     made = {}

@@ -23,6 +23,7 @@ import dataclasses
 
 import numpy as np
 
+from itnn_mujoco.core import kernel as _kernel
 from itnn_mujoco.core.basis import Basis, make_basis
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_update
@@ -148,6 +149,11 @@ class IterativeNNController:
         problem: the tracking problem.
         config: the controller settings.
         networks: starting networks (default: zero weights, F = γ I).
+        kernel: run the per-step path compiled (:mod:`~itnn_mujoco.core.kernel`):
+            None (default) when the kernel covers ``config`` and is enabled
+            (``ITNN_KERNEL`` not 0), False never (the numpy reference), True
+            required (ValueError if it does not cover ``config``). Both paths
+            agree to round-off.
     """
 
     def __init__(
@@ -155,6 +161,8 @@ class IterativeNNController:
         problem: TrackingProblem,
         config: ControllerConfig,
         networks: LocalNetworks | None = None,
+        *,
+        kernel: bool | None = None,
     ) -> None:
         self.problem = problem
         self.config = config
@@ -178,6 +186,13 @@ class IterativeNNController:
         self._inv_scale = 1.0 / self.basis.scale
         self._err_idx = np.asarray(problem.error_index)
         self._trial: dict | None = None
+        covered = _kernel.covers(config) and _kernel.available()
+        if kernel and not covered:
+            raise ValueError("the compiled kernel does not cover this configuration")
+        self.uses_kernel = covered and (kernel or (kernel is None and _kernel.enabled()))
+        self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
+        self._kargs: tuple = ()
+        self._kobs: tuple = ()
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -223,22 +238,66 @@ class IterativeNNController:
             self.networks.fill_from_neighbours()
         N, n, m = self.problem.N, self.problem.n, self.problem.m
         h = self.segmenter.horizon
-        self._trial = {
+        diag = np.zeros((3, N))  # σ_min, bound, |det Ḡ| per step
+        self._trial = tr = {
             "h": h,
             "x": np.zeros((N + 1, m)),
             "u": np.zeros((N, n)),
             "err": np.zeros(N + 1),
-            "p": np.full(N, n),
-            "smin": np.zeros(N),
-            "bound": np.zeros(N),
-            "absdet": np.zeros(N),
+            "p": np.full(N, n, dtype=np.int64),
+            "smin": diag[0],
+            "bound": diag[1],
+            "absdet": diag[2],
             "reached": 0,
             "stopped": False,
         }
+        if self._ws is not None:
+            self._kernel_args(tr, diag)
         return h
+
+    def _kernel_args(self, tr: dict, diag: np.ndarray) -> None:
+        """The compiled step's arguments for this trial (arrays shared, not copied)."""
+        cfg, prob, basis, ws = self.config, self.problem, self.basis, self._ws
+        m = prob.m
+        centres = basis._centres if basis._centres is not None else np.zeros((1, m))
+        exps = basis._exponents if basis._exponents is not None else np.zeros((1, m))
+        self._kargs = (
+            prob.x_d,
+            self._inv_scale,
+            prob.C,
+            self._z_d,
+            self.e_prev,
+            self.K,
+            self.networks.W,
+            self.networks.F,
+            _kernel.BASIS_KINDS[basis.kind],
+            centres,
+            float(basis._width),
+            exps,
+            float(prob.tau),
+            float(cfg.threshold),
+            float(cfg.c),
+            int(cfg.modification),
+            ws.f,
+            ws.i,
+            ws.u,
+        )
+        seg = cfg.segments
+        self._kobs = (self._err_idx, bool(seg.enabled), float(seg.omega))
+        self._krec = (tr["x"], tr["p"], diag)
+        self._krec_obs = (tr["u"], tr["x"], tr["err"], tr["p"], diag)
 
     def act(self, k: int, x: np.ndarray) -> np.ndarray:
         """The control at instant k for state x(k, i) (law (25), or (11))."""
+        if self._ws is not None:
+            x = np.asarray(x, dtype=float)
+            if _kernel.control_step(k, x, *self._kargs, *self._krec) == _kernel.OK:
+                return self._ws.u.copy()
+            # singular or not handled by the kernel: the reference decides (and raises)
+        return self._act_numpy(k, x)
+
+    def _act_numpy(self, k: int, x: np.ndarray) -> np.ndarray:
+        """act() by the numpy reference path."""
         tr = self._trial
         cfg = self.config
         tr["x"][k] = x
@@ -280,6 +339,45 @@ class IterativeNNController:
             k=k,
             sigma=sigma,
         )
+
+    def observe_act(
+        self, k: int, u_applied: np.ndarray, x_next: np.ndarray, *, act_next: bool = True
+    ) -> tuple[bool, np.ndarray | None]:
+        """``observe(k, u_applied, x_next)`` and, unless it stops the trial, ``act(k + 1, x_next)``.
+
+        One call per step for a trial loop (one compiled call on the kernel path).
+
+        Returns:
+            (stop, u): stop as :meth:`observe` returns it; u the control at k+1,
+            None when stopping or when not ``act_next`` (the horizon's end).
+
+        Raises:
+            As :meth:`act` (for instant k+1), after the observation is recorded.
+        """
+        if self._ws is None:
+            if self.observe(k, u_applied, x_next) or not act_next:
+                return self._trial["stopped"], None
+            return False, self._act_numpy(k + 1, x_next)
+        tr = self._trial
+        x_next = np.asarray(x_next, dtype=float)
+        stop, status, _ = _kernel.observe_act(
+            k,
+            np.asarray(u_applied, dtype=float),
+            x_next,
+            *self._kobs,
+            act_next,
+            *self._kargs,
+            *self._krec_obs,
+        )
+        tr["reached"] = k + 1
+        if stop:
+            tr["stopped"] = True
+            return True, None
+        if status == -1:
+            return False, None
+        if status == _kernel.OK:
+            return False, self._ws.u.copy()
+        return False, self._act_numpy(k + 1, x_next)
 
     def observe(self, k: int, u_applied: np.ndarray, x_next: np.ndarray) -> bool:
         """Record the applied control and the next state; True if the trial must stop."""

@@ -140,15 +140,14 @@ def run_trial(
     q_true[0] = q
     fault, stopped_at, saturated = "", None, 0
     lo = -lim
+    u = None  # the control of instant k, when the last step's observe_act computed it
     for k in range(h):
-        try:
-            u = ctrl.act(k, x)
-        except SingularCouplingError as exc:
-            fault, stopped_at = f"singular coupling at k={exc.k}", k
-            break
-        except np.linalg.LinAlgError as exc:  # e.g. an SVD that did not converge
-            fault, stopped_at = f"linear algebra failed at k={k} ({exc})", k
-            break
+        if u is None:
+            try:
+                u = ctrl.act(k, x)
+            except (SingularCouplingError, np.linalg.LinAlgError) as exc:
+                fault, stopped_at = _act_fault(exc, k), k
+                break
         if not math.isfinite(u.sum()):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
@@ -167,8 +166,13 @@ def run_trial(
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
         q, qd = env.joint_state()
-        x = measure(k + 1, q, qd)
-        if not (math.isfinite(q.sum()) and math.isfinite(qd.sum()) and math.isfinite(x.sum())):
+        if sensor is None:
+            x = np.concatenate((q, qd))
+            finite = math.isfinite(x.sum())
+        else:
+            x = measure(k + 1, q, qd)
+            finite = math.isfinite(q.sum()) and math.isfinite(qd.sum()) and math.isfinite(x.sum())
+        if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
@@ -178,7 +182,13 @@ def run_trial(
             box[k + 1] = data.qpos[box_adr : box_adr + 3]
         if capture:
             xpos[k + 1], xquat[k + 1] = data.xpos, data.xquat
-        if ctrl.observe(k, applied, x):
+        # observe(k) and act(k+1) in one call (one compiled call on the kernel path)
+        try:
+            stop, u = ctrl.observe_act(k, applied, x, act_next=k + 1 < h)
+        except (SingularCouplingError, np.linalg.LinAlgError) as exc:
+            fault, stopped_at = _act_fault(exc, k + 1), k + 1
+            break
+        if stop:
             break
     report = ctrl.end_trial(learn=learn, reached=stopped_at)
     K = report.reached
@@ -219,6 +229,13 @@ def run_trial(
             xquat=xquat[: K + 1],
         )
     return report, rec, cap
+
+
+def _act_fault(exc: Exception, k: int) -> str:
+    """The fault of a control step at instant k that raised ``exc``."""
+    if isinstance(exc, SingularCouplingError):
+        return f"singular coupling at k={exc.k}"
+    return f"linear algebra failed at k={k} ({exc})"  # e.g. an SVD that did not converge
 
 
 # ------------------------------------------------------------------ runs
