@@ -93,9 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     def controller_only() -> float:
         ctrl.start_trial()
         t = time.perf_counter()
-        for k in range(N):
-            ctrl.act(k, x[k])
-            ctrl.observe(k, torques[k], x[k + 1])
+        ctrl.act(0, x[0])
+        for k in range(N):  # as run_trial: observe(k) and act(k+1) in one call
+            ctrl.observe_act(k, torques[k], x[k + 1], act_next=k + 1 < N)
         el = time.perf_counter() - t
         ctrl.end_trial(learn=False)
         return el

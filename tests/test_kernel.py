@@ -1,0 +1,218 @@
+"""The compiled per-step path (core/kernel.py) against the numpy reference.
+
+One control step (basis, modification (12)–(24), law (25)) must agree with
+the reference to round-off for every p = 0 … n; where the SVD is not unique
+(rank-deficient Ĝ) the kernel hands the step to the reference, so the two
+agree exactly. Over a whole closed-loop trial round-off is amplified by the
+plant and the learning: the kernel's difference from the reference must stay
+of the size a one-ulp change of the reference's own input makes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from itnn_mujoco.core import kernel
+from itnn_mujoco.core.config import BasisConfig, ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+
+pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not installed")
+
+
+def controllers(n: int, basis: BasisConfig, rng, **cfg):
+    N = 20
+    q_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-2, axis=0)
+    prob = TrackingProblem.for_robot(q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0))
+    config = ControllerConfig(basis=basis, gain=(3.0,), **cfg)
+    ref = IterativeNNController(prob, config, kernel=False)
+    ker = IterativeNNController(prob, config, kernel=True)
+    return prob, ref, ker
+
+
+def set_instant(ctrls, k, G, rng, L, phi_scale=1.0):
+    """Ŵ(k) with W_g giving Ĝ = G for φ = [1, 0, …] (the taylor/constant basis at x = x_d)."""
+    n = G.shape[0]
+    d = (n + 1) * L
+    W = rng.normal(size=(d, n)) * 0.3
+    for j in range(n):
+        W[L + j * L, :] = G[:, j] / phi_scale
+    A = rng.normal(size=(d, d))
+    F = 0.05 * A @ A.T + 0.1 * np.eye(d)  # symmetric positive definite
+    e = rng.normal(size=n) * 1e-3
+    for c in ctrls:
+        c.networks.W[k] = W
+        c.networks.F[k] = F
+        c.e_prev[k + 1] = e
+
+
+def with_singular_values(n, s, rng):
+    U, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    V, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return U @ np.diag(s) @ V.T
+
+
+def step_both(ref, ker, k, x):
+    ref.start_trial()
+    ker.start_trial()
+    u_ref, u_ker = ref.act(k, x), ker.act(k, x)
+    return u_ref, u_ker, ref._trial, ker._trial
+
+
+@pytest.mark.parametrize("n", [1, 2, 6, 7])
+@pytest.mark.parametrize("kind", ["constant", "taylor"])
+def test_one_step_agrees_to_round_off_for_every_p(n, kind):
+    rng = np.random.default_rng(n)
+    basis = BasisConfig(kind=kind, scale=(0.05, 0.5))
+    prob, ref, ker = controllers(n, basis, rng)
+    L = ref.basis.size
+    T = ref.config.threshold
+    k = 5
+    x = prob.x_d[k].copy()  # ξ = 0: φ = [1, 0, …], so Ĝ is what set_instant puts there
+    for p in range(n + 1):
+        for trial in range(5):
+            s = np.sort(np.concatenate([T * (1.5 + rng.random(p) * 20), T * rng.random(n - p)]))
+            s = s[::-1] * (1 if trial else 1e-3 ** (n - p > 0))  # one case far below T
+            set_instant((ref, ker), k, with_singular_values(n, s, rng), rng, L)
+            u_ref, u_ker, tr, tk = step_both(ref, ker, k, x + rng.normal(size=x.size) * 1e-4)
+            assert tk["p"][k] == tr["p"][k]
+            scale = np.abs(u_ref).max()
+            np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-12 * scale)
+            for key in ("smin", "bound", "absdet"):
+                np.testing.assert_allclose(tk[key][k], tr[key][k], rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("kind", ["rbf", "fuzzy", "high_order"])
+def test_other_bases_agree_to_round_off(kind):
+    rng = np.random.default_rng(7)
+    n = 3
+    prob, ref, ker = controllers(n, BasisConfig(kind=kind, scale=(0.05, 0.5), degree=2), rng)
+    for k in range(prob.N):
+        d = ref.networks.d
+        W = rng.normal(size=(d, n))
+        A = rng.normal(size=(d, d))
+        for c in (ref, ker):
+            c.networks.W[k] = W
+            c.networks.F[k] = 0.05 * A @ A.T + 0.1 * np.eye(d)
+        x = prob.x_d[k] + rng.normal(size=prob.m) * 0.02
+        u_ref, u_ker, tr, tk = step_both(ref, ker, k, x)
+        assert tk["p"][k] == tr["p"][k]
+        np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-11 * np.abs(u_ref).max())
+
+
+@pytest.mark.parametrize("rank", [0, 1, 3, 5])
+def test_rank_deficient_coupling_takes_the_reference_choice(rank):
+    """Ĝ of rank r < n: the null-space bases are LAPACK's choice, the step is the reference's."""
+    rng = np.random.default_rng(rank)
+    n = 6
+    prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng)
+    k = 3
+    s = np.concatenate([0.05 + rng.random(rank), np.zeros(n - rank)])[::-1]
+    s = np.sort(s)[::-1]
+    set_instant((ref, ker), k, with_singular_values(n, s, rng), rng, 1)
+    u_ref, u_ker, _, tk = step_both(ref, ker, k, prob.x_d[k] + 1e-3)
+    if rank == 0:  # Ĝ = 0 exactly (the first trial): the kernel's choice is LAPACK's, U = V = I
+        for c in (ref, ker):
+            c.networks.W[k][1:] = 0.0
+        u_ref, u_ker, _, tk = step_both(ref, ker, k, prob.x_d[k] + 1e-3)
+        np.testing.assert_allclose(u_ker, u_ref, rtol=1e-13, atol=0)
+    else:
+        np.testing.assert_array_equal(u_ker, u_ref)
+    assert tk["absdet"][k] >= tk["bound"][k] * (1 - 1e-9)  # Theorem 1
+
+
+def test_theorem_1_bound_holds_on_the_kernel_path():
+    """|det Ḡ| ≥ c^{n−p} T^p σ'_min^{n−p}, checked on the kernel's own numbers."""
+    rng = np.random.default_rng(11)
+    n = 6
+    prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng)
+    for p in range(n):
+        T = ker.config.threshold
+        s = np.sort(np.concatenate([T * (2 + rng.random(p)), T * 0.5 * rng.random(n - p)]))[::-1]
+        set_instant((ref, ker), 2, with_singular_values(n, s, rng), rng, 1)
+        ker.start_trial()
+        ker.act(2, prob.x_d[2])
+        tr = ker._trial
+        assert tr["p"][2] == p
+        assert tr["absdet"][2] >= tr["bound"][2] > 0
+
+
+def test_which_configurations_the_kernel_covers(monkeypatch):
+    rng = np.random.default_rng(0)
+    assert kernel.covers(ControllerConfig())
+    assert kernel.covers(ControllerConfig.paper())
+    assert kernel.covers(ControllerConfig(modification=False))
+    aligned = ControllerConfig(svd_alignment=True)
+    assert not kernel.covers(aligned)
+    prob, _, _ = controllers(2, BasisConfig(), rng)
+    assert not IterativeNNController(prob, aligned).uses_kernel
+    with pytest.raises(ValueError, match="does not cover"):
+        IterativeNNController(prob, aligned, kernel=True)
+    assert IterativeNNController(prob, ControllerConfig()).uses_kernel
+    monkeypatch.setenv("ITNN_KERNEL", "0")
+    assert not IterativeNNController(prob, ControllerConfig()).uses_kernel
+
+
+def test_law_11_agrees_and_refuses_a_singular_coupling():
+    from itnn_mujoco.errors import SingularCouplingError
+
+    rng = np.random.default_rng(3)
+    n = 4
+    prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng, modification=False)
+    s = np.array([2.0, 1.0, 0.3, 0.01])
+    set_instant((ref, ker), 4, with_singular_values(n, s, rng), rng, 1)
+    u_ref, u_ker, _, _ = step_both(ref, ker, 4, prob.x_d[4])
+    np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-12 * np.abs(u_ref).max())
+    set_instant((ref, ker), 4, with_singular_values(n, np.array([1, 1, 1, 1e-14]), rng), rng, 1)
+    for c in (ref, ker):
+        c.start_trial()
+        with pytest.raises(SingularCouplingError):
+            c.act(4, prob.x_d[4])
+
+
+# ------------------------------------------------------------------ full trials
+def rel(a, b):
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(a)), 1e-300))
+
+
+@pytest.mark.parametrize(("task_name", "warmup"), [("two_link", 3), ("jaco_pick_place", 12)])
+def test_full_trial_agrees_as_round_off_does(task_name, warmup):
+    """One learning trial, kernel vs reference from the same networks: states, controls
+    and the weights after the update differ by no more than a one-ulp change of Ŵ makes
+    the reference differ from itself (and by ≤ 1e-8 relative: the per-step 1e-15 grows
+    through the contacts and the feedback, as it does for any change of rounding)."""
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.runner import make_controller, run_trial
+
+    task = load_task(task_name)
+    cfg = task.controller
+    env = make_environment(task)
+    base = make_controller(env, cfg)
+    prob = base.problem
+    ref = IterativeNNController(prob, cfg, kernel=False)
+    for _ in range(warmup):
+        run_trial(env, ref)
+    state = {k: np.copy(v) for k, v in ref.state_dict().items()}
+
+    def trial(use_kernel, ulp=False):
+        c = IterativeNNController(prob, cfg, kernel=use_kernel)
+        s = {k: np.copy(v) for k, v in state.items()}
+        if ulp:
+            s["W"] *= 1 + np.finfo(float).eps
+        c.load_state_dict(s)
+        report, _, _ = run_trial(env, c)
+        return report, c.state_dict()
+
+    (ra, sa), (rb, sb), (rc, sc) = trial(False), trial(True), trial(False, ulp=True)
+    assert ra.reached == rb.reached == rc.reached
+    runs = {"reference": (ra, sa), "kernel": (rb, sb), "one ulp": (rc, sc)}
+    for name in ("x", "u", "W", "F"):
+        v = {
+            key: r.x if name == "x" else r.u if name == "u" else s[name]
+            for key, (r, s) in runs.items()
+        }
+        diff, one_ulp = rel(v["reference"], v["kernel"]), rel(v["reference"], v["one ulp"])
+        print(f"{task_name} {name}: kernel {diff:.2e}, one ulp of W {one_ulp:.2e}")
+        assert diff <= max(30 * one_ulp, 1e-13), name
+        assert diff <= 1e-8, name
