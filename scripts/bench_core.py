@@ -52,15 +52,29 @@ def bench_modify(n: int, L: int, rng, near_zero: bool) -> float:
     return best_of(lambda: modify(W, F, phi, threshold=0.15, c=0.5, with_W_bar=False), 5, 2000)
 
 
-def bench_act(n: int, N: int, kind: str, rng) -> float:
-    """One full control step of the controller (basis, modification, law (25))."""
+def bench_act(n: int, N: int, kind: str, rng, *, kernel: bool = False, trained: bool = False):
+    """One full control step of the controller (basis, modification, law (25)).
+
+    ``kernel``: the compiled path (core/kernel.py) instead of the numpy one.
+    ``trained``: random weights with Ĝ of singular values 0.02 … 2 (about half
+    below T: the modification active in some directions) instead of zero weights.
+    """
     from itnn_mujoco.core.config import BasisConfig
 
     x_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-3, axis=0)
     q_d, qd_d = x_d, np.gradient(x_d, axis=0)
     prob = TrackingProblem.for_robot(q_d, qd_d, 0.01, np.full(n, 10.0))
     cfg = ControllerConfig(basis=BasisConfig(kind=kind, scale=(0.01, 0.1)))
-    ctrl = IterativeNNController(prob, cfg)
+    ctrl = IterativeNNController(prob, cfg, kernel=kernel)
+    if trained:
+        L = ctrl.basis.size
+        U, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        V, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        G = U @ np.diag(np.geomspace(2.0, 0.02, n)) @ V.T
+        W = ctrl.networks.W[5]
+        W[:] = 0.1 * rng.normal(size=W.shape)
+        for j in range(n):
+            W[L + j * L, :] = G[:, j]
     ctrl.start_trial()
     x = prob.x_d[5] + 1e-3
     return best_of(lambda: ctrl.act(5, x), 5, 2000)
@@ -86,6 +100,12 @@ def main() -> None:
         "control_step_us_n6_constant": 1e6 * bench_act(6, 500, "constant", rng),
         "control_step_us_n6_taylor": 1e6 * bench_act(6, 500, "taylor", rng),
     }
+    for n in (6, 7):  # numpy reference and compiled kernel, zero and trained weights
+        for kernel in (False, True):
+            for trained in (False, True):
+                key = f"control_step_us_n{n}_constant{'_trained' if trained else ''}"
+                key += "_kernel" if kernel else "_numpy"
+                res[key] = 1e6 * bench_act(n, 500, "constant", rng, kernel=kernel, trained=trained)
     width = max(map(len, res))
     for k, v in res.items():
         print(f"{k:<{width}}  {v:.1f}" if isinstance(v, float) else f"{k:<{width}}  {v}")

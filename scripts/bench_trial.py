@@ -15,6 +15,11 @@ trial runs the whole horizon), then, interleaved ``--repeat`` times
               poses, joints, torques, modification diagnostics), as
               ``itnn train`` does for the first, last and every m-th trial.
 
+Also the compiled kernel's (``core/kernel.py``) first-run compile time: a
+fresh process with an empty ``NUMBA_CACHE_DIR`` builds a controller and runs
+one step (import and compilation), then a second process the same from the
+cache it left.
+
     python scripts/bench_trial.py [--task jaco_pick_place] [--repeat 5] [--json out.json]
 """
 
@@ -24,6 +29,8 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -38,6 +45,31 @@ from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.recording import open_run_recording
 from itnn_mujoco.training.runner import make_controller, run_trial
 
+_FIRST_STEP = """
+import time
+t = time.perf_counter()
+import numpy as np
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+q = np.zeros((11, 6))
+ctrl = IterativeNNController(TrackingProblem.for_robot(q, q, 0.01, np.full(6, 10.0)),
+                             ControllerConfig(), kernel=True)
+ctrl.start_trial()
+u = ctrl.act(0, np.zeros(12))
+ctrl.observe_act(0, u, np.zeros(12))
+print(time.perf_counter() - t)
+"""
+
+
+def compile_times() -> tuple[float, float]:
+    """Seconds to import, compile and run one step: empty cache, then from the cache."""
+    with tempfile.TemporaryDirectory(prefix="bench-numba-") as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, ITNN_KERNEL="1")
+        run = [sys.executable, "-c", _FIRST_STEP]
+        cold = float(subprocess.run(run, env=env, check=True, capture_output=True).stdout)
+        warm = float(subprocess.run(run, env=env, check=True, capture_output=True).stdout)
+    return cold, warm
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -45,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=int, default=20, help="training trials before timing")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", help="also write the results here")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
     args = ap.parse_args(argv)
 
     task = load_task(args.task)
@@ -133,7 +166,10 @@ def main(argv: list[str] | None = None) -> int:
         "controller_us_per_step": best["controller_only"] / N * 1e6,
         "update_ms": best["update_only"] * 1e3,
         "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
+        "kernel": ctrl.uses_kernel,
     }
+    if not args.no_compile:
+        res["kernel_first_run_s"], res["kernel_cached_s"] = compile_times()
     print(f"{task.name}: N = {N} control steps × {nsub} physics steps; best of {args.repeat}")
     print(f"  raw mj_step            {res['raw_ms']:8.1f} ms/trial")
     for name in ("frozen", "learning", "recorded"):
@@ -144,6 +180,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  controller alone       {res['controller_us_per_step']:8.1f} µs/step")
     print(f"  batched update         {res['update_ms']:8.1f} ms/trial")
     print(f"  logging (full trial)   {res['logging_ms_per_recorded_trial']:8.1f} ms/trial")
+    print(f"  kernel                 {'on' if ctrl.uses_kernel else 'off (numpy path)'}")
+    if "kernel_first_run_s" in res:
+        print(
+            f"  kernel first run       {res['kernel_first_run_s']:8.1f} s (import + compile), "
+            f"{res['kernel_cached_s']:.1f} s from the cache"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0

@@ -81,6 +81,19 @@ def test_fast_path_is_the_dm_env_step(env, torques):
     np.testing.assert_array_equal(fast, slow)
 
 
+def test_reset_physics_is_reset_without_observations(env, torques):
+    """The runner's reset: the same data after it as after reset(), the same episode."""
+    env.reset()
+    after_reset = _episode_states(env, torques[:200])
+    for _ in range(30):  # leave warm start, controls and time elsewhere
+        env.step_torque(np.full(env.n, 3.0))
+    env.reset_physics()
+    assert env.k == 0
+    after_fast = _episode_states(env, torques[:200])
+    np.testing.assert_array_equal(after_fast, after_reset)
+    env.reset()
+
+
 def test_reset_is_identical_including_warm_start_and_controls(env):
     env.reset()
     start = env.physics_state()

@@ -328,6 +328,29 @@ class PickPlaceEnvironment(composer.Environment):
         """Start an episode from the identical initial state (FIRST TimeStep)."""
         return super().reset()
 
+    def reset_physics(self) -> None:
+        """The identical reset of :meth:`reset`, physics only: no observations, no TimeStep.
+
+        The same calls on the same data as dm-control's reset (mj_resetData,
+        mj_forward with actuation disabled, the task's initial state, mj_forward
+        with actuation disabled), without the observation updater's Python
+        (most of reset()'s cost). For loops that read the state themselves
+        (:func:`~itnn_mujoco.training.runner.run_trial`); call :meth:`reset`
+        before using the dm_env interface again.
+        """
+        m, d = self._m, self._d
+        flags = m.opt.disableflags
+        off = flags | int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        mujoco.mj_resetData(m, d)
+        try:
+            m.opt.disableflags = off
+            mujoco.mj_forward(m, d)
+            self._pp.set_initial_state(m, d)
+            mujoco.mj_forward(m, d)
+        finally:
+            m.opt.disableflags = flags
+        self._reset_next_step = False
+
     # -- what a controller loop needs ---------------------------------------------
     @property
     def spec(self) -> TaskSpec:

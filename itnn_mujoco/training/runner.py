@@ -108,7 +108,7 @@ def run_trial(
         (controller report, figures of the trial, capture or None).
     """
     t0 = time.perf_counter()
-    env.reset()
+    getattr(env, "reset_physics", env.reset)()  # the identical reset, without observations
     if initial_offset is not None:
         env.perturb_initial_state(initial_offset)
     traj = env.trajectory
