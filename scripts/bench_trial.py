@@ -15,7 +15,11 @@ trial runs the whole horizon), then, interleaved ``--repeat`` times
               poses, joints, torques, modification diagnostics), as
               ``itnn train`` does for the first, last and every m-th trial.
 
-Also the compiled kernel's (``core/kernel.py``) first-run compile time: a
+Each is timed on the wall clock and on the process's CPU time (all its
+threads): on a shared machine other jobs inflate the first by preempting the
+process, hardly the second. Also the numpy reference path's learning trial
+(``learning_numpy``, ``ITNN_KERNEL=0``) side by side, and the compiled kernel's
+(``core/kernel.py``) first-run compile time: a
 fresh process with an empty ``NUMBA_CACHE_DIR`` builds a controller and runs
 one step (import and compilation), then a second process the same from the
 cache it left.
@@ -40,6 +44,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
+from itnn_mujoco.core.controller import IterativeNNController
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.recording import open_run_recording
@@ -59,6 +64,16 @@ u = ctrl.act(0, np.zeros(12))
 ctrl.observe_act(0, u, np.zeros(12))
 print(time.perf_counter() - t)
 """
+
+
+def _clock() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def _since(t: tuple[float, float]) -> tuple[float, float]:
+    """(wall, CPU) seconds since ``t``: CPU time is this process's own work (all its
+    threads), what a shared machine's other jobs cannot inflate by preempting it."""
+    return time.perf_counter() - t[0], time.process_time() - t[1]
 
 
 def compile_times() -> tuple[float, float]:
@@ -94,92 +109,133 @@ def main(argv: list[str] | None = None) -> int:
     state = ctrl.state_dict()
     frozen_state = {k: np.copy(v) for k, v in state.items()}
 
-    def raw() -> float:
-        return env.replay_raw(torques)
+    index, fingers = env.index, env.task.finger_targets
+    m, d = env.model, env.data
 
-    def frozen() -> float:
-        t = time.perf_counter()
+    def raw() -> tuple[float, float]:
+        env.reset_physics()  # as env.replay_raw, timed on both clocks
+        t = _clock()
+        for k in range(len(torques)):
+            d.ctrl[index.actuator_ids] = torques[k]
+            if fingers is not None:
+                d.ctrl[index.finger_actuator_ids] = fingers[k]
+            mujoco.mj_step(m, d, nsub)
+        return _since(t)
+
+    def frozen() -> tuple[float, float]:
+        t = _clock()
         run_trial(env, ctrl, learn=False)
-        return time.perf_counter() - t
+        return _since(t)
 
-    def learning() -> float:
+    def learning() -> tuple[float, float]:
         ctrl.load_state_dict(frozen_state)
-        t = time.perf_counter()
+        t = _clock()
         run_trial(env, ctrl)
-        return time.perf_counter() - t
+        return _since(t)
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-trial-"))
     recorder = open_run_recording(
         tmp / "recording.rrd", env=env, task=task, config=cfg, resume=False
     )
 
-    def recorded() -> float:
+    def recorded() -> tuple[float, float]:
         ctrl.load_state_dict(frozen_state)
-        t = time.perf_counter()
+        t = _clock()
         rep, r, c = run_trial(env, ctrl, capture=True)
         recorder.log_trial_result(r, rep, c)
-        return time.perf_counter() - t
+        return _since(t)
 
     # the controller alone: act + observe on the recorded states, no physics
     x = report.x
 
-    def controller_only() -> float:
+    def controller_only() -> tuple[float, float]:
         ctrl.start_trial()
-        t = time.perf_counter()
+        t = _clock()
         ctrl.act(0, x[0])
         for k in range(N):  # as run_trial: observe(k) and act(k+1) in one call
             ctrl.observe_act(k, torques[k], x[k + 1], act_next=k + 1 < N)
-        el = time.perf_counter() - t
+        el = _since(t)
         ctrl.end_trial(learn=False)
         return el
 
-    def update_only() -> float:
+    # the same learning trial on the numpy reference path (ITNN_KERNEL=0), side by side
+    ref = IterativeNNController(ctrl.problem, cfg, kernel=False)
+
+    def learning_numpy() -> tuple[float, float]:
+        ref.load_state_dict(frozen_state)
+        t = _clock()
+        run_trial(env, ref)
+        return _since(t)
+
+    def update_only() -> tuple[float, float]:
         ctrl.load_state_dict(frozen_state)
         ctrl.start_trial()
         for k in range(N):
             ctrl.act(k, x[k])
             ctrl.observe(k, torques[k], x[k + 1])
-        t = time.perf_counter()
+        t = _clock()
         ctrl.end_trial()
-        return time.perf_counter() - t
+        return _since(t)
 
-    fns = (raw, frozen, learning, recorded, controller_only, update_only)
-    best = {f.__name__: float("inf") for f in fns}
+    fns = (raw, frozen, learning, recorded, controller_only, update_only, learning_numpy)
+    walls = {f.__name__: float("inf") for f in fns}
+    cpus = dict(walls)
     for _ in range(args.repeat):
         for f in fns:
-            best[f.__name__] = min(best[f.__name__], f())
+            w, c = f()
+            walls[f.__name__] = min(walls[f.__name__], w)
+            cpus[f.__name__] = min(cpus[f.__name__], c)
     recorder.close()
+
+    def figures(best: dict) -> dict:
+        return {
+            "raw_ms": best["raw"] * 1e3,
+            "frozen_ms": best["frozen"] * 1e3,
+            "learning_ms": best["learning"] * 1e3,
+            "recorded_ms": best["recorded"] * 1e3,
+            "learning_numpy_ms": best["learning_numpy"] * 1e3,
+            "ratio_frozen": best["frozen"] / best["raw"],
+            "ratio_learning": best["learning"] / best["raw"],
+            "ratio_recorded": best["recorded"] / best["raw"],
+            "ratio_learning_numpy": best["learning_numpy"] / best["raw"],
+            "controller_us_per_step": best["controller_only"] / N * 1e6,
+            "update_ms": best["update_only"] * 1e3,
+            "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
+        }
 
     res = {
         "task": task.name,
         "N": N,
         "substeps": nsub,
+        "n": env.n,
+        "repeat": args.repeat,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, mujoco {mujoco.__version__}",
-        "raw_ms": best["raw"] * 1e3,
-        "frozen_ms": best["frozen"] * 1e3,
-        "learning_ms": best["learning"] * 1e3,
-        "recorded_ms": best["recorded"] * 1e3,
-        "ratio_frozen": best["frozen"] / best["raw"],
-        "ratio_learning": best["learning"] / best["raw"],
-        "ratio_recorded": best["recorded"] / best["raw"],
-        "controller_us_per_step": best["controller_only"] / N * 1e6,
-        "update_ms": best["update_only"] * 1e3,
-        "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
+        "load_average_1min": os.getloadavg()[0],
         "kernel": ctrl.uses_kernel,
+        **figures(walls),
+        "cpu_time": figures(cpus),
     }
     if not args.no_compile:
         res["kernel_first_run_s"], res["kernel_cached_s"] = compile_times()
-    print(f"{task.name}: N = {N} control steps × {nsub} physics steps; best of {args.repeat}")
-    print(f"  raw mj_step            {res['raw_ms']:8.1f} ms/trial")
-    for name in ("frozen", "learning", "recorded"):
+    cpu = res["cpu_time"]
+    print(
+        f"{task.name}: N = {N} control steps × {nsub} physics steps, n = {env.n}; best of "
+        f"{args.repeat}, wall clock (process CPU time); load {res['load_average_1min']:.1f}"
+    )
+    print(f"  raw mj_step            {res['raw_ms']:8.1f} ms/trial         ({cpu['raw_ms']:.1f})")
+    for name in ("frozen", "learning", "recorded", "learning_numpy"):
+        label = "learning, numpy path" if name == "learning_numpy" else name + " trial"
         print(
-            f"  {name + ' trial':<22} {res[name + '_ms']:8.1f} ms/trial  "
-            f"{res['ratio_' + name]:.2f}× raw"
+            f"  {label:<22} {res[name + '_ms']:8.1f} ms/trial  {res['ratio_' + name]:.2f}× raw"
+            f"  ({cpu[name + '_ms']:.1f}  {cpu['ratio_' + name]:.2f}×)"
         )
-    print(f"  controller alone       {res['controller_us_per_step']:8.1f} µs/step")
-    print(f"  batched update         {res['update_ms']:8.1f} ms/trial")
-    print(f"  logging (full trial)   {res['logging_ms_per_recorded_trial']:8.1f} ms/trial")
+    for key, label, unit in (
+        ("controller_us_per_step", "controller alone", "µs/step"),
+        ("update_ms", "batched update", "ms/trial"),
+        ("logging_ms_per_recorded_trial", "logging (full trial)", "ms/trial"),
+    ):
+        print(f"  {label:<22} {res[key]:8.1f} {unit:<8}        ({cpu[key]:.1f})")
     print(f"  kernel                 {'on' if ctrl.uses_kernel else 'off (numpy path)'}")
     if "kernel_first_run_s" in res:
         print(
