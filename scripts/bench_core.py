@@ -2,7 +2,11 @@
 
 Targets (issue "The paper's controller as an exact, tested library"):
 the batched update for N = 2000, n = 6 under 20 ms at L = 1, and one control
-step with the modification under 100 µs for n = 6.
+step with the modification under 100 µs for n = 6. Issue "Speed": one control
+step ≤ 15 µs for n = 6, L = 1 on the compiled kernel (core/kernel.py); the
+``*_kernel`` / ``*_numpy`` keys time it against the numpy reference for n = 6
+and n = 7, from zero weights (Ĝ = 0) and from trained-like weights (Ĝ with
+singular values 2 … 0.02, the modification active in some directions).
 
     python scripts/bench_core.py [--json out.json]
 """
@@ -24,13 +28,17 @@ from itnn_mujoco.core.network import regressor
 
 
 def best_of(fn, repeat: int, number: int) -> float:
-    """Best mean time per call (s) over ``repeat`` runs of ``number`` calls."""
+    """Best mean CPU time per call (s) over ``repeat`` runs of ``number`` calls.
+
+    The process's CPU time, not the wall clock: on a machine shared with other
+    jobs they inflate the wall clock by preempting this process, hardly its CPU time.
+    """
     best = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(number):
             fn()
-        best = min(best, (time.perf_counter() - t0) / number)
+        best = min(best, (time.process_time() - t0) / number)
     return best
 
 
@@ -92,6 +100,7 @@ def main() -> None:
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "clock": "process CPU time",
         "update_ms_N2000_n6_L1": 1e3 * bench_update(2000, 6, 1, rng),
         "update_ms_N2000_n6_L13": 1e3 * bench_update(2000, 6, 13, rng),
         "modify_us_n6_L1_active": 1e6 * bench_modify(6, 1, rng, True),
