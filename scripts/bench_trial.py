@@ -47,8 +47,9 @@ import numpy as np
 from itnn_mujoco.core.controller import IterativeNNController
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
 from itnn_mujoco.training.recording import open_run_recording
-from itnn_mujoco.training.runner import make_controller, run_trial
+from itnn_mujoco.training.runner import make_controller
 
 _FIRST_STEP = """
 import time
@@ -135,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-trial-"))
     recorder = open_run_recording(
-        tmp / "recording.rrd", env=env, task=task, config=cfg, resume=False
+        tmp / "recording.rrd", env=env, task=task, threshold=cfg.threshold
     )
 
     def recorded() -> tuple[float, float]:
