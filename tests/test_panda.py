@@ -6,9 +6,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from itnn_mujoco.controllers.reference import ComputedTorque, run_reference
+from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
+
+
+def run_reference(env, controller):
+    """One trial through the trial loop: q, applied torques u, box and tool per sample."""
+    cap = run_trial(env, controller, capture=True)[2]
+    return {"q": cap.q, "u": cap.torque, "box": cap.box, "tool": cap.tool}
 
 
 @pytest.fixture(scope="module")
