@@ -68,11 +68,11 @@ class NaNStateEnv:
     def __getattr__(self, name: str) -> Any:
         return getattr(self._env, name)
 
-    def joint_state(self):
-        q, qd = self._env.joint_state()
+    def step_state(self, k, u):
+        x = self._env.step_state(k, u)
         if self._env.k == self._k_f + 1:
-            q[0] = np.nan
-        return q, qd
+            x[0] = np.nan
+        return x
 
 
 def check_fault_isolated(ctrl, before, report, rec, k_f: int, window: int) -> None:
@@ -138,7 +138,14 @@ def test_nan_torque_from_the_controller_stops_the_trial(env, task, monkeypatch):
         u = act(k, x)
         return np.full_like(u, np.nan) if k == K_FAULT else u
 
+    observe_act = ctrl.observe_act  # the loop's fused observe(k) + act(k+1)
+
+    def bad_observe_act(k, u_applied, x, **kw):
+        stop, u = observe_act(k, u_applied, x, **kw)
+        return stop, (np.full_like(u, np.nan) if k + 1 == K_FAULT and u is not None else u)
+
     monkeypatch.setattr(ctrl, "act", bad_act)
+    monkeypatch.setattr(ctrl, "observe_act", bad_observe_act)
     report, rec, _ = run_trial(env, ctrl)
     assert rec.fault == f"non-finite torque at k={K_FAULT}"
     check_fault_isolated(ctrl, before, report, rec, K_FAULT, task.controller.window)
@@ -160,8 +167,8 @@ def test_nan_measurement_stops_the_trial(env, task):
     ctrl = trained(env, task)
     before = snapshot(ctrl)
 
-    def sensor(k, q, qd):
-        return (np.full_like(q, np.nan), qd) if k == K_FAULT + 1 else (q, qd)
+    def sensor(k, x):
+        return np.where(np.arange(len(x)) == 0, np.nan, x) if k == K_FAULT + 1 else x
 
     report, rec, _ = run_trial(env, ctrl, sensor=sensor)
     assert rec.fault == f"non-finite state at k={K_FAULT + 1}"
@@ -187,14 +194,14 @@ class FaultyTrialEnv:
     def __getattr__(self, name: str) -> Any:
         return getattr(self._env, name)
 
-    def reset(self):
+    def initial_state(self, offset=None):
         self.trials += 1
-        return self._env.reset()
+        return self._env.initial_state(offset)
 
-    def step_torque(self, torque):
+    def step_state(self, k, torque):
         if self.trials == self._trial and self._env.k == self._k_f:
             torque = np.full_like(torque, np.nan)
-        return self._env.step_torque(torque)
+        return self._env.step_state(k, torque)
 
 
 def test_a_run_goes_on_after_a_fault_and_counts_it(env, task, tmp_path):

@@ -9,13 +9,33 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["IterationRecord", "TrainingResult", "converged_iteration"]
+from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
+
+__all__ = ["TRIAL_COLUMNS", "IterationRecord", "TrainingResult", "converged_iteration"]
+
+TRIAL_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("iteration", "trial index i (0-based)"),
+    ("horizon", "instants the trial was allowed to run"),
+    ("reached", "last sample reached"),
+    ("full", "the whole trajectory was run (1) or not (0)"),
+    ("rms_joint_error", "rad, RMS of q_d − q over the samples reached"),
+    ("max_joint_error", "rad, max |q_d − q|"),
+    ("tool_error", "m, max distance of the tool from its desired position"),
+    ("box_error", "m, box-to-target distance at the end (empty unless full)"),
+    ("requested_torque_ratio", "max |u_j| / τ_j,max asked for by the controller"),
+    ("peak_torque_ratio", "max |u_j| / τ_j,max applied (after clipping)"),
+    ("saturated", "steps at which some torque was clipped"),
+    ("updated", "instants the batched update moved"),
+    ("modified", "steps at which the SVD modification was active"),
+    ("fault", "empty or why the trial was cut"),
+    ("wall_time", "s of wall-clock time of the trial incl. update"),
+)
+"""The columns of ``trials.csv`` (every run folder holds one), with their meaning."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +59,10 @@ class IterationRecord:
         wall_time: seconds of wall-clock time of the trial incl. update.
         sim_time: simulated seconds.
         events: descriptions of the segmentation events.
+        requested_torque_ratio: max |u_j| / τ_j,max of the torque the controller asked
+            for, before clipping (> 1: it saturated; NaN in records older than this field).
+        saturated_per_joint: (n,) steps at which joint j's request was clipped
+            (empty in records older than this field).
     """
 
     iteration: int
@@ -57,35 +81,30 @@ class IterationRecord:
     wall_time: float
     sim_time: float
     events: tuple[str, ...] = ()
+    requested_torque_ratio: float = math.nan
+    saturated_per_joint: tuple[int, ...] = ()
 
     def to_mapping(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["events"] = list(self.events)
+        d["saturated_per_joint"] = list(self.saturated_per_joint)
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
 
     @classmethod
     def from_mapping(cls, d: dict[str, Any]) -> IterationRecord:
         d = dict(d)
         d["events"] = tuple(d.get("events", ()))
-        for k in ("box_error", "tool_error", "rms_joint_error", "max_joint_error"):
+        d["saturated_per_joint"] = tuple(d.get("saturated_per_joint", ()))
+        for k in (
+            "box_error",
+            "tool_error",
+            "rms_joint_error",
+            "max_joint_error",
+            "requested_torque_ratio",
+        ):
             if d.get(k) is None:
                 d[k] = float("nan")
         return cls(**d)
-
-
-def converged_iteration(records: Sequence[IterationRecord], omega_d: float) -> int | None:
-    """First iteration i ≥ 1 from which every later trial is full and within Ω_D.
-
-    Trial 0 alone does not count: a stiff first trial can be within Ω_D
-    before any learning.
-    """
-    result = None
-    for r in reversed(records):
-        if r.full and r.max_joint_error <= omega_d and r.iteration >= 1:
-            result = r.iteration
-        else:
-            break
-    return result
 
 
 @dataclasses.dataclass
@@ -99,6 +118,8 @@ class TrainingResult:
         omega_d: Ω_D (rad) for ``converged_iteration``.
         records: one :class:`IterationRecord` per trial.
         final_eval: figures of the frozen evaluation trial, if one was run.
+        controller: what ran (``controller``, ``controller_label``, ``knows``,
+            ``learns``, ``note``), for the summary.
     """
 
     task: str
@@ -107,6 +128,7 @@ class TrainingResult:
     omega_d: float
     records: list[IterationRecord] = dataclasses.field(default_factory=list)
     final_eval: IterationRecord | None = None
+    controller: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def converged_iteration(self) -> int | None:
@@ -121,6 +143,7 @@ class TrainingResult:
         last = self.records[-1] if self.records else None
         full = [r for r in self.records if r.full]
         final = last if last is not None and last.full else (full[-1] if full else last)
+        late = late_error(self.records)
 
         def fig(name: str) -> float | None:
             if final is None:
@@ -140,12 +163,24 @@ class TrainingResult:
             "final_tool_error_m": fig("tool_error"),
             "box_to_target_error_m": fig("box_error"),
             "peak_torque_ratio": fig("peak_torque_ratio"),
+            "requested_torque_ratio": fig("requested_torque_ratio"),
+            "late_rms_joint_error_rad": late.median,  # median of the full ones among:
+            "late_trials": late.trials,  # the last LATE_TRIALS trials
+            "bursts": bursts(self.records),
             "faults": sum(1 for r in self.records if r.fault),
             "saturated_steps": int(sum(r.saturated for r in self.records)),
+            "saturated_steps_per_joint": self._saturated_per_joint(),
             "wall_time_s": float(sum(r.wall_time for r in self.records)),
             "simulated_time_s": float(sum(r.sim_time for r in self.records)),
             "config": self.config,
+            **self.controller,
+            "records": [r.to_mapping() for r in self.records],
         }
+
+    def _saturated_per_joint(self) -> list[int]:
+        """Steps at which joint j's torque was clipped, summed over all trials."""
+        rows = [r.saturated_per_joint for r in self.records if r.saturated_per_joint]
+        return [int(v) for v in np.sum(rows, axis=0)] if rows else []
 
     def to_mapping(self) -> dict[str, Any]:
         return {
@@ -165,6 +200,35 @@ class TrainingResult:
             d["omega_d"],
             [IterationRecord.from_mapping(r) for r in d["records"]],
         )
+
+    def write_trials(self, path: str | Path) -> Path:
+        """``trials.csv``: one row per trial, the columns of :data:`TRIAL_COLUMNS`.
+
+        Floats are written with ``repr`` (they read back bit-identical); a NaN is
+        an empty field. Written to a temporary file and renamed (never half a table).
+        """
+        import csv
+        import os
+        import tempfile
+
+        path = Path(path)
+        names = [c for c, _ in TRIAL_COLUMNS]
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=path.parent)
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            for r in self.records:
+                row = []
+                for c in names:
+                    v = getattr(r, c)
+                    if isinstance(v, bool):
+                        v = int(v)
+                    elif isinstance(v, float):
+                        v = "" if math.isnan(v) else repr(v)
+                    row.append(v)
+                w.writerow(row)
+        os.replace(tmp, path)
+        return path
 
     def plot(self, path: str | Path, *, title: str | None = None) -> Path:
         """Error-decay figure (RMS and max joint error, horizon) as a PNG."""
