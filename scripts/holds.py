@@ -23,10 +23,10 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
-
-from itnn_mujoco.cli import apply_overrides
 from itnn_mujoco.controllers.baselines import make_baseline
+
 from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.result import converged_iteration
 from itnn_mujoco.training.runner import make_controller, run_trial
@@ -43,6 +43,9 @@ CASES: dict[str, tuple[str, list[str]]] = {
         ["robot.max_velocity=[0.8168, 0.8168, 0.8168, 1.0891, 1.0891, 1.0891]"],
     ),
     "two_link": ("two_link", []),
+    "three_dof": ("three_dof", []),
+    "light_arm": ("light_arm", []),
+    "panda": ("panda_pick_place", []),
     # the two-link arm with 1/20 of the link masses, no armature, torque limits 1/20:
     # σ(M⁻¹) ≈ 110 … 1240 instead of 4.4 … 15 (written to a temporary file)
     "light_two_link": ("two_link", ["robot.model={light_two_link}"]),

@@ -24,6 +24,7 @@ def controllers(n: int, basis: BasisConfig, rng, **cfg):
     N = 20
     q_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-2, axis=0)
     prob = TrackingProblem.for_robot(q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0))
+    cfg.setdefault("floor", 0.0)  # the threshold rule: the kernel does not cover the floor
     config = ControllerConfig(basis=basis, gain=(3.0,), **cfg)
     ref = IterativeNNController(prob, config, kernel=False)
     ker = IterativeNNController(prob, config, kernel=True)
@@ -139,18 +140,23 @@ def test_theorem_1_bound_holds_on_the_kernel_path():
 
 def test_which_configurations_the_kernel_covers(monkeypatch):
     rng = np.random.default_rng(0)
-    assert kernel.covers(ControllerConfig())
+    threshold_rule = ControllerConfig(floor=0.0)
+    assert kernel.covers(threshold_rule)
     assert kernel.covers(ControllerConfig.paper())
-    assert kernel.covers(ControllerConfig(modification=False))
-    aligned = ControllerConfig(svd_alignment=True)
+    assert kernel.covers(ControllerConfig(modification=False, floor=0.0))
+    # not (yet) compiled: the floor (the tuned default) and the blend run the numpy path
+    assert not kernel.covers(ControllerConfig())
+    assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
+    aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
     assert not IterativeNNController(prob, aligned).uses_kernel
     with pytest.raises(ValueError, match="does not cover"):
         IterativeNNController(prob, aligned, kernel=True)
-    assert IterativeNNController(prob, ControllerConfig()).uses_kernel
-    monkeypatch.setenv("ITNN_KERNEL", "0")
+    assert IterativeNNController(prob, threshold_rule).uses_kernel
     assert not IterativeNNController(prob, ControllerConfig()).uses_kernel
+    monkeypatch.setenv("ITNN_KERNEL", "0")
+    assert not IterativeNNController(prob, threshold_rule).uses_kernel
 
 
 def test_law_11_agrees_and_refuses_a_singular_coupling():
@@ -186,7 +192,7 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup):
     from itnn_mujoco.training.runner import make_controller, run_trial
 
     task = load_task(task_name)
-    cfg = task.controller
+    cfg = task.controller.replace(floor=0.0)  # the threshold rule, which the kernel covers
     env = make_environment(task)
     base = make_controller(env, cfg)
     prob = base.problem

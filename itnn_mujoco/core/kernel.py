@@ -622,7 +622,7 @@ _STEP_FIELDS = frozenset(
         "segments",
     }
 )
-_REQUIRED = {"svd_alignment": False}
+_REQUIRED = {"svd_alignment": False, "floor": 0.0, "blend": 0.0}  # floor, blend: numpy path
 
 
 def covers(config) -> bool:
