@@ -54,7 +54,11 @@ def test_baseline_run_folder_and_recording(runs, controller):
     # the NN's own: its modification diagnostics and its segmentation events
     own = ("/trial/modification", "/events/split", "/metrics/markers/split")
     nn_only = {p for p in nn if p.startswith(own)}
-    assert nn_only and got == nn - nn_only
+    # "converged" appears where a run converged (the tuned NN does within 3 trials)
+    conv = ("/events/converged", "/metrics/markers/converged")
+    assert nn_only and {p for p in got if not p.startswith(conv)} == {
+        p for p in nn - nn_only if not p.startswith(conv)
+    }
 
 
 def test_a_learning_baseline_resumes(runs, capsys):
