@@ -58,6 +58,7 @@ def test_controller_with_exact_networks_gives_error_recursion(rng, tauK):
     x_d = np.cumsum(rng.normal(size=(N + 1, n)) * 0.01, axis=0)
     cfg = ControllerConfig(
         threshold=1e-3,
+        floor=0.0,  # the threshold rule: a random (not SPD) B, the exact networks left as they are
         gain=(tauK / TAU,),
         basis=BasisConfig(kind="taylor", scale=(0.1,)),
         segments=SegmentConfig(enabled=False),
