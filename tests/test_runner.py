@@ -162,11 +162,11 @@ def test_jaco_pick_place_learns_from_zero_weights():
     tail = [r.rms_joint_error for r in res.records[-5:]]
     assert all(r.full for r in res.records[-5:]) and np.median(tail) < 1e-4, tail
     assert last.box_error < 0.005
-    # saturation dies out as it learns (it does not vanish: late bursts clip a few steps)
+    # saturation dies out as it learns (with the floor there is none from trial 10 on)
     N = last.reached
     early = sum(r.saturated for r in res.records[10:20])
     late = sum(r.saturated for r in res.records[-10:])
-    assert late < 0.01 * 10 * N and late < 0.1 * early, (early, late)
+    assert late < 0.01 * 10 * N and late <= 0.1 * early, (early, late)
     first_full_after_learning = next(r for r in res.records[1:] if r.full)
     assert last.rms_joint_error < 0.2 * first_full_after_learning.rms_joint_error
 
