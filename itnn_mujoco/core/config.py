@@ -298,10 +298,7 @@ class ControllerConfig:
         """Names of the settings in which this configuration departs from the paper."""
         plain = ControllerConfig.paper()
         names = _DEPARTURES
-        out = tuple(k for k in names if getattr(self, k) != getattr(plain, k))
-        if self.segments.reset_allowance:
-            out += ("segments.reset_allowance",)
-        return out
+        return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
 
 
 _DEPARTURES = (
