@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from itnn_mujoco.training.figures import LATE_TRIALS, late_error
-from itnn_mujoco.training.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.result import IterationRecord, TrainingResult, json_safe
 
 __all__ = ["CONTROLLERS", "ComparisonResult", "ControllerRun"]
 
@@ -374,17 +374,5 @@ class ComparisonResult:
         )
         md.write_text(body)
         self.plot(png)
-        js.write_text(json.dumps(_json_safe(self.to_mapping()), allow_nan=False) + "\n")
+        js.write_text(json.dumps(json_safe(self.to_mapping()), allow_nan=False) + "\n")
         return {"markdown": md, "plot": png, "json": js}
-
-
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, np.generic):
-        return _json_safe(v.item())
-    return v

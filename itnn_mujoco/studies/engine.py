@@ -38,7 +38,6 @@ every node the same ``root`` on a shared file system to have them in one place.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import tempfile
@@ -47,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from itnn_mujoco.studies.sweep import Cell, SweepSpec, run_cell
+from itnn_mujoco.training.result import json_safe
 
 __all__ = ["assemble", "cell_rows", "read_table", "run_sweep", "sweep_dir"]
 
@@ -62,7 +62,7 @@ def _write_row(path: Path, row: dict[str, Any]) -> None:
     import signal
     import threading
 
-    text = json.dumps(_json_safe(row), indent=1, allow_nan=False) + "\n"
+    text = json.dumps(json_safe(row), indent=1, allow_nan=False) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     main = threading.current_thread() is threading.main_thread()
     if main:
@@ -77,18 +77,6 @@ def _write_row(path: Path, row: dict[str, Any]) -> None:
     finally:
         if main:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if hasattr(v, "item"):  # numpy scalars
-        return _json_safe(v.item())
-    return v
 
 
 def _read_row(path: Path) -> dict[str, Any] | None:

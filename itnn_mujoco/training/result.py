@@ -16,7 +16,13 @@ import numpy as np
 
 from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
 
-__all__ = ["TRIAL_COLUMNS", "IterationRecord", "TrainingResult", "converged_iteration"]
+__all__ = [
+    "TRIAL_COLUMNS",
+    "IterationRecord",
+    "TrainingResult",
+    "converged_iteration",
+    "json_safe",
+]
 
 TRIAL_COLUMNS: tuple[tuple[str, str], ...] = (
     ("iteration", "trial index i (0-based)"),
@@ -36,6 +42,19 @@ TRIAL_COLUMNS: tuple[tuple[str, str], ...] = (
     ("wall_time", "s of wall-clock time of the trial incl. update"),
 )
 """The columns of ``trials.csv`` (every run folder holds one), with their meaning."""
+
+
+def json_safe(v: Any) -> Any:
+    """``v`` with NaN/inf as None and numpy scalars as Python numbers, for strict JSON."""
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "item"):  # numpy scalars
+        return json_safe(v.item())
+    return v
 
 
 @dataclasses.dataclass(frozen=True)
