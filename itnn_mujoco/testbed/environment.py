@@ -334,6 +334,29 @@ class PickPlaceEnvironment(composer.Environment):
         """Start an episode from the identical initial state (FIRST TimeStep)."""
         return super().reset()
 
+    def reset_physics(self) -> None:
+        """The identical reset of :meth:`reset`, physics only: no observations, no TimeStep.
+
+        The same calls on the same data as dm-control's reset (mj_resetData,
+        mj_forward with actuation disabled, the task's initial state, mj_forward
+        with actuation disabled), without the observation updater's Python
+        (most of reset()'s cost). For loops that read the state themselves
+        (:meth:`initial_state`, the trial loop's reset); call :meth:`reset`
+        before using the dm_env interface again.
+        """
+        m, d = self._m, self._d
+        flags = m.opt.disableflags
+        off = flags | int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        mujoco.mj_resetData(m, d)
+        try:
+            m.opt.disableflags = off
+            mujoco.mj_forward(m, d)
+            self._pp.set_initial_state(m, d)
+            mujoco.mj_forward(m, d)
+        finally:
+            m.opt.disableflags = flags
+        self._reset_next_step = False
+
     # -- what a controller loop needs ---------------------------------------------
     @property
     def spec(self) -> TaskSpec:
@@ -482,7 +505,7 @@ class PickPlaceEnvironment(composer.Environment):
 
     def initial_state(self, offset: np.ndarray | None = None) -> np.ndarray:
         """The identical reset (plus an initial joint error ``offset``); x(0) = (q, q̇)."""
-        self.reset()
+        self.reset_physics()
         if offset is not None:
             perturb_initial_state(self, offset)
         d, t = self._d, self._pp

@@ -382,12 +382,27 @@ def _unreachable(
     where = f" ({wp.name})" if wp.name else ""
     target = ", ".join(f"{x:.3f}" for x in p)
     start = "the previous waypoint's solution" if i > 0 else f"the seed ({source})"
+    # the target is the waypoint's anchor (payload.position for at = "pick", place.position
+    # for at = "place", the origin otherwise) plus its offset: blame the larger of the two
+    # (the anchor measured from the robot's base at the origin); the message names both
+    anchor = None
+    if wp.at == "pick" and spec.payload is not None:
+        anchor = ("payload.position", spec.payload.position)
+    elif wp.at == "place" and spec.place is not None:
+        anchor = ("place.position", spec.place.position)
+    offset_key = f"waypoints[{i}].offset"
+    key, value, parts = offset_key, list(wp.offset), ""
+    if anchor is not None:
+        a_key, a_val = anchor
+        parts = f" = {a_key} {list(a_val)} + {offset_key} {list(wp.offset)} (+ half the box)"
+        if np.linalg.norm(a_val) >= np.linalg.norm(wp.offset):
+            key, value = a_key, list(a_val)
     return ConfigError(
-        f"waypoints[{i}].offset",
-        list(wp.offset),
+        key,
+        value,
         f"a tool pose the robot can reach within its joint ranges{where}: the target "
-        f"[{target}] m is unreachable from {start} (the {what}); another robot.seed may "
-        "choose a branch that reaches it",
+        f"[{target}] m{parts} is unreachable from {start} (the {what}); another "
+        "robot.seed may choose a branch that reaches it",
         spec.source,
     )
 

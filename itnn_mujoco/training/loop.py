@@ -106,22 +106,27 @@ def run_trial(
     requested = np.zeros((N, n))
     x = x_true if sensor is None else sensor(0, x_true)
     fault, stopped_at, saturated = "", None, 0
+    saturated_joint = np.zeros(n, int)  # steps at which joint j's request was clipped
     lo = -lim
+    # a controller may fuse observe(k) and act(k+1) into one call (the NN controller's
+    # compiled kernel does); u is then the control of instant k computed by that call
+    observe_act = getattr(ctrl, "observe_act", None)
+    u = None
     for k in range(h):
-        try:
-            u = ctrl.act(k, x)
-        except SingularCouplingError as exc:
-            fault, stopped_at = f"singular coupling at k={exc.k}", k
-            break
-        except np.linalg.LinAlgError as exc:  # e.g. an SVD that did not converge
-            fault, stopped_at = f"linear algebra failed at k={k} ({exc})", k
-            break
+        if u is None:
+            try:
+                u = ctrl.act(k, x)
+            except (SingularCouplingError, np.linalg.LinAlgError) as exc:
+                fault, stopped_at = _act_fault(exc, k), k
+                break
         if not math.isfinite(u.sum()):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
         applied = np.minimum(np.maximum(u, lo), lim)
-        if (applied != u).any():
+        clipped = applied != u
+        if clipped.any():
             saturated += 1
+            saturated_joint += clipped
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
@@ -133,15 +138,30 @@ def run_trial(
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
-        x = x_true if sensor is None else sensor(k + 1, x_true)
-        if not (math.isfinite(x_true.sum()) and math.isfinite(x.sum())):
+        if sensor is None:
+            x = x_true
+            finite = math.isfinite(x.sum())
+        else:
+            x = sensor(k + 1, x_true)
+            finite = math.isfinite(x_true.sum()) and math.isfinite(x.sum())
+        if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         torque[k] = applied
         requested[k] = u
         states[k + 1] = x_true
         trace.sample(k + 1)
-        if ctrl.observe(k, applied, x):
+        if observe_act is None:
+            if ctrl.observe(k, applied, x):
+                break
+            u = None
+            continue
+        try:  # observe(k) and act(k+1) in one call
+            stop, u = observe_act(k, applied, x, act_next=k + 1 < h)
+        except (SingularCouplingError, np.linalg.LinAlgError) as exc:
+            fault, stopped_at = _act_fault(exc, k + 1), k + 1
+            break
+        if stop:
             break
     report = ctrl.end_trial(learn=learn, reached=stopped_at)
     K = report.reached
@@ -159,6 +179,7 @@ def run_trial(
         peak_torque_ratio=float(np.max(np.abs(torque[:K]) / lim)) if K else 0.0,
         requested_torque_ratio=float(np.max(np.abs(requested[:K]) / lim)) if K else 0.0,
         saturated=saturated,
+        saturated_per_joint=tuple(int(v) for v in saturated_joint),
         updated=report.n_updated,
         # controllers without the SVD modification report none: 0 steps modified
         modified=getattr(report, "n_modified", 0),
@@ -177,3 +198,10 @@ def run_trial(
             **trace.capture(K),
         )
     return report, rec, cap
+
+
+def _act_fault(exc: Exception, k: int) -> str:
+    """The fault of a control step at instant k that raised ``exc``."""
+    if isinstance(exc, SingularCouplingError):
+        return f"singular coupling at k={exc.k}"
+    return f"linear algebra failed at k={k} ({exc})"  # e.g. an SVD that did not converge
