@@ -95,7 +95,7 @@ def test_negative_payload_mass(tmp_path, capsys):
 def test_missing_task_file(tmp_path, capsys):
     err = bad_input(capsys, "train", tmp_path / "nowhere.toml")
     assert f"task = '{tmp_path / 'nowhere.toml'}': expected an existing task file" in err
-    assert "jaco_pick_place, panda_pick_place, two_link" in err
+    assert ", ".join(sorted(shipped_tasks())) in err  # every shipped task, by name
 
 
 def test_task_file_that_is_a_folder(tmp_path, capsys):
