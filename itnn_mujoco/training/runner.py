@@ -246,6 +246,8 @@ def train(
         if run_path is not None and result.records:
             summary = result.summary()
             summary["interrupted"] = interrupted
+            if name in ("nn", "law11"):  # from the paper's plain scheme
+                summary["departures"] = list(config.departures)
             if task.disturbances.active:
                 summary["disturbances"] = task.disturbances.describe()
             if result.final_eval is not None:
