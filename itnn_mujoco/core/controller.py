@@ -110,6 +110,11 @@ class TrialReport:
         w2, delta2: (reached,) augmented error w² (9) and dead-zone width δ̄² (7)
             of each instant's (last) sample; zeros for a frozen trial.
         events: segmentation events.
+        u_requested: (reached, n) controls the law asked for, before the plant's
+            clipping (``u`` is what was applied).
+        dW: (reached,) size of the update ‖Ŵ(k, i+1) − Ŵ(k, i)‖_F per instant;
+            zeros for a frozen trial.
+        trace_F: (reached,) tr F(k) after the update.
     """
 
     iteration: int
@@ -127,6 +132,9 @@ class TrialReport:
     events: list[Event]
     w2: np.ndarray | None = None
     delta2: np.ndarray | None = None
+    u_requested: np.ndarray | None = None
+    dW: np.ndarray | None = None
+    trace_F: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -227,6 +235,7 @@ class IterativeNNController:
             "h": h,
             "x": np.zeros((N + 1, m)),
             "u": np.zeros((N, n)),
+            "u_req": np.zeros((N, n)),
             "err": np.zeros(N + 1),
             "p": np.full(N, n),
             "smin": np.zeros(N),
@@ -269,7 +278,7 @@ class IterativeNNController:
         tr["p"][k] = p
         z = self.problem.C @ x
         # law (25): Ḡ⁻¹((z_d(k+1) − z)/τ − f̄ + K e(k+1, i−1))
-        return control(
+        u = control(
             G,
             f,
             z,
@@ -280,6 +289,8 @@ class IterativeNNController:
             k=k,
             sigma=sigma,
         )
+        tr["u_req"][k] = u
+        return u
 
     def observe(self, k: int, u_applied: np.ndarray, x_next: np.ndarray) -> bool:
         """Record the applied control and the next state; True if the trial must stop."""
@@ -307,10 +318,13 @@ class IterativeNNController:
             raise RuntimeError("end_trial() without start_trial()")
         K = tr["reached"] if reached is None else min(reached, tr["reached"])
         updated = np.zeros(K, bool)
-        w2 = delta2 = np.zeros(K)
+        w2 = delta2 = dW = np.zeros(K)
         if learn and K > 0:
+            W_before = self.networks.W[:K].copy()
             res = self._update(tr["x"][: K + 1], tr["u"][:K])
             updated, w2, delta2 = res.updated, res.w2, res.delta2
+            step = self.networks.W[:K] - W_before  # (K, d, n)
+            dW = np.sqrt(np.einsum("kij,kij->k", step, step))
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         events: list[Event] = []
@@ -352,6 +366,9 @@ class IterativeNNController:
             w2=w2,
             delta2=delta2,
             events=events,
+            u_requested=tr["u_req"][:K].copy(),
+            dW=dW,
+            trace_F=np.trace(self.networks.F[:K], axis1=1, axis2=2),
         )
         if learn:
             self.iteration += 1

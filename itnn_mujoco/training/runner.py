@@ -301,7 +301,12 @@ def train(
         if recorder_factory is None:
             from itnn_mujoco.training.recording import open_run_recording as recorder_factory
         recorder = recorder_factory(
-            run_path / "recording.rrd", env=env, task=task, config=config, resume=resume
+            run_path / "recording.rrd",
+            env=env,
+            task=task,
+            config=config,
+            resume=resume,
+            iterations=settings.iterations,
         )
     bar = None
     if progress:

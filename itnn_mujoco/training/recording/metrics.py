@@ -1,0 +1,157 @@
+"""The per-iteration scalars and events waiting to be sent, sent in columns.
+
+Metrics and events arrive one iteration at a time; sending each as a row
+would cost a chunk per scalar, so they wait here until the recorder commits
+(with every trial, at least every ``commit_interval`` seconds, and on close)
+and go out as one column per series. The queue is built so that a Ctrl-C in
+the middle of a send loses nothing and sends nothing twice: one entry per
+series sent (a metric and its log10 twin are two), each leaving the queue
+once sent, so close() sends just what was not sent yet.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection, Mapping, Sequence
+
+import numpy as np
+import rerun as rr
+
+from itnn_mujoco.training.recording.scene import entity_part
+
+__all__ = ["MetricQueue"]
+
+_LEVELS = {"fault": "ERROR", "error": "ERROR", "warning": "WARN", "warn": "WARN"}
+
+
+class MetricQueue:
+    """Pending ``metrics/<name>`` scalars and ``events/<kind>`` of a recording.
+
+    Args:
+        metric_views: Title → metric names of the error-decay views (the first
+            view's first metric places the event markers).
+        log_views: Titles of the views drawn as log10: their metrics are also
+            sent as ``metrics/log10/<name>``.
+        tau: Control period [s] (an event's ``sim_time``).
+    """
+
+    def __init__(
+        self, metric_views: Mapping[str, Sequence[str]], log_views: Collection[str], tau: float
+    ) -> None:
+        self.metric_views = {k: tuple(v) for k, v in metric_views.items()}
+        self.log_views = tuple(log_views)
+        self.tau = float(tau)
+        self._log_metrics = {
+            entity_part(m, m) for t in self.log_views for m in self.metric_views.get(t, ())
+        }
+        self._pending_metrics: dict[str, list[tuple[int, float]]] = {}
+        self._pending_events: list[tuple[int, int, str, str]] = []
+        self._pending_series: dict[str, list[tuple[int, float]]] = {}  # path → rows
+        self._series_names: dict[str, str] = {}
+        # (path, legend name, iterations, values, also stamped on `step`)
+        self._sends: list[tuple[str, str, np.ndarray, np.ndarray, bool]] = []
+        self._last_values: dict[int, float] = {}  # iteration → value of the first metric
+        self._styled: set[str] = set()
+
+    def add_metrics(self, i: int, metrics: Mapping[str, float]) -> None:
+        """Queue iteration ``i``'s scalars."""
+        first_view = next(iter(self.metric_views.values()), ())
+        primary = next((m for m in first_view if m in metrics), next(iter(metrics), None))
+        for name, value in metrics.items():
+            part = entity_part(name, "metric")
+            self._pending_metrics.setdefault(part, []).append((int(i), float(value)))
+        if primary is not None:
+            self._last_values[int(i)] = float(metrics[primary])
+
+    def add_series(self, i: int, values: Mapping[str, tuple[str, float]]) -> None:
+        """Queue iteration ``i``'s scalars of the trial views: path → (legend name, value).
+
+        Unlike the metrics these go on the ``iteration`` timeline only: the
+        trial views they belong to plot per-step data against ``step``.
+        Non-finite values are left out.
+        """
+        for path, (name, value) in values.items():
+            if math.isfinite(value):
+                self._pending_series.setdefault(path, []).append((int(i), float(value)))
+                self._series_names.setdefault(path, name)
+
+    def add_event(self, i: int, step: int, kind: str, text: str) -> None:
+        """Queue an event of iteration ``i`` at instant ``step``."""
+        self._pending_events.append((int(i), int(step), str(kind), str(text)))
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        """Send everything queued to ``rec``, in columns."""
+        sends = []
+        for part, rows in self._pending_metrics.items():
+            its = np.asarray([r[0] for r in rows], dtype=np.int64)
+            vals = np.asarray([r[1] for r in rows], dtype=np.float64)
+            sends.append((f"metrics/{part}", part, its, vals, True))
+            if part in self._log_metrics:
+                ok = np.isfinite(vals) & (vals > 0)
+                if np.any(ok):
+                    sends.append((f"metrics/log10/{part}", part, its[ok], np.log10(vals[ok]), True))
+        for path, rows in self._pending_series.items():
+            its = np.asarray([r[0] for r in rows], dtype=np.int64)
+            vals = np.asarray([r[1] for r in rows], dtype=np.float64)
+            sends.append((path, self._series_names[path], its, vals, False))
+        self._sends.extend(sends)
+        self._pending_metrics = {}
+        self._pending_series = {}
+        while self._sends:
+            path, name, its, vals, on_step = self._sends[0]
+            if path not in self._styled:
+                rec.log(path, rr.SeriesLines(names=name, widths=2.0), static=True)
+                self._styled.add(path)
+            idx = [rr.TimeColumn("iteration", sequence=its)]
+            if on_step:  # the metric views show beside the trial views on `step`
+                idx.append(rr.TimeColumn("step", sequence=its))
+            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
+            del self._sends[0]
+        events, self._pending_events = self._pending_events, []
+        by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
+        for ev in events:
+            by_kind.setdefault(entity_part(ev[2], "event"), []).append(ev)
+        for kind, evs in by_kind.items():
+            self._send_events(rec, kind, evs)
+
+    def _send_events(
+        self, rec: rr.RecordingStream, kind: str, evs: list[tuple[int, int, str, str]]
+    ) -> None:
+        its = np.asarray([e[0] for e in evs], dtype=np.int64)
+        steps = np.asarray([e[1] for e in evs], dtype=np.int64)
+        texts = [f"iteration {e[0]}, step {e[1]}: [{e[2]}] {e[3]}" for e in evs]
+        levels = [_LEVELS.get(e[2].lower(), "INFO") for e in evs]
+        rec.send_columns(
+            f"events/{kind}",
+            indexes=[
+                rr.TimeColumn("iteration", sequence=its),
+                rr.TimeColumn("step", sequence=steps),
+                rr.TimeColumn("sim_time", duration=steps * self.tau),
+            ],
+            columns=rr.TextLog.columns(text=texts, level=levels),
+        )
+        marker = f"metrics/markers/{kind}"
+        if marker not in self._styled:
+            rec.log(
+                marker,
+                rr.SeriesPoints(names=kind, markers="diamond", marker_sizes=6.0),
+                static=True,
+            )
+            self._styled.add(marker)
+        known = sorted(self._last_values)
+        first_is_log = next(iter(self.metric_views), None) in self.log_views
+        ys = []
+        for it in its:
+            before = [k for k in known if k <= it]
+            y = self._last_values[before[-1]] if before else 0.0
+            if first_is_log:
+                y = math.log10(y) if y > 0 and math.isfinite(y) else 0.0
+            ys.append(y)
+        rec.send_columns(
+            marker,
+            indexes=[
+                rr.TimeColumn("iteration", sequence=its),
+                rr.TimeColumn("step", sequence=its),
+            ],
+            columns=rr.Scalars.columns(scalars=np.asarray(ys)),
+        )

@@ -1,0 +1,296 @@
+"""The runner's recording: one call per trial of a training run.
+
+:func:`open_run_recording` builds the :class:`~.recorder.Recorder` of a run
+from its environment, task and configuration (resuming it if asked);
+:class:`RunRecording` turns a trial's figures, the controller's report and
+the runner's capture into recorder calls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from itnn_mujoco.training.recording.recorder import LiveServer, Recorder
+
+__all__ = ["RunRecording", "iteration_metrics", "open_run_recording"]
+
+
+def iteration_metrics(record: Any) -> dict[str, float]:
+    """The scalars of one trial's figures (an :class:`~.result.IterationRecord`).
+
+    NaN figures (the box error of a trial that did not run to the end) are left out.
+    """
+    names = {
+        "rms_joint_error": "rms_joint_error",
+        "max_joint_error": "max_joint_error",
+        "tool_error": "tool_error",
+        "box_error": "box_error",
+        "horizon": "horizon",
+        "reached": "reached",
+        "instants_updated": "updated",
+        "instants_modified": "modified",
+        "saturated": "saturated",
+        "peak_torque_ratio": "peak_torque_ratio",
+        "wall_time": "wall_time",
+    }
+    out = {}
+    for metric, attr in names.items():
+        value = getattr(record, attr, None)
+        if value is not None and math.isfinite(float(value)):
+            out[metric] = float(value)
+    return out
+
+
+def _pad(values: np.ndarray | None, rows: int) -> np.ndarray | None:
+    """``values`` (K, …) padded with NaN to ``rows`` rows (per-step data of K+1 samples)."""
+    if values is None:
+        return None
+    arr = np.asarray(values, dtype=float)
+    if arr.shape[0] >= rows:
+        return arr[:rows]
+    pad = np.full((rows - arr.shape[0], *arr.shape[1:]), np.nan)
+    return np.concatenate([arr, pad])
+
+
+class RunRecording:
+    """The recording of one :func:`itnn_mujoco.training.runner.train` run: one call per trial.
+
+    Args:
+        recorder: Where it goes.
+        torque_limit: τ_max per joint [N·m], (n,).
+        threshold: The modification threshold T (None: not drawn).
+        target: The place target [m], (3,), or None.
+        q_des: The desired joint positions [rad], (N+1, n): with the report's
+            states they give every trial's error per joint for the heat map.
+    """
+
+    def __init__(
+        self,
+        recorder: Recorder,
+        *,
+        torque_limit: np.ndarray,
+        threshold: float | None = None,
+        target: np.ndarray | None = None,
+        q_des: np.ndarray | None = None,
+    ) -> None:
+        self.recorder = recorder
+        self.q_des = None if q_des is None else np.asarray(q_des, dtype=float)
+        self.torque_limit = np.array(torque_limit, dtype=float)
+        self.threshold = threshold
+        self.target = None if target is None else np.array(target, dtype=float)
+        self._converged = False  # the previous trial reported "converged"
+
+    def log_metrics(self, record: Any) -> None:
+        """The per-iteration scalars of an :class:`~itnn_mujoco.training.result.IterationRecord`."""
+        self.recorder.log_iteration(int(record.iteration), iteration_metrics(record))
+
+    def log_every_trial(self, i: int, report: Any) -> None:
+        """Trial ``i``'s heat-map rows and the trial views' per-iteration scalars.
+
+        From the controller's report (every trial has one): the error per
+        sample is what the controller measured, the segmentation's measure
+        (max over the joints of |q_d − q|) and per joint |q_d,j − q_j|;
+        saturation is where the applied torque differs from the requested.
+        """
+        x = getattr(report, "x", None)
+        if x is None or getattr(report, "error", None) is None:
+            return  # not a controller's report: nothing per step to draw
+        rec = self.recorder
+        K = int(report.reached)
+        n = len(rec.joint_parts)
+        u = np.asarray(report.u, dtype=float)
+        u_req = getattr(report, "u_requested", None)
+        u_req = None if u_req is None else np.asarray(u_req, dtype=float)
+        e = None
+        if self.q_des is not None:
+            e = np.abs(self.q_des[: K + 1] - np.asarray(x, dtype=float)[: K + 1, :n])  # (K+1, n)
+        rec.log_heatmap_row(
+            i,
+            np.asarray(report.error, dtype=float),
+            joint_error=e,
+            saturated=None if u_req is None else np.any(u_req != u, axis=1),
+            horizon=int(report.horizon),
+            events=[(str(ev.kind), int(ev.at)) for ev in getattr(report, "events", ()) or ()],
+        )
+        s: dict[str, tuple[str, float]] = {}
+        for j, part in enumerate(rec.joint_parts):
+            if e is not None and K:
+                rms = float(np.sqrt(np.mean(e[1:, j] ** 2)))
+                s[f"trial/q/{part}/rms_error"] = ("RMS e_j [rad]", rms)
+                s[f"trial/error/{part}/max_abs"] = ("max |e_j| [rad]", float(e[1:, j].max()))
+            if K:
+                peak = float(np.abs(u[:, j]).max())
+                s[f"trial/torque/{part}/peak_applied"] = ("peak |τ| applied", peak)
+                if u_req is not None:
+                    s[f"trial/torque/{part}/peak_requested"] = (
+                        "peak |τ| requested",
+                        float(np.abs(u_req[:, j]).max()),
+                    )
+            s[f"trial/torque/{part}/tau_max"] = ("τ_max", float(self.torque_limit[j]))
+        mod = "trial/modification"
+        for path, name, arr, how in (
+            (f"{mod}/sigma_min/min", "min σ_min", report.sigma_min, np.min),
+            (f"{mod}/absdet/min", "min |det|", report.absdet, np.min),
+            (f"{mod}/bound/max", "max bound", report.bound, np.max),
+            ("trial/learning/trF/mean", "mean tr F", getattr(report, "trace_F", None), np.mean),
+        ):
+            if arr is not None and len(arr):
+                s[path] = (name, float(how(arr)))
+        if self.threshold is not None:
+            s[f"{mod}/T"] = ("threshold T", float(self.threshold))
+        s[f"{mod}/p/instants_modified"] = ("instants modified", float(report.n_modified))
+        dW = getattr(report, "dW", None)
+        if dW is not None:
+            s["trial/learning/dW/norm"] = ("‖ΔŴ‖", float(np.sqrt(np.sum(np.square(dW)))))
+            s["trial/learning/dW/instants_updated"] = ("instants updated", float(report.n_updated))
+        rec.log_trial_scalars(i, s)
+
+    def log_trial_result(self, record: Any, report: Any, capture: Any | None) -> None:
+        """Log one finished trial: its figures, its events and, with a capture, the trial.
+
+        A ``converged`` event is logged when a streak of converged trials starts.
+
+        Args:
+            record: The trial's :class:`~itnn_mujoco.training.result.IterationRecord`.
+            report: The controller's :class:`~itnn_mujoco.core.controller.TrialReport`
+                (segmentation events, modification diagnostics per step).
+            capture: The runner's :class:`~itnn_mujoco.training.runner.TrialCapture`
+                (K+1 samples), or None for a trial not recorded in full.
+        """
+        i = int(record.iteration)
+        rec = self.recorder
+        self.log_metrics(record)
+        self.log_every_trial(i, report)
+        events = list(getattr(report, "events", ()) or ())
+        converged = any(ev.kind == "converged" for ev in events)
+        for ev in events:
+            if ev.kind == "converged" and self._converged:
+                continue  # repeated by every trial after convergence: once is enough
+            rec.log_event(i, int(ev.at), str(ev.kind), ev.describe())
+        self._converged = converged
+        if getattr(record, "fault", ""):
+            rec.log_event(i, int(record.reached), "fault", str(record.fault))
+        if capture is None:
+            return
+        rows = len(capture.t)
+        box = np.asarray(capture.box, dtype=float)
+        target = (
+            self.target if self.target is not None and np.all(np.isfinite(self.target)) else None
+        )
+        rec.log_trial(
+            i,
+            np.asarray(capture.t, dtype=float),
+            capture.q_des,
+            capture.q,
+            _pad(capture.torque, rows),
+            torque_limit=self.torque_limit,
+            body_xpos=capture.xpos,
+            body_xquat=capture.xquat,
+            tool_pos=capture.tool,
+            tool_des=capture.tool_des,
+            box_pos=box if np.any(np.isfinite(box)) else None,
+            target_pos=target,
+            sigma_min=_pad(getattr(report, "sigma_min", None), rows),
+            threshold=self.threshold,
+            bound=_pad(getattr(report, "bound", None), rows),
+            absdet=_pad(getattr(report, "absdet", None), rows),
+            p=_pad(getattr(report, "p", None), rows),
+            dW=_pad(getattr(report, "dW", None), rows),
+            trace_F=_pad(getattr(report, "trace_F", None), rows),
+        )
+
+    def close(self) -> None:
+        """Finish the recording (see :meth:`Recorder.close`)."""
+        self.recorder.close()
+
+    def __enter__(self) -> RunRecording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _short_joint_names(names: Sequence[str]) -> tuple[str, ...]:
+    """Joint names without composer prefixes (``jaco_arm/joint_1`` → ``joint_1``) if unique."""
+    short = tuple(n.rsplit("/", 1)[-1] for n in names)
+    return short if len(set(short)) == len(short) else tuple(names)
+
+
+def open_run_recording(
+    path: str | Path,
+    *,
+    env: Any,
+    task: Any,
+    config: Any,
+    resume: bool = False,
+    iterations: int | None = None,
+    live: LiveServer | None = None,
+) -> RunRecording:
+    """The recording of a training run in ``path`` (``runs/<name>/recording.rrd``).
+
+    Used by :func:`itnn_mujoco.training.runner.train`. ``env`` gives the model, the
+    trajectory (joint names, τ), the torque limits and the target; ``config``
+    the threshold T. With ``resume`` the recording is continued: the
+    checkpoint beside it tells where the run resumes, later data is dropped,
+    and the iterations the recording lacks (lost in a crash between a
+    checkpoint and a commit) are filled in from the checkpoint's figures.
+    ``iterations`` is the planned run length (colours, heat-map rows); ``live``
+    serves the recording over gRPC as it is written.
+    """
+    path = Path(path)
+    records: list[Any] = []
+    drop_from = None
+    ckpt = path.with_name("checkpoint.npz")
+    if resume and ckpt.is_file():
+        from itnn_mujoco.training.checkpoint import load_checkpoint
+        from itnn_mujoco.training.result import TrainingResult
+
+        _, meta = load_checkpoint(ckpt)
+        records = list(TrainingResult.from_mapping(meta["result"]).records)
+        drop_from = len(records)
+        iterations = iterations or (meta.get("settings") or {}).get("iterations")
+    traj = env.trajectory
+    name = getattr(task, "name", None)
+    recorder = Recorder(
+        path,
+        run_name=f"{name} ({path.parent.name})" if name else path.parent.name,
+        joint_names=_short_joint_names(traj.joint_names),
+        tau=float(traj.tau),
+        model=env.model,
+        log_every=None,
+        iterations=iterations,
+        resume=resume,
+        drop_from=drop_from,
+        heatmap_range=_heatmap_range(config),
+        live=live,
+    )
+    target = env.target_position() if hasattr(env, "target_position") else None
+    run = RunRecording(
+        recorder,
+        torque_limit=np.asarray(env.torque_limits, dtype=float),
+        threshold=float(config.threshold) if getattr(config, "modification", True) else None,
+        target=target,
+        q_des=getattr(traj, "q", None),
+    )
+    for record in records:
+        if int(record.iteration) not in recorder.logged_iterations:
+            run.log_metrics(record)
+    return run
+
+
+def _heatmap_range(config: Any) -> tuple[float, float]:
+    """log10 |e| of the heat maps' colour scale: from 100 × below Ω_D up to Ω.
+
+    The segmentation's bounds frame what matters: errors near Ω stop a trial,
+    errors below Ω_D let training extend; without them, 10⁻⁵ … 1 rad.
+    """
+    seg = getattr(config, "segments", None)
+    omega, omega_d = getattr(seg, "omega", None), getattr(seg, "omega_d", None)
+    if omega and omega_d and 0 < omega_d < omega:
+        return (math.log10(omega_d) - 2.0, math.log10(omega))
+    return (-5.0, 0.0)

@@ -1,0 +1,433 @@
+"""What a trial puts in the recording: its per-step traces, its heat-map rows, its scalars.
+
+:class:`TrialViews` is the part of :class:`~.recorder.Recorder` that logs
+trials (the recorder holds the stream, the files and the queue). Three calls:
+
+- :meth:`TrialViews.log_trial`: one trial in full on ``step``/``sim_time``
+  (joints, error, torques, modification, learning, 3D poses and paths);
+- :meth:`TrialViews.log_heatmap_row`: every trial's row of the heat maps
+  (see :mod:`.heatmap`);
+- :meth:`TrialViews.log_trial_scalars`: every trial's per-iteration scalars
+  of the trial views (``iteration`` timeline only), so that each view shows
+  something when the time panel selects ``iteration``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from itnn_mujoco.errors import RecordingError
+from itnn_mujoco.training.recording.colors import colormap, iteration_color
+from itnn_mujoco.training.recording.heatmap import (
+    EVENT_COLORS,
+    HeatMapLayout,
+    binned,
+    error_row,
+    heatmap_layout,
+    mask_row,
+    side_by_side,
+)
+from itnn_mujoco.training.recording.scene import xyzw
+
+__all__ = ["REFERENCE_STYLE", "TrialViews", "check_array"]
+
+REFERENCE_STYLE = ((255, 170, 40, 110), 5.0)
+"""Colour (RGBA) and width of q_d(k): a wide translucent orange band under
+the traces, seen around the latest iteration even where it tracks exactly."""
+
+
+def check_array(name: str, value: Any, shape: tuple[int | None, ...], where: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (None = any), or RecordingError."""
+    arr = np.asarray(value, dtype=np.float64)
+    ok = arr.ndim == len(shape) and all(
+        s is None or s == a for s, a in zip(shape, arr.shape, strict=True)
+    )
+    if not ok:
+        want = "(" + ", ".join("·" if s is None else str(s) for s in shape) + ")"
+        raise RecordingError(f"{where}: {name} has shape {arr.shape}: expected {want}")
+    return arr
+
+
+def _cols(steps: np.ndarray, times: np.ndarray) -> list[Any]:
+    """``step`` and ``sim_time`` index columns for the given instants."""
+    return [
+        rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64)),
+        rr.TimeColumn("sim_time", duration=np.asarray(times, dtype=np.float64)),
+    ]
+
+
+class TrialViews:
+    """Trial logging of :class:`~.recorder.Recorder` (which sets these attributes)."""
+
+    _rec: rr.RecordingStream
+    _styled: set[str]
+    _bodies: list[str]
+    _moving: np.ndarray
+    _desired_steps: int
+    _limit_steps: int
+    _threshold_steps: int
+    _tool_des_logged: bool
+    _heatmap: HeatMapLayout | None
+    joint_names: tuple[str, ...]
+    joint_parts: tuple[str, ...]
+    tau: float
+    iterations: int | None
+    heatmap_range: tuple[float, float]
+
+    def _check_open(self) -> None:  # pragma: no cover - the recorder's
+        raise NotImplementedError
+
+    def commit(self) -> None:  # pragma: no cover - the recorder's
+        raise NotImplementedError
+
+    def _queue_series(self, i: int, values: Mapping[str, tuple[str, float]]) -> None:
+        raise NotImplementedError  # pragma: no cover - the recorder's
+
+    def _style(self, path: str, name: str, rgb: Sequence[int], width: float) -> None:
+        if path not in self._styled:
+            self._rec.log(path, rr.SeriesLines(names=name, colors=[rgb], widths=width), static=True)
+            self._styled.add(path)
+
+    def _series(self, path: str, idx: list[Any], values: np.ndarray) -> None:
+        self._rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=values))
+
+    # ------------------------------------------------------------------ full trials
+
+    def log_trial(
+        self,
+        i: int,
+        t: np.ndarray | None,
+        q_des: np.ndarray,
+        q: np.ndarray,
+        torque: np.ndarray,
+        *,
+        torque_limit: np.ndarray | None = None,
+        body_xpos: np.ndarray | None = None,
+        body_xquat: np.ndarray | None = None,
+        tool_pos: np.ndarray | None = None,
+        tool_des: np.ndarray | None = None,
+        box_pos: np.ndarray | None = None,
+        target_pos: np.ndarray | None = None,
+        sigma_min: np.ndarray | None = None,
+        threshold: float | None = None,
+        bound: np.ndarray | None = None,
+        absdet: np.ndarray | None = None,
+        p: np.ndarray | None = None,
+        dW: np.ndarray | None = None,
+        trace_F: np.ndarray | None = None,
+    ) -> None:
+        """Record trial ``i`` in full, on the ``step`` and ``sim_time`` timelines.
+
+        Args:
+            i: The iteration.
+            t: Times of the K instants [s], shape (K,); None gives k·τ.
+            q_des: Desired joint positions [rad], shape (K, n); logged once per
+                instant (the reference does not change between iterations).
+            q: Joint positions [rad], shape (K, n). The error q_d − q goes to
+                ``trial/error/<joint>/it<i>``.
+            torque: Applied joint torques [N·m], shape (K, n).
+            torque_limit: Torque limits τ_max [N·m], shape (n,), drawn as ±τ_max.
+            body_xpos: Body positions [m], shape (K, nbody, 3) (MjData.xpos per step).
+            body_xquat: Body orientations (w, x, y, z), shape (K, nbody, 4).
+            tool_pos, tool_des: Actual and desired tool positions [m], (K, 3).
+            box_pos: Box positions [m], (K, 3).
+            target_pos: Place target [m], (3,).
+            sigma_min: Smallest singular value of the coupling estimate, (K,).
+            threshold: The modification threshold T.
+            bound: The Theorem-1 bound, (K,).
+            absdet: |det| of the coupling estimate, (K,).
+            p: The modification's p per instant, (K,).
+            dW: The update's size ‖ΔŴ(k)‖_F per instant, (K,).
+            trace_F: tr F(k) after the update, (K,).
+
+        Raises:
+            RecordingError: an array has the wrong shape, or the recorder is closed.
+        """
+        self._check_open()
+        where = f"log_trial(iteration {i})"
+        n = len(self.joint_names)
+        q = check_array("q", q, (None, n), where)
+        K = q.shape[0]
+        q_des = check_array("q_des", q_des, (K, n), where)
+        torque = check_array("torque", torque, (K, n), where)
+        steps = np.arange(K, dtype=np.int64)
+        times = steps * self.tau if t is None else check_array("t", t, (K,), where)
+        idx = _cols(steps, times)
+        it = f"it{int(i)}"
+        label = f"iteration {int(i)}"
+        color = iteration_color(int(i), self.iterations)
+        blue = iteration_color(int(i), self.iterations, "blue")
+        ref_rgba, ref_width = REFERENCE_STYLE
+
+        for j, part in enumerate(self.joint_parts):
+            base = f"trial/q/{part}"
+            if K > self._desired_steps:
+                k0 = self._desired_steps
+                self._style(f"{base}/reference", "q_d (reference)", ref_rgba, ref_width)
+                self._series(f"{base}/reference", _cols(steps[k0:], times[k0:]), q_des[k0:, j])
+            self._style(f"{base}/{it}", label, color, 1.5)
+            self._series(f"{base}/{it}", idx, q[:, j])
+            eb = f"trial/error/{part}/{it}"
+            self._style(eb, label, color, 1.5)
+            self._series(eb, idx, q_des[:, j] - q[:, j])
+            tb = f"trial/torque/{part}"
+            self._style(f"{tb}/{it}", label, color, 1.5)
+            self._series(f"{tb}/{it}", idx, torque[:, j])
+        self._desired_steps = max(self._desired_steps, K)
+
+        if torque_limit is not None and K > self._limit_steps:
+            lim = check_array("torque_limit", torque_limit, (n,), where)
+            ends = np.asarray([0, K - 1], dtype=np.int64)
+            end_idx = _cols(ends, times[ends])
+            for j, part in enumerate(self.joint_parts):
+                path = f"trial/torque/{part}/limit"
+                if path not in self._styled:
+                    self._rec.log(
+                        path,
+                        rr.SeriesLines(
+                            names=["+τ_max", "−τ_max"], colors=[(255, 90, 90)] * 2, widths=1.5
+                        ),
+                        static=True,
+                    )
+                    self._styled.add(path)
+                self._series(path, end_idx, np.asarray([[lim[j], -lim[j]]] * 2))
+            self._limit_steps = K
+
+        mod = "trial/modification"
+        red = iteration_color(int(i), self.iterations, "red")
+        green = iteration_color(int(i), self.iterations, "green")
+        for path, name, arr, rgb in (
+            (f"{mod}/sigma_min", "σ_min", sigma_min, blue),
+            (f"{mod}/bound", "bound", bound, red),
+            (f"{mod}/absdet", "|det|", absdet, blue),
+            (f"{mod}/p", "p", p, green),
+            ("trial/learning/dW", "‖ΔŴ(k)‖", dW, color),
+            ("trial/learning/trF", "tr F(k)", trace_F, color),
+        ):
+            if arr is None:
+                continue
+            values = check_array(path.rsplit("/", 1)[-1], arr, (K,), where)
+            self._style(f"{path}/{it}", f"{name} {label}", rgb, 1.5)
+            self._series(f"{path}/{it}", idx, values)
+        if threshold is not None and K > self._threshold_steps:
+            ends = np.asarray([0, K - 1], dtype=np.int64)
+            self._style(f"{mod}/threshold", "threshold T", (255, 90, 90), 2.0)
+            self._series(f"{mod}/threshold", _cols(ends, times[ends]), np.full(2, float(threshold)))
+            self._threshold_steps = K
+
+        self._log_trial_scene(int(i), K, times, where, body_xpos, body_xquat)
+        self._log_paths(int(i), K, where, tool_pos, tool_des, box_pos, target_pos, blue)
+        self.commit()
+
+    def _log_trial_scene(
+        self,
+        i: int,
+        K: int,
+        times: np.ndarray,
+        where: str,
+        body_xpos: np.ndarray | None,
+        body_xquat: np.ndarray | None,
+    ) -> None:
+        if body_xpos is None and body_xquat is None:
+            return
+        if not self._bodies:
+            raise RecordingError(
+                f"{where}: body poses given before the scene: expected log_scene_static first"
+            )
+        nbody = len(self._bodies)
+        xpos = check_array("body_xpos", body_xpos, (K, nbody, 3), where).astype(np.float32)
+        xquat = xyzw(check_array("body_xquat", body_xquat, (K, nbody, 4), where))
+        idx = [
+            rr.TimeColumn("step", sequence=np.arange(K, dtype=np.int64)),
+            rr.TimeColumn("sim_time", duration=times),
+            rr.TimeColumn("iteration", sequence=np.full(K, i, dtype=np.int64)),
+        ]
+        for b in self._moving:
+            self._rec.send_columns(
+                self._bodies[b],
+                indexes=idx,
+                columns=rr.Transform3D.columns(
+                    translation=np.ascontiguousarray(xpos[:, b]),
+                    quaternion=np.ascontiguousarray(xquat[:, b]),
+                ),
+            )
+
+    def _log_paths(
+        self,
+        i: int,
+        K: int,
+        where: str,
+        tool_pos: np.ndarray | None,
+        tool_des: np.ndarray | None,
+        box_pos: np.ndarray | None,
+        target_pos: np.ndarray | None,
+        color: tuple[int, int, int],
+    ) -> None:
+        rec = self._rec
+        at_start = [
+            rr.TimeColumn("step", sequence=[0]),
+            rr.TimeColumn("sim_time", duration=[0.0]),
+            rr.TimeColumn("iteration", sequence=[i]),
+        ]
+        for name, arr, rgb in (("tool", tool_pos, color), ("box", box_pos, (255, 150, 40))):
+            if arr is None:
+                continue
+            pts = check_array(f"{name}_pos", arr, (K, 3), where).astype(np.float32)
+            rec.send_columns(
+                f"scene/paths/{name}",
+                indexes=at_start,
+                columns=rr.LineStrips3D.columns(strips=[pts], colors=[rgb], radii=[0.003]),
+            )
+        if tool_des is not None and not self._tool_des_logged:
+            pts = check_array("tool_des", tool_des, (K, 3), where).astype(np.float32)
+            rec.log(
+                "scene/paths/tool_desired",
+                rr.LineStrips3D([pts], colors=[(255, 255, 255)], radii=[0.002]),
+                static=True,
+            )
+            self._tool_des_logged = True
+        if target_pos is not None:
+            tgt = check_array("target_pos", target_pos, (3,), where).astype(np.float32)
+            rec.log(
+                "scene/markers/target",
+                rr.Points3D([tgt], colors=[(40, 200, 80)], radii=[0.015], labels=["target"]),
+                static=True,
+            )
+
+    # ------------------------------------------------------------------ every trial
+
+    def log_trial_scalars(self, i: int, scalars: Mapping[str, tuple[str, float]]) -> None:
+        """Per-iteration scalars of the trial views: entity path → (legend name, value).
+
+        E.g. ``{"trial/torque/joint_1/peak_requested": ("peak requested", 41.0)}``.
+        Sent on the ``iteration`` timeline only, with the next commit.
+        """
+        self._check_open()
+        self._queue_series(int(i), scalars)
+
+    def log_heatmap_row(
+        self,
+        i: int,
+        error: np.ndarray,
+        *,
+        joint_error: np.ndarray | None = None,
+        saturated: np.ndarray | None = None,
+        horizon: int | None = None,
+        events: Sequence[tuple[str, int]] = (),
+    ) -> None:
+        """Trial ``i``'s rows of the heat maps (any trial, not only the logged ones).
+
+        Args:
+            i: The iteration.
+            error: |e(k, i)| per sample [rad], (K+1,): the joints combined
+                (the maximum over the joints, the segmentation's measure).
+            joint_error: |e_j(k, i)| per sample and joint [rad], (K+1, n).
+            saturated: per step, whether a torque limit clipped the control, (K,).
+            horizon: The trial's horizon (a white dot on the row).
+            events: (kind, instant) of the trial's segmentation events, drawn as dots.
+
+        Raises:
+            RecordingError: an array has the wrong shape, or the recorder is closed.
+        """
+        self._check_open()
+        where = f"log_heatmap_row(iteration {i})"
+        err = check_array("error", error, (None,), where)
+        if self._heatmap is None:
+            self._heatmap = heatmap_layout(len(err), self.iterations, len(self.joint_names))
+            self._log_heatmap_axes()
+        lay = self._heatmap
+        lo, hi = self.heatmap_range
+        y = float(int(i) * lay.row)
+        marks = [("horizon", int(horizon))] if horizon is not None else []
+        marks += [(str(kind), int(at)) for kind, at in events]
+        rows = {"error": error_row(_log10(binned(err, lay.bin, lay.width)), lo, hi, lay.row)}
+        if joint_error is not None:
+            je = check_array("joint_error", joint_error, (len(err), len(self.joint_names)), where)
+            blocks = [
+                error_row(_log10(binned(je[:, j], lay.joint_bin, lay.joint_width)), lo, hi, lay.row)
+                for j in range(je.shape[1])
+            ]
+            rows["joints"] = side_by_side(blocks, lay.gap)
+        if saturated is not None:
+            sat = check_array("saturated", saturated, (None,), where)
+            rows["saturation"] = mask_row(binned(sat, lay.bin, lay.width, how="any"), lay.row)
+        rec = self._rec
+        rec.set_time("iteration", sequence=int(i))
+        rec.set_time("step", sequence=0)
+        try:
+            for name, pixels in rows.items():
+                extra: list[Any] = []
+                if marks and name != "joints":
+                    extra.append(
+                        rr.Points2D(
+                            [((at + 0.5) / lay.bin, lay.row / 2) for _, at in marks],
+                            colors=[EVENT_COLORS.get(k, (255, 255, 255)) for k, _ in marks],
+                            radii=rr.components.Radius.ui_points(2.0),
+                            draw_order=20.0,
+                        )
+                    )
+                rec.log(
+                    f"heatmap/{name}/trial{int(i)}",
+                    rr.Image(pixels, color_model="RGBA"),
+                    rr.Transform3D(translation=[0.0, y, 0.0]),
+                    *extra,
+                )
+        finally:
+            rec.reset_time()
+
+    def _log_heatmap_axes(self) -> None:
+        """Static labels of the heat maps: instants along the top, joints, the colour scale."""
+        lay, rec = self._heatmap, self._rec
+        assert lay is not None
+        lo, hi = self.heatmap_range
+        N = lay.samples - 1
+        ticks = sorted({0, N // 4, N // 2, 3 * N // 4, N})
+        top = -2.0 * lay.row - 4
+        for name, b in (("error", lay.bin), ("saturation", lay.bin)):
+            rec.log(
+                f"heatmap/{name}/axis",
+                rr.Points2D(
+                    [(k / b, top) for k in ticks],
+                    labels=[f"k={k}" for k in ticks],
+                    colors=[(200, 200, 200)] * len(ticks),
+                    radii=rr.components.Radius.ui_points(1.0),
+                ),
+                static=True,
+            )
+        span = lay.joint_width + lay.gap
+        rec.log(
+            "heatmap/joints/axis",
+            rr.Points2D(
+                [(j * span + lay.joint_width / 2, top) for j in range(len(self.joint_names))],
+                labels=list(self.joint_names),
+                colors=[(200, 200, 200)] * len(self.joint_names),
+                radii=rr.components.Radius.ui_points(1.0),
+            ),
+            static=True,
+        )
+        # the colour scale, above the maps: 10^lo … 10^hi rad
+        scale = colormap(np.linspace(0.0, 1.0, lay.width))[None].repeat(max(lay.row, 3), 0)
+        y = -6.0 * lay.row - 12
+        for name in ("error", "joints"):
+            rec.log(
+                f"heatmap/{name}/scale",
+                rr.Image(np.ascontiguousarray(scale), color_model="RGB"),
+                rr.Transform3D(translation=[0.0, y, 0.0]),
+                rr.Points2D(
+                    [(0.0, -2.0), (lay.width, -2.0)],
+                    labels=[f"|e| = 10^{lo:.1f} rad", f"10^{hi:.1f} rad"],
+                    colors=[(200, 200, 200)] * 2,
+                    radii=rr.components.Radius.ui_points(1.0),
+                ),
+                static=True,
+            )
+
+
+def _log10(values: np.ndarray) -> np.ndarray:
+    """log10 of |values|, NaN kept; 0 gives −inf (the bottom of the colour scale)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.log10(np.abs(values))
