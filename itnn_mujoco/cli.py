@@ -1,8 +1,9 @@
 """The ``itnn`` command line.
 
     itnn train [TASK.toml] [--iterations N] [--scheme tuned|paper] [--name NAME]
-               [--set controller.c=0.4 ...] [--resume runs/NAME]
+               [--set controller.c=0.4 ...] [--resume runs/NAME] [--live]
     itnn eval runs/NAME
+    itnn view runs/NAME [--web]    (a run folder, or a folder of runs side by side)
     itnn compare [TASK.toml] [--iterations N]
     itnn demo                      (the synthetic plant, no MuJoCo)
 
@@ -122,7 +123,7 @@ def _print_summary(summary: dict, run_dir: Path | None) -> None:
             value = f"{value:.4g}"
         print(f"  {name:<{width}}  {value}")
     if run_dir is not None:
-        print(f"  run folder: {run_dir}  (open {run_dir / 'recording.rrd'} with `rerun`)")
+        print(f"  run folder: {run_dir}  (open its recording with `itnn view {run_dir}`)")
 
 
 def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
@@ -247,7 +248,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, _terminate)
+    web_viewer = None
     try:
+        factory, web_viewer = _live(args, settings.record)
         result = train(
             task,
             cfg,
@@ -256,6 +259,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             resume=bool(args.resume),
             progress=not args.quiet,
             on_trial=_fault_logger(args.quiet),
+            recorder_factory=factory,
         )
     except KeyboardInterrupt:
         print(
@@ -266,10 +270,100 @@ def cmd_train(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if web_viewer is not None:
+            from itnn_mujoco.training.recording.viewer import stop_viewer
+
+            stop_viewer(web_viewer)
     summary = json.loads((run_dir / "summary.json").read_text())
     _print_summary(summary, run_dir)
     del result
     return 0
+
+
+# ------------------------------------------------------------------ live, view
+
+
+def _check_port(option: str, port: int) -> None:
+    if not 0 < port < 65536:
+        raise ConfigError(option, port, "a TCP port in 1 … 65535")
+
+
+def _live(args: argparse.Namespace, record: bool) -> tuple[Any, Any]:
+    """``itnn train --live``: (recorder factory serving the recording, web-viewer process).
+
+    The training process serves its recording over gRPC (beside the file) on
+    ``--bind``:``--live-port``; a child ``rerun`` serves the web viewer on
+    ``--web-port``, pointed at it. Without ``--live``: (None, None).
+    """
+    if not getattr(args, "live", False):
+        return None, None
+    if not record:
+        raise ConfigError("--live", "--no-record", "a recorded run (drop --no-record)")
+    _check_port("--live-port", args.live_port)
+    _check_port("--web-port", args.web_port)
+    from itnn_mujoco.training.recording import LiveServer, open_run_recording
+    from itnn_mujoco.training.recording.viewer import start_viewer, wait_for_port, web_url
+
+    live = LiveServer(args.bind, args.live_port)
+    viewer = start_viewer([live.url], web=True, host=args.bind, web_port=args.web_port)
+
+    def factory(*a: Any, **kw: Any) -> Any:
+        run = open_run_recording(*a, live=live, **kw)  # the gRPC server starts here
+        wait_for_port(args.bind, args.web_port, 30.0, viewer)
+        print(f"  live: a viewer connects with `rerun --connect {live.url}`")
+        print(f"  live: or open {web_url(args.bind, args.web_port, live.url)} in a browser")
+        print("  live: the server stops with the run (Ctrl-C saves and stops)", flush=True)
+        return run
+
+    return factory, viewer
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from itnn_mujoco.training.recording.viewer import (
+        find_recordings,
+        start_viewer,
+        stop_viewer,
+        wait_for_port,
+        web_url,
+        write_comparison,
+    )
+
+    folder = Path(args.run)
+    if not folder.exists():
+        raise ConfigError("RUN_DIR", args.run, "a run folder (runs/NAME) or a folder of runs")
+    _check_port("--port", args.port)
+    _check_port("--web-port", args.web_port)
+    recordings = find_recordings(folder)
+    sources: list[Path] = list(recordings)
+    tmp = None
+    if len(recordings) > 1:  # a comparison or a sweep: their curves side by side, then each run
+        tmp = Path(tempfile.mkdtemp(prefix="itnn-view-"))
+        sources.insert(0, write_comparison(recordings, tmp / "comparison.rrd", root=folder))
+    proc = None
+    try:
+        proc = start_viewer(
+            sources, web=args.web, host=args.bind, port=args.port, web_port=args.web_port
+        )
+        print(f"itnn view: {len(recordings)} recording(s) in {folder}")
+        if args.web:
+            wait_for_port(args.bind, args.port, 30.0, proc)
+            wait_for_port(args.bind, args.web_port, 30.0, proc)
+            grpc = f"rerun+http://{args.bind}:{args.port}/proxy"
+            print(f"  open {web_url(args.bind, args.web_port, grpc)} in a browser")
+            print(f"  (or `rerun --connect {grpc}`); Ctrl-C stops the server", flush=True)
+        return proc.wait()
+    except KeyboardInterrupt:
+        print("\nitnn view: stopped", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if proc is not None:
+            stop_viewer(proc)
+        if tmp is not None:
+            import shutil
+
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -373,7 +467,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument(
+        "--live",
+        action="store_true",
+        help="stream the recording to viewers while training (gRPC + web viewer; file as usual)",
+    )
+    t.add_argument("--live-port", type=int, default=9876, help="--live gRPC port (default 9876)")
+    t.add_argument("--web-port", type=int, default=9090, help="--live web viewer port (9090)")
+    t.add_argument("--bind", default="127.0.0.1", help="--live address (default 127.0.0.1)")
     t.set_defaults(func=cmd_train)
+
+    v = sub.add_parser(
+        "view", help="open a run's recording (or a folder of runs) in the viewer or a browser"
+    )
+    v.add_argument("run", help="run folder (runs/NAME), or a folder of run folders")
+    v.add_argument(
+        "--web", action="store_true", help="serve the web viewer (a machine without a display)"
+    )
+    v.add_argument("--port", type=int, default=9876, help="--web gRPC port (default 9876)")
+    v.add_argument("--web-port", type=int, default=9090, help="--web HTTP port (default 9090)")
+    v.add_argument("--bind", default="127.0.0.1", help="--web address (default 127.0.0.1)")
+    v.set_defaults(func=cmd_view)
 
     e = sub.add_parser("eval", help="one trial with the learned networks frozen")
     e.add_argument("run", help="run folder (runs/NAME)")
