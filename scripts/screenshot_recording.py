@@ -148,10 +148,8 @@ def main() -> None:
     ap.add_argument("recording", type=Path)
     ap.add_argument("out", type=Path)
     ap.add_argument("--size", default="1600x900", help="window size in points, WxH")
-    ap.add_argument(
-        "--timeline", default="step", help="timeline to show (step, sim_time, iteration)"
-    )
-    ap.add_argument("--time", type=int, default=None, help="cursor position (ns for sim_time)")
+    ap.add_argument("--timeline", default="step", help="timeline to show (step, iteration)")
+    ap.add_argument("--time", type=int, default=None, help="cursor position on the timeline")
     ap.add_argument("--settle", type=float, default=3.0, help="seconds to wait before the shot")
     args = ap.parse_args()
     if not args.recording.is_file():

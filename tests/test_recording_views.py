@@ -133,11 +133,11 @@ def test_trial_views_carry_per_iteration_figures_of_every_trial(run, chunks) -> 
     logged = sorted(int(m[1]) for p in chunks if (m := re.match(r"^/trial/q/shoulder/it(\d+)$", p)))
     assert logged == [0, 5, 10, 11]  # first, every 5th, last
     for path in (
-        "/trial/torque/shoulder/peak_requested",
-        "/trial/learning/dW/norm",
-        "/trial/learning/trF/mean",
-        "/trial/modification/p/instants_modified",
-        "/trial/error/elbow/max_abs",
+        "/trial/torque/shoulder/per_iteration",  # peak requested, peak applied, τ_max
+        "/trial/learning/dW/per_iteration",  # ‖ΔŴ‖
+        "/trial/learning/trF/per_iteration",  # mean tr F
+        "/trial/modification/p/per_iteration",  # instants modified
+        "/trial/error/elbow/per_iteration",  # max |e_j|
     ):
         temporal = [c for c in chunks[path] if not c.is_static]
         its = [i for c in temporal for i in c.to_record_batch().column("iteration").to_pylist()]
@@ -145,7 +145,7 @@ def test_trial_views_carry_per_iteration_figures_of_every_trial(run, chunks) -> 
         assert not any("step" in c.timeline_names for c in temporal)  # no pile-up on `step`
     # the per-iteration instants modified are the run's own figure
     got = {}
-    for c in chunks["/trial/modification/p/instants_modified"]:
+    for c in chunks["/trial/modification/p/per_iteration"]:
         if c.is_static:
             continue
         b = c.to_record_batch()

@@ -9,7 +9,7 @@ entity                                  timelines                   what
 ======================================  ==========================  ==========================
 ``scene/<body>/<geom>``                 static                      the model's visual geoms
 ``scene/<body>``                        static or ``step``,         body pose (per step for
-                                        ``sim_time``, ``iteration`` moving bodies)
+                                        ``iteration``               moving bodies; final pose)
 ``scene/paths/{tool,box}``              ``step`` = 0, ``iteration`` paths of a logged trial
 ``metrics/<name>``,                     ``iteration`` (and ``step`` one scalar per iteration
 ``metrics/log10/<name>``                = iteration)                (log10 of the errors)
@@ -17,12 +17,12 @@ entity                                  timelines                   what
 ``events/<kind>``                       ``iteration``, ``step``     :class:`rerun.TextLog`
 ``heatmap/{error,joints,saturation}/``  ``iteration``, ``step`` = 0 one image row per trial,
 ``trial<i>``                                                        EVERY trial (see heatmap)
-``trial/q/<joint>/{reference,it<i>}``   ``step``, ``sim_time``      q_d(k), q(k) [rad]
-``trial/error/<joint>/it<i>``           ``step``, ``sim_time``      q_d − q [rad]
-``trial/torque/<joint>/{it<i>,limit}``  ``step``, ``sim_time``      τ(k), ±τ_max [N·m]
-``trial/modification/<m>/it<i>``        ``step``, ``sim_time``      σ_min, bound, |det|, p
-``trial/learning/{dW,trF}/it<i>``       ``step``, ``sim_time``      ‖ΔŴ(k)‖, tr F(k)
-``trial/<view>/…/<figure>``             ``iteration``               per-iteration scalars of
+``trial/q/<joint>/{reference,it<i>}``   ``step``                    q_d(k), q(k) [rad]
+``trial/error/<joint>/it<i>``           ``step``                    q_d − q [rad]
+``trial/torque/<joint>/{it<i>,limit}``  ``step``                    τ(k), ±τ_max [N·m]
+``trial/modification/<m>/it<i>``        ``step``                    σ_min, bound, |det|, p
+``trial/learning/{dW,trF}/it<i>``       ``step``                    ‖ΔŴ(k)‖, tr F(k)
+``trial/<view>/…/per_iteration``        ``iteration``               per-iteration scalars of
                                                                     each trial view, EVERY
                                                                     trial (peak requested
                                                                     torque, min σ_min, ‖ΔŴ‖ …)

@@ -103,7 +103,7 @@ def default_blueprint(
             rrb.TimeSeriesView(
                 name="σ_min vs threshold T",
                 origin=mod,
-                contents=["+ $origin/sigma_min/**", "+ $origin/threshold", "+ $origin/T"],
+                contents=["+ $origin/sigma_min/**", "+ $origin/threshold"],
                 plot_legend=legend,
             ),
             rrb.TimeSeriesView(

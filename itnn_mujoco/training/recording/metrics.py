@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -32,7 +33,7 @@ class MetricQueue:
             view's first metric places the event markers).
         log_views: Titles of the views drawn as log10: their metrics are also
             sent as ``metrics/log10/<name>``.
-        tau: Control period [s] (an event's ``sim_time``).
+        tau: Control period [s].
     """
 
     def __init__(
@@ -46,10 +47,10 @@ class MetricQueue:
         }
         self._pending_metrics: dict[str, list[tuple[int, float]]] = {}
         self._pending_events: list[tuple[int, int, str, str]] = []
-        self._pending_series: dict[str, list[tuple[int, float]]] = {}  # path → rows
-        self._series_names: dict[str, str] = {}
-        # (path, legend name, iterations, values, also stamped on `step`)
-        self._sends: list[tuple[str, str, np.ndarray, np.ndarray, bool]] = []
+        self._pending_series: dict[str, list[tuple[int, tuple[float, ...]]]] = {}
+        self._series_names: dict[str, tuple[str, ...]] = {}
+        # (path, legend names, iterations, values (rows[, lines]), also stamped on `step`)
+        self._sends: list[tuple[str, Any, np.ndarray, np.ndarray, bool]] = []
         self._last_values: dict[int, float] = {}  # iteration → value of the first metric
         self._styled: set[str] = set()
 
@@ -63,17 +64,20 @@ class MetricQueue:
         if primary is not None:
             self._last_values[int(i)] = float(metrics[primary])
 
-    def add_series(self, i: int, values: Mapping[str, tuple[str, float]]) -> None:
-        """Queue iteration ``i``'s scalars of the trial views: path → (legend name, value).
+    def add_series(self, i: int, values: Mapping[str, Sequence[tuple[str, float]]]) -> None:
+        """Queue iteration ``i``'s scalars of the trial views: path → ((legend name, value), …).
 
-        Unlike the metrics these go on the ``iteration`` timeline only: the
-        trial views they belong to plot per-step data against ``step``.
-        Non-finite values are left out.
+        One entity per view holds that view's per-iteration lines (one scalar
+        column each, NaN for a figure the trial has not). Unlike the metrics
+        these go on the ``iteration`` timeline only: the trial views they
+        belong to plot per-step data against ``step``.
         """
-        for path, (name, value) in values.items():
-            if math.isfinite(value):
-                self._pending_series.setdefault(path, []).append((int(i), float(value)))
-                self._series_names.setdefault(path, name)
+        for path, pairs in values.items():
+            names = tuple(name for name, _ in pairs)
+            if self._series_names.setdefault(path, names) != names:
+                raise ValueError(f"{path}: lines {names}: expected {self._series_names[path]}")
+            row = tuple(float(v) for _, v in pairs)
+            self._pending_series.setdefault(path, []).append((int(i), row))
 
     def add_event(self, i: int, step: int, kind: str, text: str) -> None:
         """Queue an event of iteration ``i`` at instant ``step``."""
@@ -90,10 +94,10 @@ class MetricQueue:
                 ok = np.isfinite(vals) & (vals > 0)
                 if np.any(ok):
                     sends.append((f"metrics/log10/{part}", part, its[ok], np.log10(vals[ok]), True))
-        for path, rows in self._pending_series.items():
-            its = np.asarray([r[0] for r in rows], dtype=np.int64)
-            vals = np.asarray([r[1] for r in rows], dtype=np.float64)
-            sends.append((path, self._series_names[path], its, vals, False))
+        for path, series in self._pending_series.items():
+            its = np.asarray([r[0] for r in series], dtype=np.int64)
+            vals = np.asarray([r[1] for r in series], dtype=np.float64)  # (rows, lines)
+            sends.append((path, list(self._series_names[path]), its, vals, False))
         self._sends.extend(sends)
         self._pending_metrics = {}
         self._pending_series = {}
@@ -126,7 +130,6 @@ class MetricQueue:
             indexes=[
                 rr.TimeColumn("iteration", sequence=its),
                 rr.TimeColumn("step", sequence=steps),
-                rr.TimeColumn("sim_time", duration=steps * self.tau),
             ],
             columns=rr.TextLog.columns(text=texts, level=levels),
         )

@@ -92,8 +92,7 @@ class Recorder(TrialViews):
         run_name: Shown as the recording's name in the viewer.
         joint_names: The n controlled joints, in the order of the columns of
             ``q``, ``q_des`` and ``torque``.
-        tau: Control period τ [s]; ``sim_time`` = k·τ unless :meth:`log_trial`
-            gets the times.
+        tau: Control period τ [s]: the samples of :meth:`log_trial` are τ apart.
         model: The MuJoCo model (``mujoco.MjModel``; dm-control's
             ``physics.model.ptr``). If given, its scene is logged at once
             (:meth:`log_scene_static`).
@@ -373,10 +372,7 @@ class Recorder(TrialViews):
         for b in self._moving:
             self._rec.send_columns(
                 self._bodies[b],
-                indexes=[
-                    rr.TimeColumn("step", sequence=[0]),
-                    rr.TimeColumn("sim_time", duration=[0.0]),
-                ],
+                indexes=[rr.TimeColumn("step", sequence=[0])],
                 columns=rr.Transform3D.columns(
                     translation=xpos[b : b + 1], quaternion=xquat[b : b + 1]
                 ),
@@ -416,7 +412,7 @@ class Recorder(TrialViews):
         self._queue.add_event(int(i), int(step), str(kind), str(text))
         self._maybe_commit()
 
-    def _queue_series(self, i: int, values: Mapping[str, tuple[str, float]]) -> None:
+    def _queue_series(self, i: int, values: Mapping[str, Sequence[tuple[str, float]]]) -> None:
         self._queue.add_series(i, values)
         self._maybe_commit()
 

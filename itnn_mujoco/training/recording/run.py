@@ -117,37 +117,45 @@ class RunRecording:
             horizon=int(report.horizon),
             events=[(str(ev.kind), int(ev.at)) for ev in getattr(report, "events", ()) or ()],
         )
-        s: dict[str, tuple[str, float]] = {}
+        nan = float("nan")
+        s: dict[str, list[tuple[str, float]]] = {}
         for j, part in enumerate(rec.joint_parts):
             if e is not None and K:
                 rms = float(np.sqrt(np.mean(e[1:, j] ** 2)))
-                s[f"trial/q/{part}/rms_error"] = ("RMS e_j [rad]", rms)
-                s[f"trial/error/{part}/max_abs"] = ("max |e_j| [rad]", float(e[1:, j].max()))
-            if K:
-                peak = float(np.abs(u[:, j]).max())
-                s[f"trial/torque/{part}/peak_applied"] = ("peak |τ| applied", peak)
-                if u_req is not None:
-                    s[f"trial/torque/{part}/peak_requested"] = (
-                        "peak |τ| requested",
-                        float(np.abs(u_req[:, j]).max()),
-                    )
-            s[f"trial/torque/{part}/tau_max"] = ("τ_max", float(self.torque_limit[j]))
+                s[f"trial/q/{part}/per_iteration"] = [("RMS e_j [rad]", rms)]
+                s[f"trial/error/{part}/per_iteration"] = [
+                    ("max |e_j| [rad]", float(e[1:, j].max()))
+                ]
+            s[f"trial/torque/{part}/per_iteration"] = [
+                (
+                    "peak |τ| requested",
+                    float(np.abs(u_req[:, j]).max()) if K and u_req is not None else nan,
+                ),
+                ("peak |τ| applied", float(np.abs(u[:, j]).max()) if K else nan),
+                ("τ_max", float(self.torque_limit[j])),
+            ]
+
+        def stat(arr: Any, how: Any) -> float:
+            return float(how(arr)) if arr is not None and len(arr) else nan
+
         mod = "trial/modification"
-        for path, name, arr, how in (
-            (f"{mod}/sigma_min/min", "min σ_min", report.sigma_min, np.min),
-            (f"{mod}/absdet/min", "min |det|", report.absdet, np.min),
-            (f"{mod}/bound/max", "max bound", report.bound, np.max),
-            ("trial/learning/trF/mean", "mean tr F", getattr(report, "trace_F", None), np.mean),
-        ):
-            if arr is not None and len(arr):
-                s[path] = (name, float(how(arr)))
-        if self.threshold is not None:
-            s[f"{mod}/T"] = ("threshold T", float(self.threshold))
-        s[f"{mod}/p/instants_modified"] = ("instants modified", float(report.n_modified))
+        T = float(self.threshold) if self.threshold is not None else nan
+        s[f"{mod}/sigma_min/per_iteration"] = [
+            ("min σ_min", stat(report.sigma_min, np.min)),
+            ("threshold T", T),
+        ]
+        s[f"{mod}/bound/per_iteration"] = [
+            ("max bound", stat(report.bound, np.max)),
+            ("min |det|", stat(report.absdet, np.min)),
+        ]
+        s[f"{mod}/p/per_iteration"] = [("instants modified", float(report.n_modified))]
         dW = getattr(report, "dW", None)
-        if dW is not None:
-            s["trial/learning/dW/norm"] = ("‖ΔŴ‖", float(np.sqrt(np.sum(np.square(dW)))))
-            s["trial/learning/dW/instants_updated"] = ("instants updated", float(report.n_updated))
+        s["trial/learning/dW/per_iteration"] = [
+            ("‖ΔŴ‖", float(np.sqrt(np.sum(np.square(dW)))) if dW is not None else nan),
+        ]
+        s["trial/learning/trF/per_iteration"] = [
+            ("mean tr F", stat(getattr(report, "trace_F", None), np.mean))
+        ]
         rec.log_trial_scalars(i, s)
 
     def log_trial_result(self, record: Any, report: Any, capture: Any | None) -> None:

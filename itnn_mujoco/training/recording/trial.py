@@ -3,7 +3,7 @@
 :class:`TrialViews` is the part of :class:`~.recorder.Recorder` that logs
 trials (the recorder holds the stream, the files and the queue). Three calls:
 
-- :meth:`TrialViews.log_trial`: one trial in full on ``step``/``sim_time``
+- :meth:`TrialViews.log_trial`: one trial in full on ``step``
   (joints, error, torques, modification, learning, 3D poses and paths);
 - :meth:`TrialViews.log_heatmap_row`: every trial's row of the heat maps
   (see :mod:`.heatmap`);
@@ -53,11 +53,10 @@ def check_array(name: str, value: Any, shape: tuple[int | None, ...], where: str
 
 
 def _cols(steps: np.ndarray, times: np.ndarray) -> list[Any]:
-    """``step`` and ``sim_time`` index columns for the given instants."""
-    return [
-        rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64)),
-        rr.TimeColumn("sim_time", duration=np.asarray(times, dtype=np.float64)),
-    ]
+    """The ``step`` index column for the given instants (``times``: unused, kept for
+    callers; a ``sim_time`` = k·τ timeline would add a column to every row and
+    tell nothing ``step`` does not)."""
+    return [rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64))]
 
 
 class TrialViews:
@@ -84,12 +83,17 @@ class TrialViews:
     def commit(self) -> None:  # pragma: no cover - the recorder's
         raise NotImplementedError
 
-    def _queue_series(self, i: int, values: Mapping[str, tuple[str, float]]) -> None:
+    def _queue_series(self, i: int, values: Mapping[str, Sequence[tuple[str, float]]]) -> None:
         raise NotImplementedError  # pragma: no cover - the recorder's
 
     def _style(self, path: str, name: str, rgb: Sequence[int], width: float) -> None:
         if path not in self._styled:
-            self._rec.log(path, rr.SeriesLines(names=name, colors=[rgb], widths=width), static=True)
+            key = (name, tuple(rgb), width)
+            cache = self.__dict__.setdefault("_style_cache", {})
+            if key not in cache:  # one archetype for the joints' views of an iteration
+                cache.clear()
+                cache[key] = rr.SeriesLines(names=name, colors=[rgb], widths=width)
+            self._rec.log(path, cache[key], static=True)
             self._styled.add(path)
 
     def _series(self, path: str, idx: list[Any], values: np.ndarray) -> None:
@@ -120,7 +124,7 @@ class TrialViews:
         dW: np.ndarray | None = None,
         trace_F: np.ndarray | None = None,
     ) -> None:
-        """Record trial ``i`` in full, on the ``step`` and ``sim_time`` timelines.
+        """Record trial ``i`` in full, on the ``step`` timeline.
 
         Args:
             i: The iteration.
@@ -243,7 +247,7 @@ class TrialViews:
         xquat = xyzw(check_array("body_xquat", body_xquat, (K, nbody, 4), where))
         idx = [
             rr.TimeColumn("step", sequence=np.arange(K, dtype=np.int64)),
-            rr.TimeColumn("sim_time", duration=times),
+            # on `iteration` the latest pose is the trial's last; resume drops by it too
             rr.TimeColumn("iteration", sequence=np.full(K, i, dtype=np.int64)),
         ]
         for b in self._moving:
@@ -268,11 +272,7 @@ class TrialViews:
         color: tuple[int, int, int],
     ) -> None:
         rec = self._rec
-        at_start = [
-            rr.TimeColumn("step", sequence=[0]),
-            rr.TimeColumn("sim_time", duration=[0.0]),
-            rr.TimeColumn("iteration", sequence=[i]),
-        ]
+        at_start = [rr.TimeColumn("step", sequence=[0]), rr.TimeColumn("iteration", sequence=[i])]
         for name, arr, rgb in (("tool", tool_pos, color), ("box", box_pos, (255, 150, 40))):
             if arr is None:
                 continue
@@ -300,10 +300,12 @@ class TrialViews:
 
     # ------------------------------------------------------------------ every trial
 
-    def log_trial_scalars(self, i: int, scalars: Mapping[str, tuple[str, float]]) -> None:
-        """Per-iteration scalars of the trial views: entity path → (legend name, value).
+    def log_trial_scalars(self, i: int, scalars: Mapping[str, Sequence[tuple[str, float]]]) -> None:
+        """Per-iteration scalars of the trial views: entity path → ((legend name, value), …).
 
-        E.g. ``{"trial/torque/joint_1/peak_requested": ("peak requested", 41.0)}``.
+        E.g. ``{"trial/torque/joint_1/per_iteration": [("peak requested", 41.0),
+        ("τ_max", 30.5)]}``: one entity per view, one line per pair, the same
+        lines every iteration (NaN for a figure a trial has not).
         Sent on the ``iteration`` timeline only, with the next commit.
         """
         self._check_open()
