@@ -72,7 +72,7 @@ def heatmap_layout(
     b = max(1, math.ceil(samples / width))
     w = math.ceil(samples / b)
     planned = iterations or 150
-    row = max(1, round(w / (1.6 * planned)))
+    row = max(2, round(w / (1.6 * planned)))  # a 1-px image would be squeezed to 2D
     jb = max(1, math.ceil(samples / max(width * 3 // max(joints, 1), 8)))
     return HeatMapLayout(samples, b, w, row, jb, math.ceil(samples / jb), max(2, w // 60))
 

@@ -127,7 +127,18 @@ def start_viewer(
             "which serves the viewer to a browser"
         )
     env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))
-    return subprocess.Popen(cmd, env=env, start_new_session=True, stdout=sys.stderr)
+    return subprocess.Popen(
+        cmd, env=env, start_new_session=True, stdout=sys.stderr, preexec_fn=_die_with_parent
+    )
+
+
+def _die_with_parent() -> None:
+    """In the child, on Linux: end when the process that started it ends, even by kill -9."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def stop_viewer(proc: subprocess.Popen, timeout: float = 5.0) -> None:
