@@ -5,7 +5,7 @@
 The Jaco arm and hand ship with dm-control (meshes included). The script adds
 a floor, a box and a place target, invents a pick-and-place joint trajectory
 and a tracking error that decays over the iterations, and logs everything the
-runner logs (scene, metrics, events, full trials) through
+runner logs (scene, metrics, events, heat-map rows, full trials) through
 :class:`itnn_mujoco.training.recording.Recorder`. Use it to look at the layout, e.g.
 with ``scripts/screenshot_recording.py``, and to time the logging.
 """
@@ -124,6 +124,15 @@ def main() -> None:
                 "instants_modified": int(np.sum(sigma < 0.1)),
             }
             rec.log_iteration(i, metrics)
+            horizon = min(K, 200 + 40 * i)
+            rec.log_heatmap_row(  # every trial: the heat maps of |e| and saturation
+                i,
+                np.abs(err[:horizon]).max(axis=1),
+                joint_error=np.abs(err[:horizon]),
+                saturated=np.any(np.abs(tau_j[:horizon]) >= limit, axis=1),
+                horizon=horizon,
+                events=[("split", horizon)] if i in (3, 7) else [],
+            )
             if i in (3, 7):
                 rec.log_event(i, 200 + 40 * i, "split", f"segment split at instant {200 + 40 * i}")
             if rec.wants_trial(i):

@@ -1,13 +1,15 @@
 """Draw a Rerun recording with the real viewer, headless, into a PNG.
 
     python scripts/screenshot_recording.py runs/<name>/recording.rrd shot.png
-        [--size 1600x900] [--timeline step] [--time K] [--settle 3]
+        [--size 1600x900] [--timeline step] [--time K] [--settle 3] [--tabs J,H]
 
 Starts ``rerun --headless --renderer vulkan`` on a free port, opens the
 recording through :class:`rerun.experimental.ViewerClient`, waits until the
 viewer has loaded it, selects a timeline (``step`` by default) and moves its
 cursor to ``--time`` (by default the middle of the timeline), pauses playback, waits ``--settle``
-seconds for the views to fetch their data, and saves the picture.
+seconds for the views to fetch their data, and saves the picture. ``--tabs J,H``
+opens the default blueprint on joint tab J (0 q, 1 error, 2 torque) and
+heat-map tab H (0 combined, 1 per joint, 2 saturation) instead.
 
 Needs a Vulkan driver; without a GPU Mesa's software rasterizer does
 (Debian/Ubuntu: ``apt-get install mesa-vulkan-drivers``). ``rerun
@@ -20,35 +22,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import signal
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
+
+from itnn_mujoco.training.recording.viewer import rerun_executable
 
 
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def _rerun_executable() -> str:
-    """The viewer binary itself: the ``rerun`` script on PATH is a Python wrapper
-    that starts it as a child, which terminating the wrapper would leave behind."""
-    try:
-        import rerun_cli
-
-        binary = Path(rerun_cli.__file__).with_name("rerun")
-        if binary.is_file():
-            return str(binary)
-    except ImportError:
-        pass
-    here = Path(sys.executable).with_name("rerun")
-    return str(here) if here.exists() else (shutil.which("rerun") or "rerun")
 
 
 def _stop(viewer: subprocess.Popen[bytes]) -> None:
@@ -76,12 +63,13 @@ def screenshot(
     at: int | None = None,
     settle: float = 3.0,
     timeout: float = 60.0,
+    tabs: tuple[int, int] | None = None,
 ) -> list[str]:
     """Save a picture of ``recording`` to ``out``; returns the views' problem reports."""
     from rerun.experimental import ViewerClient
 
     port = _free_port()
-    cmd = [_rerun_executable(), "--headless", "--renderer", "vulkan", "--window-size", size]
+    cmd = [rerun_executable(), "--headless", "--renderer", "vulkan", "--window-size", size]
     cmd += ["--port", str(port), "--hide-welcome-screen"]
     env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))
     log = tempfile.TemporaryFile()  # the viewer's messages, shown if it fails
@@ -104,6 +92,8 @@ def screenshot(
                 if time.monotonic() > deadline:
                     raise SystemExit("the viewer did not answer") from None
                 time.sleep(0.2)
+        if tabs is not None:  # a copy of the recording whose blueprint shows other tabs
+            recording = _with_tabs(recording, tabs, Path(tempfile.mkdtemp()))
         client.open(str(recording.resolve()))
         loaded_at = None  # a recording's timelines may show up just after its load ends
         while True:
@@ -143,6 +133,35 @@ def screenshot(
         log.close()
 
 
+def _with_tabs(recording: Path, tabs: tuple[int, int], folder: Path) -> Path:
+    """A copy of ``recording`` whose default blueprint opens other tabs."""
+    import warnings
+
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    from itnn_mujoco.training.recording import default_blueprint
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = RrdReader(recording)
+        entry = reader.recordings()[0]
+        chunks = list(reader.stream(store=entry))
+    joints: list[str] = []
+    for c in chunks:
+        parts = c.entity_path.strip("/").split("/")
+        if parts[:2] == ["trial", "q"] and len(parts) == 4 and parts[2] not in joints:
+            joints.append(parts[2])
+    out = folder / recording.name
+    rec = rr.RecordingStream("itnn_mujoco", recording_id=entry.recording_id, send_properties=False)
+    rec.save(out)
+    rec.send_chunks(chunks)
+    bp = default_blueprint(joints, active_joint_tab=tabs[0], active_heatmap_tab=tabs[1])
+    rec.send_blueprint(bp, make_active=True, make_default=True)
+    rec.disconnect()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("recording", type=Path)
@@ -151,6 +170,7 @@ def main() -> None:
     ap.add_argument("--timeline", default="step", help="timeline to show (step, iteration)")
     ap.add_argument("--time", type=int, default=None, help="cursor position on the timeline")
     ap.add_argument("--settle", type=float, default=3.0, help="seconds to wait before the shot")
+    ap.add_argument("--tabs", help="J,H: joint tab and heat-map tab to show")
     args = ap.parse_args()
     if not args.recording.is_file():
         raise SystemExit(f"{args.recording}: no such file")
@@ -162,6 +182,7 @@ def main() -> None:
         timeline=args.timeline,
         at=args.time,
         settle=args.settle,
+        tabs=tuple(int(v) for v in args.tabs.split(",")) if args.tabs else None,  # type: ignore[arg-type]
     )
     for line in reports:
         print("view report:", line)

@@ -42,7 +42,7 @@ class _WebSocket:
         rest = url.split("://", 1)[1]
         hostport, path = rest.split("/", 1)
         host, port = hostport.split(":")
-        self.sock = socket.create_connection((host, int(port)), timeout=120)
+        self.sock = socket.create_connection((host, int(port)), timeout=600)
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall(
             (
