@@ -1,23 +1,11 @@
-"""Better than what? Every baseline and the NN controller on the same task, in one run.
+"""Better than what? The result of a comparison: every controller's trials on one task.
 
-:func:`compare` runs, on one environment with the identical reset between
-trials, the same number of trials of
-
-* ``nn_tuned``   — the iterative NN controller, law (25), the task's settings;
-* ``nn_paper``   — the same with the paper's plain scheme (``ControllerConfig.paper``);
-* ``law11``      — the unmodified law (11) from zero weights (it cannot start);
-* ``law11_warm`` — law (11) from the weights ``nn_tuned`` had when it first
-  tracked the full horizon within Ω_D, for the remaining trials;
-* ``pd_gravity``, ``computed_torque`` — model-based, non-learning;
-* ``arimoto_ilc``, ``adaptive_rbf`` — model-free learning baselines
-  (:mod:`itnn_mujoco.controllers.baselines`),
-
-and returns a :class:`ComparisonResult` holding a
-:class:`~itnn_mujoco.training.result.TrainingResult` per controller. It writes itself
-as a markdown table (``comparison.md``), a figure (``comparison.png``) and
-the records (``comparison.json``)::
-
-    itnn compare tasks/jaco_pick_place.toml --iterations 150 --out docs/compare/jaco_pick_place
+:class:`ComparisonResult` holds a :class:`ControllerRun` (a
+:class:`~itnn_mujoco.training.result.TrainingResult`, what the controller knows
+of the model, its gains) per controller, and writes itself as a markdown table
+(``comparison.md``), a figure (``comparison.png``) and the records
+(``comparison.json``). :mod:`itnn_mujoco.studies.compare` runs the controllers
+(``itnn compare``).
 
 The non-learning controllers give the same trial every time (the reset is
 identical and MuJoCo deterministic): they run ``constant_trials`` trials,
@@ -30,24 +18,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import time
-from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from itnn_mujoco.controllers.baselines import BASELINES, law11_controller, make_baseline
-from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.training.figures import LATE_TRIALS, late_error
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
-__all__ = [
-    "CONTROLLERS",
-    "ComparisonResult",
-    "ControllerRun",
-    "add_compare_parser",
-    "compare",
-]
+__all__ = ["CONTROLLERS", "ComparisonResult", "ControllerRun"]
 
 CONTROLLERS: dict[str, str] = {
     "nn_tuned": "NN, law (25), tuned",
@@ -60,8 +39,6 @@ CONTROLLERS: dict[str, str] = {
     "adaptive_rbf": "adaptive RBF (Slotine–Li)",
 }
 """The controllers :func:`compare` knows, by key, with their labels."""
-
-_NN = ("nn_tuned", "nn_paper", "law11", "law11_warm")
 
 
 @dataclasses.dataclass
@@ -76,6 +53,7 @@ class ControllerRun:
         measured_trials: trials actually simulated (the rest replicated).
         note: how it was run, what went wrong.
         gains: its gains or configuration (a plain mapping).
+        knows: what of the plant's model it is given.
     """
 
     key: str
@@ -85,6 +63,7 @@ class ControllerRun:
     measured_trials: int
     note: str = ""
     gains: dict[str, Any] = dataclasses.field(default_factory=dict)
+    knows: str = ""
 
     @property
     def records(self) -> list[IterationRecord]:
@@ -107,6 +86,7 @@ class ControllerRun:
             "measured_trials": self.measured_trials,
             "note": self.note,
             "gains": self.gains,
+            "knows": self.knows,
             "result": self.result.to_mapping(),
         }
 
@@ -149,8 +129,8 @@ class ComparisonResult:
 
     @property
     def tail_trials(self) -> int:
-        """Trials of the tail statistics: the last 10 % (at least 1)."""
-        return max(1, math.ceil(self.iterations / 10))
+        """Trials of the late error (:func:`~itnn_mujoco.training.figures.late_error`)."""
+        return min(LATE_TRIALS, self.iterations)
 
     def __getitem__(self, key: str) -> ControllerRun:
         for r in self.runs:
@@ -174,19 +154,19 @@ class ComparisonResult:
             f = run.final
             full = f is not None and f.full
             first = run.records[0] if run.records else None
-            tail = run.records[-self.tail_trials :]
-            tail_rms = [r.rms_joint_error for r in tail if r.full]
+            late = late_error(run.records)
             out.append(
                 {
                     "key": run.key,
                     "controller": run.label,
+                    "knows": run.knows,
                     "trials": len(run.records),
                     "rms_trial0": first.rms_joint_error if first and first.full else None,
                     "final_rms": f.rms_joint_error if full else None,
                     "final_max": f.max_joint_error if full else None,
-                    "tail_median_rms": float(np.median(tail_rms)) if tail_rms else None,
-                    "tail_max_rms": max(tail_rms) if tail_rms else None,
-                    "tail_not_full": len(tail) - len(tail_rms),
+                    "tail_median_rms": late.median,
+                    "tail_max_rms": late.max,
+                    "tail_not_full": late.not_full,
                     "final_reached": f.reached if f else 0,
                     "converged_iteration": run.result.converged_iteration,
                     "peak_torque_ratio": f.peak_torque_ratio if full else None,
@@ -204,12 +184,13 @@ class ComparisonResult:
     def table_markdown(self) -> str:
         """The comparison table alone (GitHub markdown)."""
         head = (
-            "| controller | RMS trial 0 (rad) | final RMS (rad) | final max (rad) | "
+            "| controller | knows of the model | RMS trial 0 (rad) | final RMS (rad) | "
+            "final max (rad) | "
             f"RMS last {self.tail_trials} trials: median [max] (rad) | "
             "converged_iteration | peak torque ratio | box-to-target (m) | "
             "saturated steps | wall time (s) | notes |"
         )
-        lines = [head, "|" + "---|" * 11]
+        lines = [head, "|" + "---|" * 12]
         for row in self.rows():
             conv = row["converged_iteration"]
             if conv is None:
@@ -231,7 +212,8 @@ class ComparisonResult:
             if row["faults"]:
                 notes = (notes + "; " if notes else "") + f"{row['faults']} faulted trials"
             lines.append(
-                f"| {row['controller']} | {_fmt(row['rms_trial0'])} | {final_rms} | "
+                f"| {row['controller']} | {row['knows']} | {_fmt(row['rms_trial0'])} | "
+                f"{final_rms} | "
                 f"{_fmt(row['final_max'])} | {tail} | {conv_s} | "
                 f"{_fmt(row['peak_torque_ratio'], '.2f')} | "
                 f"{_fmt(row['box_error'], '.2g')} | {row['saturated_steps']} | {wall} | {notes} |"
@@ -406,271 +388,3 @@ def _json_safe(v: Any) -> Any:
     if isinstance(v, np.generic):
         return _json_safe(v.item())
     return v
-
-
-# ------------------------------------------------------------------ running
-def _run_trials(
-    env: Any,
-    ctrl: Any,
-    result: TrainingResult,
-    until: int,
-    on_trial: Callable[[Any, Any], None] | None = None,
-) -> None:
-    from itnn_mujoco.training.runner import run_trial
-
-    while ctrl.iteration < until:
-        report, rec, _ = run_trial(env, ctrl)
-        result.records.append(rec)
-        if on_trial is not None:
-            on_trial(report, rec)
-
-
-def _same_trial(a: IterationRecord, b: IterationRecord) -> bool:
-    keys = ("reached", "rms_joint_error", "max_joint_error", "peak_torque_ratio", "fault")
-    return all(getattr(a, k) == getattr(b, k) for k in keys)
-
-
-def compare(
-    task: Any,
-    iterations: int = 150,
-    *,
-    controllers: Sequence[str] | None = None,
-    constant_trials: int = 2,
-    baseline_gains: dict[str, dict[str, Any]] | None = None,
-    env: Any = None,
-    log: Callable[[str], None] | None = None,
-) -> ComparisonResult:
-    """Run the NN controller and every baseline on one task, ``iterations`` trials each.
-
-    Args:
-        task: a :class:`~itnn_mujoco.testbed.task.TaskSpec` (or a file / shipped name).
-        iterations: trials per controller.
-        controllers: keys of :data:`CONTROLLERS` to run (default: all);
-            ``law11_warm`` needs ``nn_tuned``.
-        constant_trials: trials actually simulated for a non-learning controller.
-        baseline_gains: gains overriding a baseline's defaults, by key.
-        env: an environment of ``task`` to reuse (default: built).
-        log: called with one line per finished controller (e.g. ``print``).
-
-    Raises:
-        ConfigError: an unknown controller key or gain, iterations < 1.
-    """
-    from itnn_mujoco.testbed.environment import make_environment
-    from itnn_mujoco.testbed.task import TaskSpec, load_task
-
-    if not isinstance(task, TaskSpec):
-        task = load_task(task)
-    if iterations < 1:
-        raise ConfigError("iterations", iterations, "an integer ≥ 1")
-    if constant_trials < 1:
-        raise ConfigError("constant_trials", constant_trials, "an integer ≥ 1")
-    keys = list(CONTROLLERS) if controllers is None else list(controllers)
-    for k in keys:
-        if k not in CONTROLLERS:
-            raise ConfigError("controller", k, "one of " + ", ".join(CONTROLLERS))
-    if "law11_warm" in keys and "nn_tuned" not in keys:
-        raise ConfigError(
-            "controller", "law11_warm", "nn_tuned as well (it starts from its weights)"
-        )
-    gains_for = dict(baseline_gains or {})
-    for k in gains_for:
-        if k not in BASELINES:
-            raise ConfigError("baseline_gains", k, "one of " + ", ".join(BASELINES))
-    env = env if env is not None else make_environment(task)
-    N = env.trajectory.N
-    tuned_cfg = task.controller.for_scheme("tuned")
-    paper_cfg = task.controller.for_scheme("paper")
-    omega_d = tuned_cfg.segments.omega_d
-    out = ComparisonResult(task.name, iterations, omega_d, N)
-    warm_state: dict[str, Any] = {}
-
-    def say(run: ControllerRun, t0: float) -> None:
-        if log is None:
-            return
-        f = run.final
-        fig = (
-            f"final RMS {f.rms_joint_error:.3g} rad"
-            if f is not None and f.full
-            else f"final trial reached {f.reached if f else 0}/{N}"
-        )
-        log(
-            f"  {run.label:<34} {fig}, converged {run.result.converged_iteration}, "
-            f"{time.perf_counter() - t0:.1f} s"
-        )
-
-    for key in keys:
-        t0 = time.perf_counter()
-        if key == "nn_paper" and paper_cfg == tuned_cfg and "nn_tuned" in out.keys():
-            src = out["nn_tuned"]
-            result = TrainingResult(task.name, "paper", paper_cfg.to_mapping(), omega_d)
-            result.records = list(src.records)
-            note = "the task's settings are the paper scheme: the same run as tuned"
-            run = ControllerRun(key, CONTROLLERS[key], result, True, 0, note, _nn_gains(paper_cfg))
-        elif key in _NN:
-            cfg = paper_cfg if key == "nn_paper" else tuned_cfg
-            run = _run_nn(key, env, cfg, iterations, task.name, omega_d, warm_state, keys)
-        else:
-            run = _run_baseline(
-                key, env, gains_for.get(key, {}), iterations, constant_trials, task.name, omega_d
-            )
-        out.runs.append(run)
-        say(run, t0)
-    return out
-
-
-def _run_nn(
-    key: str,
-    env: Any,
-    cfg: Any,
-    iterations: int,
-    task_name: str,
-    omega_d: float,
-    warm_state: dict[str, Any],
-    keys: Sequence[str],
-) -> ControllerRun:
-    """Trials of the NN controller (law (25) or (11)); nn_tuned leaves its weights
-    in ``warm_state`` at the first trial that tracks the full horizon within Ω_D."""
-    from itnn_mujoco.core.network import coupling
-    from itnn_mujoco.training.runner import make_controller
-
-    N = env.trajectory.N
-    label = CONTROLLERS[key]
-    scheme = {"nn_tuned": "tuned", "nn_paper": "paper"}.get(key, key)
-    note = ""
-    if key == "law11_warm":
-        if "state" not in warm_state:
-            note = "nn_tuned never tracked the full horizon within Ω_D: not run"
-            return ControllerRun(
-                key, label, TrainingResult(task_name, scheme, {}, omega_d), True, 0, note
-            )
-        ctrl = law11_controller(env, cfg, warm_state["state"])
-        note = (
-            f"from the weights of nn_tuned after trial {warm_state['at']}, in which "
-            f"(25) modified {warm_state['modified']} of {N} steps"
-        )
-    elif key == "law11":
-        ctrl = law11_controller(env, cfg)
-    else:
-        ctrl = make_controller(env, cfg)
-    result = TrainingResult(task_name, scheme, ctrl.config.to_mapping(), omega_d)
-    on_trial = None
-    if key == "nn_tuned" and "law11_warm" in keys:
-
-        def on_trial(report: Any, rec: IterationRecord) -> None:
-            if "state" not in warm_state and any(ev.kind == "converged" for ev in report.events):
-                warm_state["state"] = {
-                    k: np.array(v, copy=True) for k, v in ctrl.state_dict().items()
-                }
-                warm_state["at"] = rec.iteration
-                warm_state["modified"] = rec.modified
-
-    _run_trials(env, ctrl, result, iterations, on_trial)
-    faults = {r.fault for r in result.records}
-    if key.startswith("law11") and len(faults) == 1 and "" not in faults:
-        # why (11) cannot start: the rank of Ĝ(0) = W_g(0)ᵀ Φ at x = x_d(0)
-        phi = ctrl.basis(np.zeros(ctrl.problem.m))
-        sigma = np.linalg.svd(coupling(ctrl.networks.W[0], phi), compute_uv=False)
-        rank = int(np.count_nonzero(sigma > sigma[0] * 1e-12)) if sigma[0] > 0 else 0
-        n = ctrl.problem.n
-        note = (note + "; " if note else "") + (
-            f"every trial: {faults.pop()} (Ĝ(0) has rank {rank} of {n})"
-        )
-    return ControllerRun(
-        key, label, result, True, len(result.records), note, _nn_gains(ctrl.config)
-    )
-
-
-def _run_baseline(
-    key: str,
-    env: Any,
-    gains: dict[str, Any],
-    iterations: int,
-    constant_trials: int,
-    task_name: str,
-    omega_d: float,
-) -> ControllerRun:
-    """Trials of a baseline; a non-learning one runs ``constant_trials``, replicated."""
-    ctrl = make_baseline(key, env, **gains)
-    result = TrainingResult(task_name, key, ctrl.gains(), omega_d)
-    label = CONTROLLERS[key]
-    if ctrl.learns:
-        _run_trials(env, ctrl, result, iterations)
-        return ControllerRun(key, label, result, True, iterations, "", ctrl.gains())
-    _run_trials(env, ctrl, result, min(constant_trials, iterations))
-    measured = len(result.records)
-    if not all(_same_trial(result.records[0], r) for r in result.records):
-        raise RuntimeError(f"{key}: trials of a constant controller differ")
-    mean_wall = float(np.mean([r.wall_time for r in result.records]))
-    last = result.records[-1]
-    for i in range(measured, iterations):
-        result.records.append(dataclasses.replace(last, iteration=i, wall_time=mean_wall))
-    return ControllerRun(key, label, result, False, measured, "", ctrl.gains())
-
-
-def _nn_gains(cfg: Any) -> dict[str, Any]:
-    keys = (
-        "modification",
-        "gamma",
-        "c",
-        "threshold",
-        "gain",
-        "Lambda",
-        "init",
-        "window",
-        "forgetting",
-        "position_learning",
-        "position_leakage",
-    )
-    out = {k: getattr(cfg, k) for k in keys if hasattr(cfg, k)}
-    out["basis"] = cfg.basis.kind
-    out["omega"], out["omega_d"] = cfg.segments.omega, cfg.segments.omega_d
-    return out
-
-
-# ------------------------------------------------------------------ command line
-def cmd_compare(args: Any) -> int:
-    from itnn_mujoco.testbed.task import load_task
-
-    task = load_task(args.task)
-    out_dir = Path(args.out) if args.out else Path("runs") / "compare" / task.name
-    keys = args.controllers.split(",") if args.controllers else None
-    print(
-        f"itnn compare: task {task.name} ({task.source}), {args.iterations} trials per "
-        f"controller -> {out_dir}"
-    )
-    result = compare(
-        task,
-        args.iterations,
-        controllers=keys,
-        log=None if args.quiet else lambda s: print(s, flush=True),
-    )
-    paths = result.write(out_dir)
-    print()
-    print(result.table_markdown())
-    print(f"\n  wrote {paths['markdown']}, {paths['plot']}, {paths['json']}")
-    return 0
-
-
-def add_compare_parser(subparsers: Any) -> Any:
-    """Add ``itnn compare [TASK.toml] [--iterations N] [--out DIR]`` to the CLI."""
-    c = subparsers.add_parser(
-        "compare",
-        help="the NN controller against every baseline on one task (table + plot)",
-        description=(
-            "Run the iterative NN controller (tuned and paper scheme, law (11)) and the "
-            "baselines (PD + gravity, computed torque, Arimoto ILC, adaptive RBF) on the "
-            "same task; write comparison.md, comparison.png and comparison.json."
-        ),
-    )
-    c.add_argument("task", nargs="?", help="task file (TOML) or shipped task name")
-    c.add_argument(
-        "--iterations", type=int, default=150, help="trials per controller (default 150)"
-    )
-    c.add_argument("--out", help="output folder (default: runs/compare/TASK)")
-    c.add_argument(
-        "--controllers",
-        help="comma-separated subset of: " + ", ".join(CONTROLLERS) + " (default: all)",
-    )
-    c.add_argument("--quiet", action="store_true", help="no per-controller lines")
-    c.set_defaults(func=cmd_compare)
-    return c

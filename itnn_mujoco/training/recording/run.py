@@ -92,26 +92,26 @@ class RunRecording:
     def log_every_trial(self, i: int, report: Any) -> None:
         """Trial ``i``'s heat-map rows and the trial views' per-iteration scalars.
 
-        From the controller's report (every trial has one): the error per
-        sample is what the controller measured, the segmentation's measure
-        (max over the joints of |q_d − q|) and per joint |q_d,j − q_j|;
-        saturation is where the applied torque differs from the requested.
+        From the controller's report (every trial has one, whatever the
+        controller): the error per sample is what the controller measured,
+        per joint |q_d,j − q_j| and their maximum (the NN's segmentation
+        measure); saturation is where the applied torque differs from the
+        requested (the loop's ``u_requested``). The modification and learning
+        figures where the report has them (the NN controller's).
         """
         x = getattr(report, "x", None)
-        if x is None or getattr(report, "error", None) is None:
-            return  # not a controller's report: nothing per step to draw
+        if x is None or self.q_des is None:
+            return  # no states in the report: nothing per step to draw
         rec = self.recorder
         K = int(report.reached)
         n = len(rec.joint_parts)
         u = np.asarray(report.u, dtype=float)
         u_req = getattr(report, "u_requested", None)
         u_req = None if u_req is None else np.asarray(u_req, dtype=float)
-        e = None
-        if self.q_des is not None:
-            e = np.abs(self.q_des[: K + 1] - np.asarray(x, dtype=float)[: K + 1, :n])  # (K+1, n)
+        e = np.abs(self.q_des[: K + 1] - np.asarray(x, dtype=float)[: K + 1, :n])  # (K+1, n)
         rec.log_heatmap_row(
             i,
-            np.asarray(report.error, dtype=float),
+            e.max(axis=1),  # the segmentation's measure: max over the joints
             joint_error=e,
             saturated=None if u_req is None else np.any(u_req != u, axis=1),
             horizon=int(report.horizon),
@@ -120,7 +120,7 @@ class RunRecording:
         nan = float("nan")
         s: dict[str, list[tuple[str, float]]] = {}
         for j, part in enumerate(rec.joint_parts):
-            if e is not None and K:
+            if K:
                 rms = float(np.sqrt(np.mean(e[1:, j] ** 2)))
                 s[f"trial/q/{part}/per_iteration"] = [("RMS e_j [rad]", rms)]
                 s[f"trial/error/{part}/per_iteration"] = [
@@ -139,23 +139,24 @@ class RunRecording:
             return float(how(arr)) if arr is not None and len(arr) else nan
 
         mod = "trial/modification"
-        T = float(self.threshold) if self.threshold is not None else nan
-        s[f"{mod}/sigma_min/per_iteration"] = [
-            ("min σ_min", stat(report.sigma_min, np.min)),
-            ("threshold T", T),
-        ]
-        s[f"{mod}/bound/per_iteration"] = [
-            ("max bound", stat(report.bound, np.max)),
-            ("min |det|", stat(report.absdet, np.min)),
-        ]
-        s[f"{mod}/p/per_iteration"] = [("instants modified", float(report.n_modified))]
+        if getattr(report, "sigma_min", None) is not None:  # the NN's modification
+            T = float(self.threshold) if self.threshold is not None else nan
+            s[f"{mod}/sigma_min/per_iteration"] = [
+                ("min σ_min", stat(report.sigma_min, np.min)),
+                ("threshold T", T),
+            ]
+            s[f"{mod}/bound/per_iteration"] = [
+                ("max bound", stat(getattr(report, "bound", None), np.max)),
+                ("min |det|", stat(getattr(report, "absdet", None), np.min)),
+            ]
+            modified = float(getattr(report, "n_modified", 0))
+            s[f"{mod}/p/per_iteration"] = [("instants modified", modified)]
         dW = getattr(report, "dW", None)
-        s["trial/learning/dW/per_iteration"] = [
-            ("‖ΔŴ‖", float(np.sqrt(np.sum(np.square(dW)))) if dW is not None else nan),
-        ]
-        s["trial/learning/trF/per_iteration"] = [
-            ("mean tr F", stat(getattr(report, "trace_F", None), np.mean))
-        ]
+        if dW is not None:  # the NN's update and gains
+            s["trial/learning/dW/per_iteration"] = [("‖ΔŴ‖", float(np.sqrt(np.sum(dW**2))))]
+            s["trial/learning/trF/per_iteration"] = [
+                ("mean tr F", stat(getattr(report, "trace_F", None), np.mean))
+            ]
         rec.log_trial_scalars(i, s)
 
     def log_trial_result(self, record: Any, report: Any, capture: Any | None) -> None:
@@ -234,34 +235,28 @@ def open_run_recording(
     *,
     env: Any,
     task: Any,
-    config: Any,
+    threshold: float | None,
     resume: bool = False,
+    records: Sequence[Any] = (),
     iterations: int | None = None,
     live: LiveServer | None = None,
 ) -> RunRecording:
     """The recording of a training run in ``path`` (``runs/<name>/recording.rrd``).
 
     Used by :func:`itnn_mujoco.training.runner.train`. ``env`` gives the model, the
-    trajectory (joint names, τ), the torque limits and the target; ``config``
-    the threshold T. With ``resume`` the recording is continued: the
-    checkpoint beside it tells where the run resumes, later data is dropped,
-    and the iterations the recording lacks (lost in a crash between a
-    checkpoint and a commit) are filled in from the checkpoint's figures.
-    ``iterations`` is the planned run length (colours, heat-map rows); ``live``
-    serves the recording over gRPC as it is written.
+    trajectory (joint names, τ), the torque limits and the target; ``threshold``
+    the modification threshold T (None: a controller without the modification);
+    ``task`` its name and the segmentation bounds Ω, Ω_D that frame the heat
+    maps' colours. With ``resume`` the recording is continued after ``records``
+    (the checkpoint's trials, from which the run resumes): later data is
+    dropped, and the iterations the recording lacks (lost in a crash between a
+    checkpoint and a commit) are filled in from ``records``. ``iterations`` is
+    the run's planned trial count (colours, heat-map rows); ``live`` serves the
+    recording over gRPC as it is written.
     """
     path = Path(path)
-    records: list[Any] = []
-    drop_from = None
-    ckpt = path.with_name("checkpoint.npz")
-    if resume and ckpt.is_file():
-        from itnn_mujoco.training.checkpoint import load_checkpoint
-        from itnn_mujoco.training.result import TrainingResult
-
-        _, meta = load_checkpoint(ckpt)
-        records = list(TrainingResult.from_mapping(meta["result"]).records)
-        drop_from = len(records)
-        iterations = iterations or (meta.get("settings") or {}).get("iterations")
+    records = list(records) if resume else []
+    drop_from = len(records) if resume and records else None
     traj = env.trajectory
     name = getattr(task, "name", None)
     recorder = Recorder(
@@ -274,14 +269,14 @@ def open_run_recording(
         iterations=iterations,
         resume=resume,
         drop_from=drop_from,
-        heatmap_range=_heatmap_range(config),
+        heatmap_range=_heatmap_range(getattr(task, "controller", None)),
         live=live,
     )
     target = env.target_position() if hasattr(env, "target_position") else None
     run = RunRecording(
         recorder,
         torque_limit=np.asarray(env.torque_limits, dtype=float),
-        threshold=float(config.threshold) if getattr(config, "modification", True) else None,
+        threshold=threshold,
         target=target,
         q_des=getattr(traj, "q", None),
     )
