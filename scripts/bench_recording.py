@@ -53,7 +53,9 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "recording.rrd"
     t0 = time.perf_counter()
-    run = open_run_recording(path, env=env, task=task, config=cfg, iterations=args.trials)
+    run = open_run_recording(
+        path, env=env, task=task, threshold=cfg.threshold, iterations=args.trials
+    )
     t_open = time.perf_counter() - t0
     full: dict[str, list[float]] = {"trial": [], "log": [], "trial_cpu": [], "log_cpu": []}
     light: dict[str, list[float]] = {"trial": [], "log": [], "trial_cpu": [], "log_cpu": []}
