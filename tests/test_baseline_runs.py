@@ -52,7 +52,8 @@ def test_baseline_run_folder_and_recording(runs, controller):
     nn = entity_paths(runs["nn"] / "recording.rrd")
     got = entity_paths(run / "recording.rrd")
     # the NN's own: its modification diagnostics and its segmentation events
-    own = ("/trial/modification", "/events/split", "/metrics/markers/split")
+    # and its learning panel (the update ‖ΔŴ‖ and the gains tr F of its networks)
+    own = ("/trial/modification", "/trial/learning", "/events/split", "/metrics/markers/split")
     nn_only = {p for p in nn if p.startswith(own)}
     assert nn_only and got == nn - nn_only
 

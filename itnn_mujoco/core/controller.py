@@ -111,6 +111,12 @@ class TrialReport:
         w2, delta2: (reached,) augmented error w² (9) and dead-zone width δ̄² (7)
             of each instant's (last) sample; zeros for a frozen trial.
         events: segmentation events.
+        u_requested: (reached, n) controls the law asked for, before the plant's
+            clipping (``u`` is what was applied); filled in by the trial loop
+            (:func:`itnn_mujoco.training.loop.run_trial`), which does the clipping.
+        dW: (reached,) size of the update ‖Ŵ(k, i+1) − Ŵ(k, i)‖_F per instant;
+            zeros for a frozen trial.
+        trace_F: (reached,) tr F(k) after the update.
     """
 
     iteration: int
@@ -128,6 +134,9 @@ class TrialReport:
     events: list[Event]
     w2: np.ndarray | None = None
     delta2: np.ndarray | None = None
+    u_requested: np.ndarray | None = None
+    dW: np.ndarray | None = None
+    trace_F: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -405,10 +414,13 @@ class IterativeNNController:
             raise RuntimeError("end_trial() without start_trial()")
         K = tr["reached"] if reached is None else min(reached, tr["reached"])
         updated = np.zeros(K, bool)
-        w2 = delta2 = np.zeros(K)
+        w2 = delta2 = dW = np.zeros(K)
         if learn and K > 0:
+            W_before = self.networks.W[:K].copy()
             res = self._update(tr["x"][: K + 1], tr["u"][:K])
             updated, w2, delta2 = res.updated, res.w2, res.delta2
+            step = self.networks.W[:K] - W_before  # (K, d, n)
+            dW = np.sqrt(np.einsum("kij,kij->k", step, step))
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         events: list[Event] = []
@@ -450,6 +462,8 @@ class IterativeNNController:
             w2=w2,
             delta2=delta2,
             events=events,
+            dW=dW,
+            trace_F=np.trace(self.networks.F[:K], axis1=1, axis2=2),
         )
         if learn:
             self.iteration += 1
