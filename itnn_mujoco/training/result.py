@@ -61,6 +61,8 @@ class IterationRecord:
         events: descriptions of the segmentation events.
         requested_torque_ratio: max |u_j| / τ_j,max of the torque the controller asked
             for, before clipping (> 1: it saturated; NaN in records older than this field).
+        saturated_per_joint: (n,) steps at which joint j's request was clipped
+            (empty in records older than this field).
     """
 
     iteration: int
@@ -80,16 +82,19 @@ class IterationRecord:
     sim_time: float
     events: tuple[str, ...] = ()
     requested_torque_ratio: float = math.nan
+    saturated_per_joint: tuple[int, ...] = ()
 
     def to_mapping(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["events"] = list(self.events)
+        d["saturated_per_joint"] = list(self.saturated_per_joint)
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
 
     @classmethod
     def from_mapping(cls, d: dict[str, Any]) -> IterationRecord:
         d = dict(d)
         d["events"] = tuple(d.get("events", ()))
+        d["saturated_per_joint"] = tuple(d.get("saturated_per_joint", ()))
         for k in (
             "box_error",
             "tool_error",
@@ -158,17 +163,24 @@ class TrainingResult:
             "final_tool_error_m": fig("tool_error"),
             "box_to_target_error_m": fig("box_error"),
             "peak_torque_ratio": fig("peak_torque_ratio"),
+            "requested_torque_ratio": fig("requested_torque_ratio"),
             "late_rms_joint_error_rad": late.median,  # median of the full ones among:
             "late_trials": late.trials,  # the last LATE_TRIALS trials
             "bursts": bursts(self.records),
             "faults": sum(1 for r in self.records if r.fault),
             "saturated_steps": int(sum(r.saturated for r in self.records)),
+            "saturated_steps_per_joint": self._saturated_per_joint(),
             "wall_time_s": float(sum(r.wall_time for r in self.records)),
             "simulated_time_s": float(sum(r.sim_time for r in self.records)),
             "config": self.config,
             **self.controller,
             "records": [r.to_mapping() for r in self.records],
         }
+
+    def _saturated_per_joint(self) -> list[int]:
+        """Steps at which joint j's torque was clipped, summed over all trials."""
+        rows = [r.saturated_per_joint for r in self.records if r.saturated_per_joint]
+        return [int(v) for v in np.sum(rows, axis=0)] if rows else []
 
     def to_mapping(self) -> dict[str, Any]:
         return {
