@@ -285,11 +285,10 @@ def _line(row: dict[str, Any]) -> str:
     if row.get("status") != "ok":
         return f"{row['cell']}: {row['status']}: {row.get('message', '')}"
     late = row.get("late_rms")
+    late = f"{late:.3g} rad" if late is not None else "— (no full trial among the last ones)"
     return (
-        f"{row['cell']}: converged {row.get('converged_iteration')}, late RMS "
-        f"{late:.3g} rad, {row.get('wall_time', 0):.1f} s"
-        if late is not None
-        else f"{row['cell']}: no trials"
+        f"{row['cell']}: converged {row.get('converged_iteration')}, late RMS {late}, "
+        f"{row.get('wall_time') or 0:.1f} s"
     )
 
 
