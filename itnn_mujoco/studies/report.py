@@ -196,7 +196,7 @@ def plot_cases(table: Any, folder: str | Path, out_dir: str | Path, *, prefix: s
             labelled.add(ctrl)
         ax.set_title(f"{g['label'].iloc[0]}: RMS joint error of every cell")
         ax.set_xlabel("trial")
-        ax.set_ylabel("RMS joint error (rad)")
+        ax.set_ylabel("RMS joint error (rad)\nover the samples each trial reached")
         ax.grid(True, which="both", alpha=0.3)
         if labelled:
             ax.legend(fontsize=8)
@@ -213,6 +213,8 @@ def plot_cases(table: Any, folder: str | Path, out_dir: str | Path, *, prefix: s
         for i, case in enumerate(cases):
             g = table[(table["case"] == case) & (table["controller"] == ctrl)]
             g = g[g["status"] == "ok"]
+            if len(g) == 0:
+                continue
             x = i + (j - (len(ctrls) - 1) / 2) * width
             conv = np.array([_num(v) for v in g["converged_iteration"]])
             iters = np.array([_num(v) for v in g["iterations"]])
