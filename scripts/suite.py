@@ -33,7 +33,8 @@ INTRO = (
     "cell is one `itnn train` run (`itnn_mujoco/studies/specs/suite.toml`); the sweep's "
     "table is `runs/sweeps/<name>/table.parquet`. M⁻¹ along the motion (`python "
     "scripts/arm_inertia.py`): Jaco 0.415, three_dof 5.7 (14×), two_link 8.4 (20×), "
-    "light_arm 703 (1700× the Jaco's) kg⁻¹m⁻²."
+    "light_arm 703 (1700× the Jaco's) kg⁻¹m⁻²; the Franka Panda is gymnasium-robotics' model "
+    "(`tasks/panda_pick_place.toml`)."
 )
 
 
@@ -56,6 +57,13 @@ def main(argv: list[str] | None = None) -> int:
     else:
         table = run_sweep(spec, root=args.root, workers=args.workers, address=args.address)
     shown = [a for a in argv if a != "--docs-only"]
+    intro = INTRO
+    if args.iterations is not None:
+        intro += (
+            f" This page is a shorter version: {args.iterations} trials per learning cell "
+            "instead of the spec's (the machine was shared); `python scripts/suite.py` runs "
+            "the long one."
+        )
     command = " ".join(["python", "scripts/suite.py", *shown])
     write_doc(
         spec,
@@ -63,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
         sweep_dir(spec, args.root),
         args.out,
         command=command,
-        intro=INTRO,
+        intro=intro,
         figures_dir=Path(args.out).with_suffix(""),
     )
     print(f"wrote {args.out} ({len(table)} of {len(spec.cells)} cells)")

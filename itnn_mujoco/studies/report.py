@@ -130,11 +130,12 @@ def _cells_table(table: Any) -> list[str]:
 
 COLUMNS_NOTE = (
     "*converged_iteration*: first trial from which every trial is full and within Ω_D "
-    "(never: it did not happen); *late RMS*: median RMS joint error of the last 15 trials; "
-    "*worst error after convergence*: the largest max joint error of the trials from "
-    "converged_iteration on; *bursts*: trials whose RMS exceeds 3× the lowest RMS of the 10 "
-    "full trials before them; computed torque (the exact model, not learning) simulates two "
-    "trials, checked equal, and replicates them."
+    "(never: it did not happen); *late RMS*: median RMS joint error of the full trials among "
+    "the last 15 (— if none was full); *worst error after convergence*: the largest max joint "
+    "error of the trials from converged_iteration on; *bursts*: full trials whose RMS exceeds "
+    "3× the lowest RMS of the full trials among the 10 before them "
+    "(`itnn_mujoco.training.figures`); computed torque (the exact model, not learning: the "
+    "same trial every time) runs the number of trials its cells say."
 )
 
 
