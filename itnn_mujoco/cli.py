@@ -209,8 +209,17 @@ def _with_scheme(cfg: Any, scheme: str) -> Any:
     paper = cfg.for_scheme("paper")
     if scheme == "paper":
         return paper
+    import dataclasses
+
     tuned = ControllerConfig()
-    return paper.replace(**{k: getattr(tuned, k) for k in tuned.departures})
+    out = paper.replace(**{k: getattr(tuned, k) for k in tuned.departures if "." not in k})
+    for key in (k for k in tuned.departures if "." in k):  # e.g. segments.reset_allowance
+        table, name = key.split(".", 1)
+        sub = dataclasses.replace(
+            getattr(out, table), **{name: getattr(getattr(tuned, table), name)}
+        )
+        out = out.replace(**{table: sub})
+    return out
 
 
 def _file_scheme(task: Any) -> str:
