@@ -53,7 +53,8 @@ def test_baseline_run_folder_and_recording(runs, controller):
     got = entity_paths(run / "recording.rrd")
     # the NN's own: its modification diagnostics and its segmentation events
     # and its learning panel (the update ‖ΔŴ‖ and the gains tr F of its networks)
-    own = ("/trial/modification", "/trial/learning", "/events/split", "/metrics/markers/split")
+    # (split / extend / converged: the baselines have no segmentation, no events here)
+    own = ("/trial/modification", "/trial/learning", "/events/", "/metrics/markers/")
     nn_only = {p for p in nn if p.startswith(own)}
     assert nn_only and got == nn - nn_only
 
