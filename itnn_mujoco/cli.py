@@ -21,6 +21,7 @@ on stderr says so, and the run goes on.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as _dt
 import json
 import os
@@ -210,7 +211,17 @@ def _with_scheme(cfg: Any, scheme: str) -> Any:
     if scheme == "paper":
         return paper
     tuned = ControllerConfig()
-    return paper.replace(**{k: getattr(tuned, k) for k in tuned.departures})
+    out = paper
+    for name in tuned.departures:  # "window", or "segments.reset_allowance" in a sub-table
+        table, _, key = name.rpartition(".")
+        if not table:
+            out = out.replace(**{key: getattr(tuned, key)})
+        else:
+            sub = dataclasses.replace(
+                getattr(out, table), **{key: getattr(getattr(tuned, table), key)}
+            )
+            out = out.replace(**{table: sub})
+    return out
 
 
 def _file_scheme(task: Any) -> str:
