@@ -283,7 +283,12 @@ def open_run_recording(
     for record in records:
         if int(record.iteration) not in recorder.logged_iterations:
             run.log_metrics(record)
+    if records:  # resumed within a streak of converged trials: its event is logged already
+        run._converged = any(_CONVERGED in str(ev) for ev in records[-1].events or ())
     return run
+
+
+_CONVERGED = "full horizon within Ω_D"  # how a "converged" Event describes itself
 
 
 def _heatmap_range(config: Any) -> tuple[float, float]:
