@@ -21,6 +21,7 @@ on stderr says so, and the run goes on.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as _dt
 import json
 import os
@@ -209,16 +210,17 @@ def _with_scheme(cfg: Any, scheme: str) -> Any:
     paper = cfg.for_scheme("paper")
     if scheme == "paper":
         return paper
-    import dataclasses
-
     tuned = ControllerConfig()
-    out = paper.replace(**{k: getattr(tuned, k) for k in tuned.departures if "." not in k})
-    for key in (k for k in tuned.departures if "." in k):  # e.g. segments.reset_allowance
-        table, name = key.split(".", 1)
-        sub = dataclasses.replace(
-            getattr(out, table), **{name: getattr(getattr(tuned, table), name)}
-        )
-        out = out.replace(**{table: sub})
+    out = paper
+    for name in tuned.departures:  # "window", or "segments.reset_allowance" in a sub-table
+        table, _, key = name.rpartition(".")
+        if not table:
+            out = out.replace(**{key: getattr(tuned, key)})
+        else:
+            sub = dataclasses.replace(
+                getattr(out, table), **{key: getattr(getattr(tuned, table), key)}
+            )
+            out = out.replace(**{table: sub})
     return out
 
 
