@@ -52,7 +52,9 @@ def test_baseline_run_folder_and_recording(runs, controller):
     nn = entity_paths(runs["nn"] / "recording.rrd")
     got = entity_paths(run / "recording.rrd")
     # the NN's own: its modification diagnostics and its segmentation events
-    own = ("/trial/modification", "/events/split", "/metrics/markers/split")
+    # and its learning panel (the update ‖ΔŴ‖ and the gains tr F of its networks)
+    # (split / extend / converged: the baselines have no segmentation, no events here)
+    own = ("/trial/modification", "/trial/learning", "/events/", "/metrics/markers/")
     nn_only = {p for p in nn if p.startswith(own)}
     # "converged" appears where a run converged (the tuned NN does within 3 trials)
     conv = ("/events/converged", "/metrics/markers/converged")

@@ -130,11 +130,12 @@ def _cells_table(table: Any) -> list[str]:
 
 COLUMNS_NOTE = (
     "*converged_iteration*: first trial from which every trial is full and within Ω_D "
-    "(never: it did not happen); *late RMS*: median RMS joint error of the last 15 trials; "
-    "*worst error after convergence*: the largest max joint error of the trials from "
-    "converged_iteration on; *bursts*: trials whose RMS exceeds 3× the lowest RMS of the 10 "
-    "full trials before them; computed torque (the exact model, not learning) simulates two "
-    "trials, checked equal, and replicates them."
+    "(never: it did not happen); *late RMS*: median RMS joint error of the full trials among "
+    "the last 15 (— if none was full); *worst error after convergence*: the largest max joint "
+    "error of the trials from converged_iteration on; *bursts*: full trials whose RMS exceeds "
+    "3× the lowest RMS of the full trials among the 10 before them "
+    "(`itnn_mujoco.training.figures`); computed torque (the exact model, not learning: the "
+    "same trial every time) runs the number of trials its cells say."
 )
 
 
@@ -196,7 +197,7 @@ def plot_cases(table: Any, folder: str | Path, out_dir: str | Path, *, prefix: s
             labelled.add(ctrl)
         ax.set_title(f"{g['label'].iloc[0]}: RMS joint error of every cell")
         ax.set_xlabel("trial")
-        ax.set_ylabel("RMS joint error (rad)")
+        ax.set_ylabel("RMS joint error (rad)\nover the samples each trial reached")
         ax.grid(True, which="both", alpha=0.3)
         if labelled:
             ax.legend(fontsize=8)
@@ -213,6 +214,8 @@ def plot_cases(table: Any, folder: str | Path, out_dir: str | Path, *, prefix: s
         for i, case in enumerate(cases):
             g = table[(table["case"] == case) & (table["controller"] == ctrl)]
             g = g[g["status"] == "ok"]
+            if len(g) == 0:
+                continue
             x = i + (j - (len(ctrls) - 1) / 2) * width
             conv = np.array([_num(v) for v in g["converged_iteration"]])
             iters = np.array([_num(v) for v in g["iterations"]])

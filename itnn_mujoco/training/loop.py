@@ -165,6 +165,10 @@ def run_trial(
             break
     report = ctrl.end_trial(learn=learn, reached=stopped_at)
     K = report.reached
+    try:  # the controls asked for before the clipping here: the recording's saturation
+        report.u_requested = requested[:K].copy()
+    except AttributeError:  # a report that takes no new attribute (slots, frozen)
+        pass
     wall = time.perf_counter() - t0
     e = np.ascontiguousarray(x_d[: K + 1, idx] - states[: K + 1, idx])  # C order: one sum order
     full = K == N and not report.stopped and not fault

@@ -172,7 +172,7 @@ def train(
             threshold=float(config.threshold) if name == "nn" and config.modification else None,
             resume=resume,
             records=result.records,
-            iterations=planned,
+            iterations=planned or settings.iterations,  # colours, heat-map rows
         )
     bar = None
     if progress:
