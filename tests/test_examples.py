@@ -13,7 +13,8 @@ def test_own_plant_example_learns_from_zero_weights(capsys):
     final_max_error = mod.main(25)
     out = capsys.readouterr().out
     lines = out.strip().splitlines()
-    assert "split" in out and "within Ω_D" in out  # segmented training, then the whole horizon
+    assert "(outside Ω_D)" in lines[0]  # trial 0, zero weights: Ḡ = cγ‖φ‖I, no model yet
+    assert "within Ω_D" in out  # then the whole horizon within Ω_D (split first or not)
     assert final_max_error < 0.01  # within Ω_D after 25 trials from zero weights
     # each trial's status is what its figures say
     for line in lines[:-1]:
