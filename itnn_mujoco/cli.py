@@ -16,6 +16,9 @@ with 1 (an internal error prints its traceback, to be reported); Ctrl-C exits
 with 130 after saving what the finished trials produced. A fault during
 training (NaN, MuJoCo instability) is not an error: the trial is cut, a line
 on stderr says so, and the run goes on.
+
+Size: the ``itnn`` command (about 750 lines): one parser and one handler
+per subcommand; each handler only calls the library.
 """
 
 from __future__ import annotations

@@ -15,6 +15,10 @@ k = 0 … N, the output map z = C x and the period τ. The
 It imports no MuJoCo: any plant that gives states and takes controls can be
 driven. The robot mapping of ALGORITHM.md §1 is
 :meth:`TrackingProblem.for_robot` (x = (q, q̇), z = q̇ + Λ q).
+
+Size: the controller, its problem and its trial report stay together
+(about 530 lines) because act, observe and end_trial share the trial's
+buffers; the mathematics lives in the modules it calls.
 """
 
 from __future__ import annotations

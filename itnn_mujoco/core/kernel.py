@@ -33,6 +33,9 @@ Compilation is cached on disk (numba ``cache=True``): in the package's
 ``__pycache__`` when it is writable, else (an installed, read-only tree) in
 numba's user-wide cache directory (``~/.cache/numba``, or ``NUMBA_CACHE_DIR``).
 The environment variable ``ITNN_KERNEL=0`` switches the kernel off.
+
+Size: about 640 lines of compiled kernels, each beside the equation it
+computes; splitting them would separate a kernel from the work arrays it shares.
 """
 
 from __future__ import annotations

@@ -49,6 +49,9 @@ parameters, overrides, controller, seed, iterations) and its figures:
 * ``status``: ``ok``, ``infeasible`` (the variant's waypoints cannot be
   reached or its motion planned: ``message`` gives the planner's reason)
   or ``failed`` (the run raised: ``message`` gives the exception).
+
+Size: the spec, its validation and the cell function (about 550 lines):
+the spec's error messages need the same tables the cells are built from.
 """
 
 from __future__ import annotations

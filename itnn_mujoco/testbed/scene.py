@@ -22,6 +22,9 @@ Robots
 Compiled names carry the composer prefixes (``jaco_arm/joint_1``,
 ``jaco_arm/jaco_hand/pinchsite``, the box's free joint ``box/``);
 :class:`SceneIndex` holds the ids a controller needs.
+
+Size: the scene (about 580 lines) builds both robot kinds (the Jaco and an
+MJCF arm) into one arena; the MJCF loading itself is in :mod:`.robot_model`.
 """
 
 from __future__ import annotations

@@ -13,6 +13,10 @@ The shipped tasks live in the package (``itnn_mujoco/testbed/tasks``, also reach
 as ``tasks/`` at the top of the repository); a user adds one by writing a file
 and passing its path, or its bare name if it sits beside the shipped ones.
 Units: metres, seconds, radians, except ``yaw`` (degrees, easier to write).
+
+Size: the task schema (about 660 lines): every table of a task file with
+its documented fields and checks, in one place so docs/tasks.md is generated
+from one module's specs.
 """
 
 from __future__ import annotations

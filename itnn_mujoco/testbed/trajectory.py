@@ -24,6 +24,9 @@ Planning, for a task's waypoints w_0 … w_M:
 3. Samples at t_k = k τ, k = 0 … N, with analytic q̇_d, q̈_d, and the gripper
    command g_k ∈ [0, 1] (0 open, 1 closed), moving with the same quintic
    profile over ``gripper.ramp`` from the arrival at a waypoint that changes it.
+
+Size: one planner (about 540 lines): IK seeds, the posture task for
+redundant arms, closing loops and the timing law share one solver state.
 """
 
 from __future__ import annotations
