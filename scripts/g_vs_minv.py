@@ -92,7 +92,16 @@ def measure(env, ctrl) -> dict[str, np.ndarray]:
         phi = ctrl.basis((x - prob.x_d[k]) / ctrl.basis.scale)
         W, F = ctrl.networks.W[k], ctrl.networks.F[k]
         G_hat[k] = coupling(W, phi)
-        mod = modify(W, F, phi, threshold=cfg.threshold, c=cfg.c, align=cfg.svd_alignment)
+        mod = modify(  # Ḡ exactly as the controller's act() computes it (core/controller.py)
+            W,
+            F,
+            phi,
+            threshold=cfg.threshold,
+            c=cfg.c,
+            align=cfg.svd_alignment,
+            blend=cfg.blend,
+            floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
+        )
         G_bar[k], p[k] = mod.G_bar, mod.p
         mujoco.mj_fullM(env.model, env.data, Mfull)
         Minv[k] = np.linalg.inv(Mfull)[np.ix_(dof, dof)]
