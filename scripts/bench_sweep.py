@@ -7,7 +7,11 @@ prints both wall times, the ratio (target ≤ 0.6) and the Ray start-up time
 (``ray.init`` until the first task can run), which the 2-worker time includes.
 The rows of both runs are checked equal (all but wall time).
 
-    python scripts/bench_sweep.py [--iterations 150] [--workers 2]
+    python scripts/bench_sweep.py [--iterations 150] [--workers 2] [--task two_link]
+
+``--task`` sets the cells' task: the two-link arm's cells are short (seconds),
+so Ray's fixed costs (start-up, each worker importing MuJoCo and loading the
+compiled kernel) weigh more than on the Jaco's (tens of seconds each).
 
 The machine's other load counts: on a shared machine run it when it is quiet,
 and read the ratio, not the seconds.
@@ -69,8 +73,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=150)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--task", default="two_link", help="the cells' task (default two_link)")
     args = ap.parse_args(argv)
-    spec = expand(dict(SPEC, iterations=args.iterations))
+    case = {"name": args.task, "task": args.task}
+    spec = expand(dict(SPEC, iterations=args.iterations, cases=[case]))
     assert len(spec.cells) == 8
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -82,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         parallel = time.perf_counter() - t0
         same = _rows(tmp / "serial" / "bench") == _rows(tmp / "ray" / "bench")
     startup = ray_startup(args.workers)
-    print(f"8 cells (two_link, tuned + paper, 4 seeds, {args.iterations} trials each)")
+    print(f"8 cells ({args.task}, tuned + paper, 4 seeds, {args.iterations} trials each)")
     print(f"  serial (1 process, no Ray):          {serial:7.1f} s")
     print(f"  Ray, {args.workers} workers (start-up included): {parallel:7.1f} s")
     print(f"  ratio:                               {parallel / serial:7.2f}  (target ≤ 0.6)")
