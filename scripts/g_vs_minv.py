@@ -38,7 +38,6 @@ import mujoco
 import numpy as np
 
 from itnn_mujoco.core.config import ControllerConfig
-from itnn_mujoco.core.modification import modify
 from itnn_mujoco.core.network import coupling
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.testbed.environment import make_environment
@@ -75,7 +74,7 @@ def trained_controller(args: argparse.Namespace):
 
 def measure(env, ctrl) -> dict[str, np.ndarray]:
     """One frozen trial; per instant Ĝ, Ḡ and M⁻¹ at the trial's state."""
-    prob, cfg = ctrl.problem, ctrl.config
+    prob = ctrl.problem
     N, n = prob.N, prob.n
     dof = env.index.dof_adr
     nv = env.model.nv
@@ -90,18 +89,9 @@ def measure(env, ctrl) -> dict[str, np.ndarray]:
     for k in range(h):
         u = ctrl.act(k, x)
         phi = ctrl.basis((x - prob.x_d[k]) / ctrl.basis.scale)
-        W, F = ctrl.networks.W[k], ctrl.networks.F[k]
+        W = ctrl.networks.W[k]
         G_hat[k] = coupling(W, phi)
-        mod = modify(  # Ḡ exactly as the controller's act() computes it (core/controller.py)
-            W,
-            F,
-            phi,
-            threshold=cfg.threshold,
-            c=cfg.c,
-            align=cfg.svd_alignment,
-            blend=cfg.blend,
-            floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
-        )
+        mod = ctrl.modified(k, phi)  # Ḡ exactly as the controller's act() computes it
         G_bar[k], p[k] = mod.G_bar, mod.p
         mujoco.mj_fullM(env.model, env.data, Mfull)
         Minv[k] = np.linalg.inv(Mfull)[np.ix_(dof, dof)]

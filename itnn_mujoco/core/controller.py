@@ -32,7 +32,7 @@ from itnn_mujoco.core.basis import Basis, make_basis
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_update
 from itnn_mujoco.core.law import control
-from itnn_mujoco.core.modification import modify
+from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
@@ -309,6 +309,22 @@ class IterativeNNController:
             # singular or not handled by the kernel: the reference decides (and raises)
         return self._act_numpy(k, x)
 
+    def modified(self, k: int, phi: np.ndarray, *, with_W_bar: bool = False) -> Modified:
+        """The modification (12)–(24) (or the floor, or the blend) of instant k's weights
+        at basis values phi (L,): what law (25) inverts, with its diagnostics."""
+        cfg = self.config
+        return modify(
+            self.networks.W[k],
+            self.networks.F[k],
+            phi,
+            threshold=cfg.threshold,
+            c=cfg.c,
+            with_W_bar=with_W_bar,
+            align=cfg.svd_alignment,
+            blend=cfg.blend,
+            floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
+        )
+
     def _act_numpy(self, k: int, x: np.ndarray) -> np.ndarray:
         """act() by the numpy reference path."""
         tr = self._trial
@@ -318,17 +334,7 @@ class IterativeNNController:
         phi = self.basis(xi)
         W = self.networks.W[k]
         if cfg.modification:
-            mod = modify(
-                W,
-                self.networks.F[k],
-                phi,
-                threshold=cfg.threshold,
-                c=cfg.c,
-                with_W_bar=False,
-                align=cfg.svd_alignment,
-                blend=cfg.blend,
-                floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
-            )
+            mod = self.modified(k, phi)
             G, f, p = mod.G_bar, mod.f_bar, mod.p
             tr["smin"][k] = mod.sigma[-1]
             tr["bound"][k] = mod.bound
