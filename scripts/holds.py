@@ -23,13 +23,14 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
-from itnn_mujoco.controllers.baselines import make_baseline
 
+from itnn_mujoco.controllers.nn import make_controller
+from itnn_mujoco.controllers.registry import build
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
 from itnn_mujoco.training.result import converged_iteration
-from itnn_mujoco.training.runner import make_controller, run_trial
 
 #: case name -> (task, overrides); the Jaco variants of issue 10
 CASES: dict[str, tuple[str, list[str]]] = {
@@ -77,8 +78,8 @@ def bursts(rms: np.ndarray, start: int) -> list[int]:
     return [i for i in range(max(start, 10), len(rms)) if rms[i] > 3 * rms[i - 10 : i].min()]
 
 
-def computed_torque_rms(env) -> tuple[float, int]:
-    ctrl = make_baseline("computed_torque", env)
+def computed_torque_rms(env, config) -> tuple[float, int]:
+    ctrl = build("computed_torque", env, config)
     _, rec, _ = run_trial(env, ctrl)
     return rec.rms_joint_error, rec.saturated
 
@@ -124,7 +125,7 @@ def run_case(name: str, iterations: int, extra: list[str], trace: str | None) ->
     conv = converged_iteration(recs, omega_d)
     rms = np.array([r.rms_joint_error for r in recs])
     after = recs[conv + 1 :] if conv is not None else []
-    ct_rms, ct_sat = computed_torque_rms(env)
+    ct_rms, ct_sat = computed_torque_rms(env, cfg)
     out = dict(
         case=name,
         converged=conv,

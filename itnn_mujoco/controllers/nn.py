@@ -18,6 +18,10 @@ def make_controller(env: Any, config: ControllerConfig) -> IterativeNNController
     """The controller for a robot plant: x = (q, q̇), z = q̇ + Λ q (docs/algorithm.md §1)."""
     traj = env.trajectory
     problem = TrackingProblem.for_robot(
-        traj.q, traj.qd, traj.tau, config.lambda_vector(traj.q.shape[1])
+        traj.q,
+        traj.qd,
+        traj.tau,
+        config.lambda_vector(traj.q.shape[1]),
+        u_max=env.torque_limits,
     )
     return IterativeNNController(problem, config)

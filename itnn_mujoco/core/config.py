@@ -30,6 +30,12 @@ setting                paper      tuned       departure
                                               eigenvalues lifted to ≥ ϑcγ‖φ‖
                                               (replaces the threshold rule:
                                               SPD, continuous, no SVD choice)
+``probe``              ``0``      ``0``       a > 0: the floor's metric measured:
+                                              the first visits of each instant
+                                              add a random ±a ū torque and G is
+                                              measured with it (Ḡ ≥ ϑ P(k),
+                                              P ≈ G; no γ, c in the floor);
+                                              off: see docs/algorithm.md §9
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -181,6 +187,15 @@ class ControllerConfig:
         "g₀ = ϑ c γ ‖φ‖ (ϑ = 1: the trial-0 coupling; for an SPD G, e.g. a torque-driven "
         "arm); 0: the paper's threshold rule with T",
     )
+    probe: float = doc(
+        0.0,
+        "a in [0, 0.5]: with the floor, the first `probe_trials` visits of each instant add "
+        "a random ±a × torque limit to each joint's torque, and the floor's metric becomes "
+        "the coupling P(k) ≈ G measured with it (Ḡ ≥ ϑ‖φ‖P; before any measurement P₀: an "
+        "output error of Ω commands the torque limit); 0: Ḡ ≥ ϑcγ‖φ‖ I. Needs the plant's "
+        "declared input limits",
+    )
+    probe_trials: int = doc(2, "trials that probe each instant (its first visits)")
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
@@ -201,6 +216,10 @@ class ControllerConfig:
         )
         check(self.blend >= 0, "blend", self.blend, "a number ≥ 0")
         check(self.floor >= 0, "floor", self.floor, "a number ≥ 0")
+        check(0 <= self.probe <= 0.5, "probe", self.probe, "a number in [0, 0.5]")
+        check(
+            1 <= self.probe_trials <= 100, "probe_trials", self.probe_trials, "an integer in 1..100"
+        )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
         check(0 < self.forgetting <= 1, "forgetting", self.forgetting, "a number in (0, 1]")
         check(
@@ -229,6 +248,7 @@ class ControllerConfig:
             svd_alignment=False,
             blend=0.0,
             floor=0.0,
+            probe=0.0,
             segments=SegmentConfig(reset_allowance=False),
         )
         base.update(overrides)
@@ -310,6 +330,7 @@ _DEPARTURES = (
     "svd_alignment",
     "blend",
     "floor",
+    "probe",
 )
 
 

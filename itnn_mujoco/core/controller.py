@@ -34,6 +34,7 @@ from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_u
 from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
+from itnn_mujoco.core.probe import Probe, excitation, prior_coupling
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
@@ -55,12 +56,15 @@ class TrackingProblem:
         tau: sampling period τ (s).
         error_index: state components whose max absolute error is the
             segmentation measure (for a robot: the joint positions).
+        u_max: (n,) the plant's declared input limits (a robot: its torque
+            limits), or None; the probe (``ControllerConfig.probe``) needs them.
     """
 
     x_d: np.ndarray
     C: np.ndarray
     tau: float
     error_index: tuple[int, ...]
+    u_max: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x_d", _frozen(self.x_d))
@@ -69,6 +73,11 @@ class TrackingProblem:
             raise ValueError(f"shapes: x_d {self.x_d.shape}, C {self.C.shape}")
         if not self.tau > 0:
             raise ValueError(f"tau must be > 0, got {self.tau}")
+        if self.u_max is not None:
+            u_max = _frozen(np.asarray(self.u_max, float))
+            if u_max.shape != (self.C.shape[0],) or not np.all(u_max > 0):
+                raise ValueError(f"u_max must be {self.C.shape[0]} positive limits, got {u_max}")
+            object.__setattr__(self, "u_max", u_max)
 
     @property
     def N(self) -> int:
@@ -84,13 +93,18 @@ class TrackingProblem:
 
     @classmethod
     def for_robot(
-        cls, q_d: np.ndarray, qd_d: np.ndarray, tau: float, Lambda: np.ndarray
+        cls,
+        q_d: np.ndarray,
+        qd_d: np.ndarray,
+        tau: float,
+        Lambda: np.ndarray,
+        u_max: np.ndarray | None = None,
     ) -> TrackingProblem:
-        """Robot mapping: x = (q, q̇) ∈ R^{2n}, z = q̇ + Λ q, error on q."""
+        """Robot mapping: x = (q, q̇) ∈ R^{2n}, z = q̇ + Λ q, error on q; u_max: torque limits."""
         q_d = np.asarray(q_d, float)
         n = q_d.shape[1]
         C = np.hstack([np.diag(np.broadcast_to(Lambda, (n,))), np.eye(n)])
-        return cls(np.hstack([q_d, qd_d]), C, tau, tuple(range(n)))
+        return cls(np.hstack([q_d, qd_d]), C, tau, tuple(range(n)), u_max)
 
     @classmethod
     def for_state(cls, x_d: np.ndarray, tau: float) -> TrackingProblem:
@@ -206,6 +220,16 @@ class IterativeNNController:
         self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
         self._kargs: tuple = ()
         self._kobs: tuple = ()
+        # the floor's metric measured by the probe (core/probe.py); None: Ḡ ≥ g₀ I
+        self.probing = config.floor > 0 and config.probe > 0 and problem.u_max is not None
+        self.probe: Probe | None = None
+        self._metric: np.ndarray | None = None
+        self._dither = np.zeros((N, n))
+        if self.probing:
+            self.probe = Probe(N, n, window=10 * n)
+            e_omega = config.segments.omega * np.abs(C_pos).sum(axis=1)
+            self._P0 = prior_coupling(e_omega, problem.u_max, problem.tau)
+            self._set_metric()
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -220,6 +244,7 @@ class IterativeNNController:
             "iteration": np.array(self.iteration),
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
+            **(self.probe.state() if self.probe is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -238,6 +263,9 @@ class IterativeNNController:
                 raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
         for key, arr in targets:
             arr[...] = state[key]
+        if self.probe is not None:
+            self.probe.load(state)
+            self._set_metric()
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
         self.segmenter.state = SegmentState(
@@ -266,7 +294,18 @@ class IterativeNNController:
         }
         if self._ws is not None:
             self._kernel_args(tr, diag)
+        if self.probing:
+            fresh = self.probe.visits < self.config.probe_trials  # (N,)
+            signs = excitation(0, self.iteration, N, n)
+            self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
+            self._u_req = np.full((N, n), np.nan)
         return h
+
+    def _set_metric(self) -> None:
+        """The floor's metric: Cholesky factors of the probe's P(k), (N, n, n)."""
+        P, self.measured = self.probe.coupling(self._P0)
+        self.P = P
+        self._metric = np.linalg.cholesky(P)
 
     def _kernel_args(self, tr: dict, diag: np.ndarray) -> None:
         """The compiled step's arguments for this trial (arrays shared, not copied)."""
@@ -322,8 +361,15 @@ class IterativeNNController:
             with_W_bar=with_W_bar,
             align=cfg.svd_alignment,
             blend=cfg.blend,
-            floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
+            floor=self.floor_level(phi),
+            metric=None if self._metric is None else self._metric[k],
         )
+
+    def floor_level(self, phi: np.ndarray) -> float:
+        """g₀ of the floor at basis values phi: ϑ‖φ‖ in the probe's metric, else ϑcγ‖φ‖."""
+        cfg = self.config
+        scale = 1.0 if self._metric is not None else cfg.c * cfg.gamma
+        return cfg.floor * scale * float(np.linalg.norm(phi))
 
     def _act_numpy(self, k: int, x: np.ndarray) -> np.ndarray:
         """act() by the numpy reference path."""
@@ -348,8 +394,8 @@ class IterativeNNController:
             tr["absdet"][k] = float(np.prod(sigma))
         tr["p"][k] = p
         z = self.problem.C @ x
-        # law (25): Ḡ⁻¹((z_d(k+1) − z)/τ − f̄ + K e(k+1, i−1))
-        return control(
+        # law (25): Ḡ⁻¹((z_d(k+1) − z)/τ − f̄ + K e(k+1, i−1)); plus the probe's d(k)
+        u = control(
             G,
             f,
             z,
@@ -360,6 +406,10 @@ class IterativeNNController:
             k=k,
             sigma=sigma,
         )
+        if self.probing:
+            u = u + self._dither[k]
+            self._u_req[k] = u
+        return u
 
     def observe_act(
         self, k: int, u_applied: np.ndarray, x_next: np.ndarray, *, act_next: bool = True
@@ -433,6 +483,12 @@ class IterativeNNController:
             updated, w2, delta2 = res.updated, res.w2, res.delta2
             step = self.networks.W[:K] - W_before  # (K, d, n)
             dW = np.sqrt(np.einsum("kij,kij->k", step, step))
+            if self.probing:
+                z = tr["x"][: K + 1] @ self.problem.C.T
+                # samples whose torque the plant applied as requested (not saturated)
+                keep = np.all(np.abs(tr["u"][:K] - self._u_req[:K]) <= 1e-6 * self.problem.u_max, 1)
+                self.probe.add(z, tr["u"][:K], self._dither[:K], self.problem.tau, keep)
+                self._set_metric()
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         if K and self.config.segments.reset_allowance:

@@ -607,6 +607,7 @@ class Workspace:
 # controller runs the numpy path
 _STEP_FIELDS = frozenset(
     {
+        "probe_trials",
         "gamma",
         "c",
         "threshold",
@@ -625,7 +626,12 @@ _STEP_FIELDS = frozenset(
         "segments",
     }
 )
-_REQUIRED = {"svd_alignment": False, "floor": 0.0, "blend": 0.0}  # floor, blend: numpy path
+_REQUIRED = {
+    "svd_alignment": False,
+    "floor": 0.0,
+    "blend": 0.0,
+    "probe": 0.0,
+}  # floor, blend: numpy path
 
 
 def covers(config) -> bool:

@@ -71,6 +71,7 @@ def modify(
     align: bool = False,
     blend: float = 0.0,
     floor: float = 0.0,
+    metric: np.ndarray | None = None,
 ) -> Modified:
     """Apply the SVD modification at one instant.
 
@@ -100,6 +101,9 @@ def modify(
             Ḡ = V max(Λ, g₀) Vᵀ, the symmetric part VΛVᵀ of Ĝ with every
             eigenvalue below g₀ lifted to g₀ (continuous in Ŵ, no T, no SVD
             choice; Ḡ ≥ g₀ I). See :func:`_modify_floor`.
+        metric: (n, n) lower-triangular L with LLᵀ = P, a reference coupling
+            (the probe's, :mod:`~itnn_mujoco.core.probe`): the floor is then
+            taken in P's metric, Ḡ ≥ g₀ P instead of Ḡ ≥ g₀ I.
 
     Returns:
         A :class:`Modified`.
@@ -111,7 +115,7 @@ def modify(
     U1, sigma, V1t = svd(G)
     p = int(np.count_nonzero(sigma > threshold))
     if floor > 0:
-        return _modify_floor(W, F, phi, G, f, sigma, floor, with_W_bar)
+        return _modify_floor(W, F, phi, G, f, sigma, floor, with_W_bar, metric)
     if blend > 0:
         return _modify_blended(
             W, F, phi, G, f, U1, sigma, V1t, threshold, c, blend, align, with_W_bar
@@ -195,7 +199,7 @@ def _modify_blended(W, F, phi, G, f, U1, sigma, V1t, T, c, b, align, with_W_bar)
     return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, abs_det(G_bar), beta)
 
 
-def _modify_floor(W, F, phi, G, f, sigma, g0, with_W_bar) -> Modified:
+def _modify_floor(W, F, phi, G, f, sigma, g0, with_W_bar, metric=None) -> Modified:
     """Ḡ = V max(Λ, g₀) Vᵀ with V Λ Vᵀ = (Ĝ + Ĝᵀ)/2: the symmetric part of Ĝ, floored.
 
     For a torque-driven arm with z = q̇ + Λq the true coupling is G ≈ M⁻¹,
@@ -208,22 +212,37 @@ def _modify_floor(W, F, phi, G, f, sigma, g0, with_W_bar) -> Modified:
     1-Lipschitz in the Frobenius norm: Ḡ is continuous in Ŵ and does not
     depend on which eigenvectors LAPACK returns (no null-space choice).
 
+    With a metric P = LLᵀ the same is done in P's coordinates:
+    Ḡ = L Ṽ max(Λ̃, g₀) Ṽᵀ Lᵀ with Ṽ Λ̃ Ṽᵀ = L⁻¹ (Ĝ + Ĝᵀ)/2 L⁻ᵀ, so Ḡ ≥ g₀ P,
+    |det Ḡ| ≥ g₀ⁿ det P, and the eigenvalues of G Ḡ⁻¹ lie in
+    (0, λ_max(P⁻¹G)/g₀]: a contraction when P ≥ G/(2g₀) in every direction,
+    which a P measured near G gives with a factor-2 margin at g₀ = 1.
+
     X = Ḡ − Ĝ; with A = F_nLᵀ Φ (d × n, full column rank), β = A (AᵀA)⁻¹ Xᵀ
     gives βᵀA = X, so W̄ = Ŵ + Fβ keeps the form of (24). ``p`` counts the
     eigenvalues of the symmetric part above g₀; ``sigma_prime`` is empty.
     """
     L = phi.shape[-1]
     d, n = W.shape
-    lam, V = np.linalg.eigh(0.5 * (G + G.T))
+    S = 0.5 * (G + G.T)
+    if metric is None:
+        lam, V = np.linalg.eigh(S)
+        G_bar = (V * np.maximum(lam, g0)) @ V.T
+        det_metric = 1.0
+    else:
+        Li = np.linalg.inv(metric)
+        lam, V = np.linalg.eigh(Li @ S @ Li.T)
+        LV = metric @ V
+        G_bar = (LV * np.maximum(lam, g0)) @ LV.T
+        det_metric = float(np.prod(np.diag(metric))) ** 2
     p = int(np.count_nonzero(lam > g0))
-    G_bar = (V * np.maximum(lam, g0)) @ V.T
     X = G_bar - G
     A = F[:, L:].reshape(d, n, L) @ phi  # (d, n)
     beta = A @ np.linalg.solve(A.T @ A, X.T)
     f_bar = f + beta.T @ (F[:, :L] @ phi)
     W_bar = W + F @ beta if with_W_bar else W
-    absdet = float(np.prod(np.maximum(lam, g0)))
-    return Modified(W_bar, f_bar, G_bar, sigma, p, _EMPTY, float(g0**n), absdet, beta)
+    absdet = float(np.prod(np.maximum(lam, g0))) * det_metric
+    return Modified(W_bar, f_bar, G_bar, sigma, p, _EMPTY, float(g0**n) * det_metric, absdet, beta)
 
 
 def svd(A: np.ndarray, *, thin: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,165 @@
+"""The probe: the plant's input coupling G measured from the run's own data.
+
+The floor of the modification (docs/algorithm.md §9, ``floor``) needs a
+reference coupling P(k) with P ≈ G: every eigenvalue of G Ḡ⁻¹ then lies near
+(0, 1/ϑ], so the per-step propagation δz(k+1) = (I − G Ḡ⁻¹) δz(k) is a
+contraction, and the floor does not override what the networks learn (it sits
+at G, not far above or below it). The paper's networks cannot give P: with one
+sample per instant and trial, and torques that repeat from trial to trial, f
+and G are confounded (§8). The probe adds a small known excitation to the
+torque the first times an instant is run and measures G with it as an
+instrument:
+
+    a(k) = (z(k+1) − z(k)) / τ = f(k, x(k)) + G(k) u(k),    u(k) = u_law(k) + d(k)
+
+d(k) is a random sign per joint times a fraction of the joint's declared torque
+limit, drawn independently of everything before instant k. x(k) (so f and the
+feedback part of u) depends only on d(j < k), so d(k) is uncorrelated with all
+of it, and with Δa(k) = a(k) − a(k−1), Δu(k) = u(k) − u(k−1) (differencing
+removes the slowly varying f(k) and the feedforward):
+
+    E[Δa(k) d(k)ᵀ] = G E[Δu(k) d(k)ᵀ]      ⇒   P = Σ Δa dᵀ (Σ Δu dᵀ)⁻¹
+
+over the samples j of a window around k (G varies slowly along the motion).
+Using the applied Δu (not d) in the second sum makes it exact under torque
+saturation. P is symmetrised and its eigenvalues kept ≥ ``rel_floor`` × the
+largest (a torque-driven arm's G ≈ M⁻¹ is symmetric positive definite).
+
+Where no data are yet available (instants not yet reached), the prior P₀ is
+what the robot declares: the coupling at which an output error of Ω (the
+segmentation region) commands the full torque limit,
+P₀ = diag(e_Ω,j / (τ ū_j)). It is the softest feedback that keeps an arm
+inside Ω against any load its motors can carry: static error e_z = τ P₀ u
+≤ e_Ω for |u| ≤ ū.
+
+Shapes: N instants, n inputs (= outputs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Probe", "excitation", "prior_coupling"]
+
+
+def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
+    """Random signs ±1 of trial ``iteration``, shape (N, n); reproducible from (seed, iteration)."""
+    rng = np.random.default_rng([seed, iteration, 0x5EED])
+    return np.where(rng.random((N, n)) < 0.5, -1.0, 1.0)
+
+
+def prior_coupling(e_omega: np.ndarray, u_max: np.ndarray, tau: float) -> np.ndarray:
+    """P₀ = diag(e_Ω,j / (τ ū_j)), shape (n, n): an output error e_Ω commands the limit ū."""
+    return np.diag(np.asarray(e_omega, float) / (tau * np.asarray(u_max, float)))
+
+
+class Probe:
+    """Accumulated instrument sums per instant and the coupling they measure.
+
+    Args:
+        N: instants; n: inputs.
+        window: half-width h of the window of samples k−h … k+h that measure P(k).
+        rel_floor: eigenvalues of P kept ≥ rel_floor × its largest.
+
+    Attributes:
+        S_aD: (N, n, lags·n) Σ over probed trials of Δa(k) D(k)ᵀ.
+        S_DD: (N, lags·n, lags·n) Σ of D(k) D(k)ᵀ.
+        visits: (N,) probed trials that ran instant k.
+    """
+
+    def __init__(
+        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.02
+    ) -> None:
+        self.N, self.n, self.window, self.lags, self.rel_floor = N, n, window, lags, rel_floor
+        r = lags * n
+        self.S_aD = np.zeros((N, n, r))
+        self.S_DD = np.zeros((N, r, r))
+        self.visits = np.zeros(N, dtype=np.int64)
+
+    def add(
+        self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
+    ) -> None:
+        """Add one trial: z (K+1, n) outputs, u (K, n) applied, d (K, n) excitation,
+        keep (K,) samples to use (e.g. not saturated: the applied torque is the requested one).
+
+        Sample k contributes Δa(k) Dᵀ and D Dᵀ with D = [d(k); d(k−1); …] (the
+        lagged excitations: their effect on Δa(k), through the feedback and the
+        integration, is estimated alongside G instead of left as noise).
+        """
+        K = u.shape[0]
+        self.visits[:K] += np.any(d != 0, axis=1)
+        if K < 2:
+            return
+        n, lags = self.n, self.lags
+        a = np.diff(z, axis=0) / tau  # (K, n)
+        da = a[1:] - a[:-1]  # Δa(k), k = 1 … K−1
+        D = np.zeros((K - 1, lags * n))
+        for lag in range(lags):  # row r is sample k = r + 1: D[r, lag block] = d(k − lag)
+            r0 = max(0, lag - 1)
+            D[r0:, lag * n : (lag + 1) * n] = d[r0 + 1 - lag : K - lag]
+        live = np.any(d[1:] != 0, axis=1) & keep[1:] & keep[:-1]
+        ks = np.arange(1, K)[live]
+        self.S_aD[ks] += np.einsum("ki,kj->kij", da[live], D[live])
+        self.S_DD[ks] += np.einsum("ki,kj->kij", D[live], D[live])
+
+    def coupling(self, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """P(k) for every instant, (N, n, n) symmetric positive definite, and (N,) measured.
+
+        An instant whose window holds fewer than 2n probed samples takes the
+        nearest measured instant's P (the prior if there is none).
+        """
+        N, n, h = self.N, self.n, self.window
+        cs_aD = np.concatenate([np.zeros((1, *self.S_aD.shape[1:])), np.cumsum(self.S_aD, 0)])
+        cs_DD = np.concatenate([np.zeros((1, *self.S_DD.shape[1:])), np.cumsum(self.S_DD, 0)])
+        cs_v = np.concatenate([[0], np.cumsum(self.visits)])
+        lo = np.clip(np.arange(N) - h, 0, N)
+        hi = np.clip(np.arange(N) + h + 1, 0, N)
+        A = cs_aD[hi] - cs_aD[lo]
+        B = cs_DD[hi] - cs_DD[lo]
+        count = cs_v[hi] - cs_v[lo]
+        measured = count >= 4 * self.lags * n
+        P = np.broadcast_to(prior, (N, n, n)).copy()
+        if measured.any():
+            idx = np.flatnonzero(measured)
+            Bm = B[idx]
+            ok = np.linalg.cond(Bm) < 1e8
+            idx, Bm = idx[ok], Bm[ok]
+            measured[:] = False
+            measured[idx] = True
+        if measured.any():
+            # [G, H₁, …] = A B⁻¹  ⇔  B θᵀ = Aᵀ (B symmetric); G is the first block
+            G = np.swapaxes(np.linalg.solve(Bm, np.swapaxes(A[idx], 1, 2)), 1, 2)[:, :, :n]
+            S = 0.5 * (G + np.swapaxes(G, 1, 2))
+            lam, V = np.linalg.eigh(S)
+            top = lam[:, -1:]
+            good = top[:, 0] > 0
+            lam = np.maximum(lam, self.rel_floor * np.abs(top))
+            Pm = np.einsum("kij,kj,klj->kil", V, lam, V)
+            idx, Pm = idx[good], Pm[good]
+            measured[:] = False
+            measured[idx] = True
+            P[idx] = Pm
+            # instants without a measurement: the nearest measured one
+            near = np.searchsorted(idx, np.arange(N)).clip(0, len(idx) - 1)
+            left = (near - 1).clip(0)
+            pick = np.where(
+                np.abs(idx[left] - np.arange(N)) <= np.abs(idx[near] - np.arange(N)),
+                idx[left],
+                idx[near],
+            )
+            P[~measured] = P[pick[~measured]]
+        return P, measured
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"probe_S_aD": self.S_aD, "probe_S_DD": self.S_DD, "probe_visits": self.visits}
+
+    def load(self, state: dict) -> None:
+        for key, arr in (
+            ("probe_S_aD", self.S_aD),
+            ("probe_S_DD", self.S_DD),
+            ("probe_visits", self.visits),
+        ):
+            if key in state:
+                if np.shape(state[key]) != arr.shape:
+                    raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
+                arr[...] = state[key]

@@ -1,0 +1,101 @@
+"""The probe (core/probe.py) and the floor in its metric (modification.modify(metric=...))."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from itnn_mujoco.core.modification import modify
+from itnn_mujoco.core.probe import Probe, excitation, prior_coupling
+
+
+def _spd(rng, n, lo, hi):
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    return (Q * rng.uniform(lo, hi, n)) @ Q.T
+
+
+def _closed_loop(G_of_k, N, n, tau, amp, seed=0):
+    """z(k+1) = z(k) + τ (f(k) + G(k) u(k)), u = soft feedback + dither: a first-order plant."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(N) * tau
+    f = np.stack([np.sin(1.3 * t + j) * 3.0 for j in range(n)], axis=1)  # smooth drift
+    d = amp * excitation(seed, 0, N, n)
+    z = np.zeros((N + 1, n))
+    u = np.zeros((N, n))
+    for k in range(N):
+        G = G_of_k(k)
+        u_fb = -np.linalg.solve(5.0 * G, z[k] / tau + f[k])  # a soft, stable law
+        u[k] = u_fb + d[k] + 0.01 * rng.standard_normal(n)  # unmodelled torque noise
+        z[k + 1] = z[k] + tau * (f[k] + G @ u[k])
+    return z, u, d
+
+
+def test_probe_measures_a_constant_coupling():
+    """With a known SPD G the instrument estimate P recovers it (the noise only adds variance)."""
+    rng = np.random.default_rng(3)
+    n, N, tau = 3, 600, 0.01
+    G = _spd(rng, n, 0.5, 4.0)
+    z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5)
+    probe = Probe(N, n, window=10 * n)
+    probe.add(z, u, d, tau, np.ones(N, bool))
+    P, measured = probe.coupling(np.eye(n))
+    assert measured[20:-20].all()
+    err = np.linalg.norm(P[20:-20] - G, axis=(1, 2)) / np.linalg.norm(G)
+    assert np.median(err) < 0.05, np.median(err)
+
+
+def test_probe_follows_a_slowly_varying_coupling():
+    rng = np.random.default_rng(4)
+    n, N, tau = 2, 1500, 0.01
+    G0, G1 = _spd(rng, n, 0.5, 2.0), _spd(rng, n, 2.0, 8.0)
+
+    def G_of_k(k):
+        s = k / N
+        return (1 - s) * G0 + s * G1
+
+    z, u, d = _closed_loop(G_of_k, N, n, tau, amp=0.5)
+    probe = Probe(N, n, window=10 * n)
+    probe.add(z, u, d, tau, np.ones(N, bool))
+    P, _ = probe.coupling(np.eye(n))
+    for k in (200, 750, 1300):
+        rel = np.linalg.norm(P[k] - G_of_k(k)) / np.linalg.norm(G_of_k(k))
+        assert rel < 0.1, (k, rel)
+
+
+def test_unmeasured_instants_take_the_prior_or_the_nearest_measurement():
+    n, N, tau = 2, 300, 0.01
+    G = np.diag([1.0, 2.0])
+    z, u, d = _closed_loop(lambda k: G, 100, n, tau, amp=0.5)
+    probe = Probe(N, n, window=10 * n)
+    prior = prior_coupling(np.array([2.0, 2.0]), np.array([10.0, 5.0]), tau)
+    np.testing.assert_allclose(prior, np.diag([20.0, 40.0]))  # e_Ω / (τ ū)
+    P, measured = probe.coupling(prior)
+    assert not measured.any() and np.allclose(P, prior)
+    probe.add(z, u, d, tau, np.ones(100, bool))
+    P, measured = probe.coupling(prior)
+    last = np.flatnonzero(measured)[-1]
+    assert last < 130 and np.allclose(P[last + 1 :], P[last])  # beyond the data: the nearest
+
+
+def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():
+    """Ḡ ≥ g₀ P (Loewner) and, for P = G SPD, the eigenvalues of G Ḡ⁻¹ lie in (0, 1/g₀]."""
+    rng = np.random.default_rng(5)
+    n, L = 4, 1
+    d = (n + 1) * L
+    for _ in range(20):
+        P = _spd(rng, n, 0.2, 30.0)
+        Lc = np.linalg.cholesky(P)
+        W = rng.standard_normal((d, n)) * rng.uniform(0, 3)
+        F = _spd(rng, d, 0.1, 2.0)
+        phi = np.ones(1)
+        g0 = rng.uniform(0.5, 1.5)
+        mod = modify(W, F, phi, threshold=0.1, c=0.5, floor=g0, metric=Lc)
+        Li = np.linalg.inv(Lc)
+        assert np.linalg.eigvalsh(Li @ mod.G_bar @ Li.T).min() >= g0 * (1 - 1e-10)
+        ev = np.linalg.eigvals(P @ np.linalg.inv(mod.G_bar))
+        assert np.all(ev.real > 0) and np.all(ev.real <= 1 / g0 + 1e-9)
+        assert mod.absdet >= mod.bound * (1 - 1e-10)
+        # the identity metric is the plain floor
+        plain = modify(W, F, phi, threshold=0.1, c=0.5, floor=g0)
+        same = modify(W, F, phi, threshold=0.1, c=0.5, floor=g0, metric=np.eye(n))
+        np.testing.assert_allclose(same.G_bar, plain.G_bar, atol=1e-12)
+        np.testing.assert_allclose(same.f_bar, plain.f_bar, atol=1e-12)
