@@ -11,8 +11,8 @@ of this figure, which differs by orders of magnitude from arm to arm.
 
 from __future__ import annotations
 
+import argparse
 import os
-import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -52,7 +52,9 @@ def along_motion(task) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    names = (argv if argv is not None else sys.argv[1:]) or list(shipped_tasks())
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("task", nargs="*", help="task files or shipped names (default: all shipped)")
+    names = ap.parse_args(argv).task or list(shipped_tasks())
     rows = {n: along_motion(load_task(n)) for n in names}
     ref = rows.get("jaco_pick_place", {}).get("along_median")
     print("| task | v̂ᵀM⁻¹v̂ median | max | σ(M⁻¹) min … max | median / Jaco's |")
