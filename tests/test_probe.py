@@ -61,7 +61,7 @@ def test_probe_follows_a_slowly_varying_coupling():
         assert rel < 0.1, (k, rel)
 
 
-def test_unmeasured_instants_take_the_prior_or_the_nearest_measurement():
+def test_unmeasured_instants_take_the_prior_then_the_run_wide_estimate():
     n, N, tau = 2, 300, 0.01
     G = np.diag([1.0, 2.0])
     z, u, d = _closed_loop(lambda k: G, 100, n, tau, amp=0.5)
@@ -69,11 +69,13 @@ def test_unmeasured_instants_take_the_prior_or_the_nearest_measurement():
     prior = prior_coupling(np.array([2.0, 2.0]), np.array([10.0, 5.0]), tau)
     np.testing.assert_allclose(prior, np.diag([20.0, 40.0]))  # e_Ω / (τ ū)
     P, measured = probe.coupling(prior)
-    assert not measured.any() and np.allclose(P, prior)
+    assert not measured.any() and np.allclose(P, prior)  # no data: the prior
     probe.add(z, u, d, tau, np.ones(100, bool))
     P, measured = probe.coupling(prior)
-    last = np.flatnonzero(measured)[-1]
-    assert last < 130 and np.allclose(P[last + 1 :], P[last])  # beyond the data: the nearest
+    assert measured[10:80].all() and not measured[140:].any()
+    # beyond the data: the estimate from every probed sample, close to G, not the prior
+    assert np.allclose(P[140:], P[-1])
+    assert np.linalg.norm(P[-1] - G) / np.linalg.norm(G) < 0.1
 
 
 def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():

@@ -295,7 +295,8 @@ class IterativeNNController:
         if self._ws is not None:
             self._kernel_args(tr, diag)
         if self.probing:
-            fresh = self.probe.visits < self.config.probe_trials  # (N,)
+            # an instant is probed on its first visits, and until its window is measured
+            fresh = (self.probe.visits < self.config.probe_trials) | ~self.measured  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
             self._u_req = np.full((N, n), np.nan)

@@ -48,9 +48,22 @@ def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
     return np.where(rng.random((N, n)) < 0.5, -1.0, 1.0)
 
 
+#: how much softer than "an output error of Ω commands the torque limit" the prior is
+PRIOR_SOFTNESS = 1.0
+
+
 def prior_coupling(e_omega: np.ndarray, u_max: np.ndarray, tau: float) -> np.ndarray:
-    """P₀ = diag(e_Ω,j / (τ ū_j)), shape (n, n): an output error e_Ω commands the limit ū."""
-    return np.diag(np.asarray(e_omega, float) / (tau * np.asarray(u_max, float)))
+    """P₀ = s · diag(e_Ω,j / (τ ū_j)), shape (n, n), s = PRIOR_SOFTNESS.
+
+    At s = 1 an output error e_Ω (the region Ω) commands the limit ū: the
+    static sag under any load the motors can carry stays within Ω, and the
+    first steps are a contraction for every arm whose acceleration authority
+    ū_j λ(M⁻¹) stays below 2 e_Ω/τ (400 rad/s² at Λ = 10/s, Ω = 0.2 rad,
+    τ = 10 ms). Softer priors (s = 3, 10) were measured: they sag out of Ω
+    within 15–100 steps and made training slower on every shipped arm.
+    """
+    e = np.asarray(e_omega, float) / (tau * np.asarray(u_max, float))
+    return np.diag(PRIOR_SOFTNESS * e)
 
 
 class Probe:
@@ -68,7 +81,7 @@ class Probe:
     """
 
     def __init__(
-        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.02
+        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.05
     ) -> None:
         self.N, self.n, self.window, self.lags, self.rel_floor = N, n, window, lags, rel_floor
         r = lags * n
@@ -105,50 +118,61 @@ class Probe:
     def coupling(self, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """P(k) for every instant, (N, n, n) symmetric positive definite, and (N,) measured.
 
-        An instant whose window holds fewer than 2n probed samples takes the
-        nearest measured instant's P (the prior if there is none).
+        An instant whose window holds fewer than 4·lags·n probed samples takes
+        the estimate from every probed sample of the run (G averaged along the
+        motion), or the prior while there are too few of those too.
         """
         N, n, h = self.N, self.n, self.window
+        need = 4 * self.lags * n
+        P = np.broadcast_to(prior, (N, n, n)).copy()
+        measured = np.zeros(N, bool)
+        if self.visits.sum() < need:
+            return P, measured
+        whiten = 1.0 / np.sqrt(np.diag(prior))  # the prior's (diagonal) metric
+        overall = self._estimate(self.S_aD.sum(0)[None], self.S_DD.sum(0)[None], whiten)
+        if overall is None:
+            return P, measured
+        P[:] = overall[0]
         cs_aD = np.concatenate([np.zeros((1, *self.S_aD.shape[1:])), np.cumsum(self.S_aD, 0)])
         cs_DD = np.concatenate([np.zeros((1, *self.S_DD.shape[1:])), np.cumsum(self.S_DD, 0)])
         cs_v = np.concatenate([[0], np.cumsum(self.visits)])
         lo = np.clip(np.arange(N) - h, 0, N)
         hi = np.clip(np.arange(N) + h + 1, 0, N)
-        A = cs_aD[hi] - cs_aD[lo]
-        B = cs_DD[hi] - cs_DD[lo]
-        count = cs_v[hi] - cs_v[lo]
-        measured = count >= 4 * self.lags * n
-        P = np.broadcast_to(prior, (N, n, n)).copy()
-        if measured.any():
-            idx = np.flatnonzero(measured)
-            Bm = B[idx]
-            ok = np.linalg.cond(Bm) < 1e8
-            idx, Bm = idx[ok], Bm[ok]
-            measured[:] = False
-            measured[idx] = True
-        if measured.any():
-            # [G, H₁, …] = A B⁻¹  ⇔  B θᵀ = Aᵀ (B symmetric); G is the first block
-            G = np.swapaxes(np.linalg.solve(Bm, np.swapaxes(A[idx], 1, 2)), 1, 2)[:, :, :n]
-            S = 0.5 * (G + np.swapaxes(G, 1, 2))
-            lam, V = np.linalg.eigh(S)
-            top = lam[:, -1:]
-            good = top[:, 0] > 0
-            lam = np.maximum(lam, self.rel_floor * np.abs(top))
-            Pm = np.einsum("kij,kj,klj->kil", V, lam, V)
-            idx, Pm = idx[good], Pm[good]
-            measured[:] = False
-            measured[idx] = True
-            P[idx] = Pm
-            # instants without a measurement: the nearest measured one
-            near = np.searchsorted(idx, np.arange(N)).clip(0, len(idx) - 1)
-            left = (near - 1).clip(0)
-            pick = np.where(
-                np.abs(idx[left] - np.arange(N)) <= np.abs(idx[near] - np.arange(N)),
-                idx[left],
-                idx[near],
+        idx = np.flatnonzero(cs_v[hi] - cs_v[lo] >= need)
+        if idx.size:
+            est = self._estimate(
+                cs_aD[hi[idx]] - cs_aD[lo[idx]], cs_DD[hi[idx]] - cs_DD[lo[idx]], whiten
             )
-            P[~measured] = P[pick[~measured]]
+            if est is not None:
+                ok = np.all(np.isfinite(est), axis=(1, 2))
+                P[idx[ok]] = est[ok]
+                measured[idx[ok]] = True
         return P, measured
+
+    def _estimate(self, A: np.ndarray, B: np.ndarray, whiten: np.ndarray) -> np.ndarray | None:
+        """G from the sums A (M, n, r), B (M, r, r): the first block of A B⁻¹, made SPD.
+
+        Symmetrised, and its eigenvalues kept ≥ rel_floor × the largest, in the
+        metric diag(whiten) (the torque limits': what the robot declares).
+        Windows whose B is singular, or whose estimate has no positive
+        eigenvalue, come back as NaN; None if all do.
+        """
+        n = self.n
+        out = np.full((A.shape[0], n, n), np.nan)
+        ok = np.linalg.cond(B) < 1e10
+        if not ok.any():
+            return None
+        # [G, H₁, …] = A B⁻¹  ⇔  B θᵀ = Aᵀ (B symmetric); G is the first block
+        G = np.swapaxes(np.linalg.solve(B[ok], np.swapaxes(A[ok], 1, 2)), 1, 2)[:, :, :n]
+        Gw = whiten[:, None] * G * whiten[None, :]
+        lam, V = np.linalg.eigh(0.5 * (Gw + np.swapaxes(Gw, 1, 2)))
+        top = lam[:, -1]
+        lam = np.maximum(lam, self.rel_floor * np.abs(top)[:, None])
+        Pw = np.einsum("kij,kj,klj->kil", V, lam, V)
+        Pm = Pw / whiten[:, None] / whiten[None, :]
+        Pm[top <= 0] = np.nan
+        out[ok] = Pm
+        return out if np.isfinite(out).any() else None
 
     def state(self) -> dict[str, np.ndarray]:
         return {"probe_S_aD": self.S_aD, "probe_S_DD": self.S_DD, "probe_visits": self.visits}
