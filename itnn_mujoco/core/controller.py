@@ -245,6 +245,7 @@ class IterativeNNController:
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
             **(self.probe.state() if self.probe is not None else {}),
+            **({"probe_prior": self._P0} if self.probe is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -265,6 +266,8 @@ class IterativeNNController:
             arr[...] = state[key]
         if self.probe is not None:
             self.probe.load(state)
+            if "probe_prior" in state:
+                self._P0 = np.array(state["probe_prior"], dtype=float).reshape(self._P0.shape)
             self._set_metric()
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
@@ -489,6 +492,11 @@ class IterativeNNController:
                 # samples whose torque the plant applied as requested (not saturated)
                 keep = np.all(np.abs(tr["u"][:K] - self._u_req[:K]) <= 1e-6 * self.problem.u_max, 1)
                 self.probe.add(z, tr["u"][:K], self._dither[:K], self.problem.tau, keep)
+                probed = np.any(self._dither[:K] != 0, axis=1)
+                if probed.any() and np.mean(~keep[probed]) > 0.5:
+                    # most probed steps saturated: the prior's feedback is too stiff for
+                    # this arm (it chatters against the limits); soften it for the next trial
+                    self._P0 = 2.0 * self._P0
                 self._set_metric()
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0

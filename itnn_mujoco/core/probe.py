@@ -48,6 +48,9 @@ def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
     return np.where(rng.random((N, n)) < 0.5, -1.0, 1.0)
 
 
+#: half-width (samples) over which the residual level of a sample is averaged
+SMOOTH = 10
+
 #: how much softer than "an output error of Ω commands the torque limit" the prior is
 PRIOR_SOFTNESS = 1.0
 
@@ -111,9 +114,32 @@ class Probe:
             r0 = max(0, lag - 1)
             D[r0:, lag * n : (lag + 1) * n] = d[r0 + 1 - lag : K - lag]
         live = np.any(d[1:] != 0, axis=1) & keep[1:] & keep[:-1]
+        if np.count_nonzero(live) <= D.shape[1]:
+            return
+        w = self._weights(da[live], D[live])
         ks = np.arange(1, K)[live]
-        self.S_aD[ks] += np.einsum("ki,kj->kij", da[live], D[live])
-        self.S_DD[ks] += np.einsum("ki,kj->kij", D[live], D[live])
+        self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
+        self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
+
+    def _weights(self, da: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """Per-sample weights 1/σ²(k) from the local residual level (weighted least squares).
+
+        Contacts (a grasp closing, a box set down) make Δa jump by far more than
+        the excitation does, over tens of samples. One regression over the
+        trial gives residuals; their level, averaged over ±``SMOOTH`` samples
+        and normalised per joint, is σ²(k); w = 1/σ² (at most 1, so quiet
+        stretches count fully and noisy ones little).
+        """
+        theta, *_ = np.linalg.lstsq(D, da, rcond=None)
+        r2 = (da - D @ theta) ** 2  # (S, n)
+        r2 = r2 / np.maximum(np.median(r2, axis=0), 1e-300)
+        level = r2.mean(axis=1)
+        S = level.shape[0]
+        cs = np.concatenate([[0.0], np.cumsum(level)])
+        lo = np.clip(np.arange(S) - SMOOTH, 0, S)
+        hi = np.clip(np.arange(S) + SMOOTH + 1, 0, S)
+        local = (cs[hi] - cs[lo]) / (hi - lo)
+        return 1.0 / np.maximum(local, 1.0)
 
     def coupling(self, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """P(k) for every instant, (N, n, n) symmetric positive definite, and (N,) measured.
