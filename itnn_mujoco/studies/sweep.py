@@ -154,9 +154,14 @@ class Cell:
 
     @property
     def key(self) -> str:
-        """A digest of everything the cell's figures depend on (resume checks it)."""
+        """A digest of everything the cell's figures depend on (resume checks it).
+
+        The controller settings enter in full, defaults included: a change of a
+        default makes every cell stale, not only those whose task names the key.
+        """
         doc = {
             "task": self.task.to_mapping(),
+            "settings": self.task.controller.to_mapping(),
             "controller": self.controller,
             "seed": self.seed,
             "iterations": self.iterations,
