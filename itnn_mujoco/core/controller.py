@@ -290,6 +290,7 @@ class IterativeNNController:
             float(prob.tau),
             float(cfg.threshold),
             float(cfg.c),
+            *(float(v) for v in self.floor_coefficients()),
             int(cfg.modification),
             ws.f,
             ws.i,
@@ -322,8 +323,21 @@ class IterativeNNController:
             with_W_bar=with_W_bar,
             align=cfg.svd_alignment,
             blend=cfg.blend,
-            floor=cfg.floor * cfg.c * cfg.gamma * float(np.linalg.norm(phi)),
+            floor=self.floor_level(float(np.linalg.norm(phi))),
         )
+
+    def floor_coefficients(self) -> tuple[float, float]:
+        """(a, b) of the floor's level g₀ = a + b‖φ‖ (ControllerConfig.floor; g₀ = 0: the
+        threshold rule). The one definition of g₀: :meth:`floor_level` (the numpy path,
+        :meth:`modified`) and the compiled kernel (which computes ‖φ‖ itself, from these
+        two numbers, per step) both use it. Today a = 0, b = ϑcγ."""
+        cfg = self.config
+        return 0.0, cfg.floor * cfg.c * cfg.gamma
+
+    def floor_level(self, phi_norm: float) -> float:
+        """g₀ at basis values of norm ‖φ‖ = ``phi_norm`` (see :meth:`floor_coefficients`)."""
+        a, b = self.floor_coefficients()
+        return a + b * phi_norm
 
     def _act_numpy(self, k: int, x: np.ndarray) -> np.ndarray:
         """act() by the numpy reference path."""

@@ -132,11 +132,12 @@ def _basis(kind, xi, centres, width, exponents, phi):  # pragma: no cover (compi
 
 # ------------------------------------------------------ one-sided Jacobi SVD
 @_jit
-def _jacobi(A, V, s):  # pragma: no cover (compiled)
+def _jacobi(A, V, s, want_v=True):  # pragma: no cover (compiled)
     """A (r, q), r ≥ q, in place → A V with orthogonal columns; s (q,) their norms.
 
     On return A = U S (columns sorted by s, largest first), V (q, q)
-    orthogonal, so that A_in = U S Vᵀ. Returns False if the sweeps did not
+    orthogonal, so that A_in = U S Vᵀ (V left as the identity, not
+    accumulated, unless ``want_v``). Returns False if the sweeps did not
     converge.
     """
     r, q = A.shape
@@ -171,6 +172,8 @@ def _jacobi(A, V, s):  # pragma: no cover (compiled)
                     aj = A[t, j]
                     A[t, i] = cs * ai - sn * aj
                     A[t, j] = sn * ai + cs * aj
+                if not want_v:
+                    continue
                 for t in range(q):
                     vi = V[t, i]
                     vj = V[t, j]
@@ -249,6 +252,128 @@ def _left_vectors(A, s, U, first):  # pragma: no cover (compiled)
                 U[t, j] = 0.0
 
 
+# ----------------------------------------- cyclic Jacobi symmetric eigensolver
+@_jit
+def _sym_eig(S, V, lam):  # pragma: no cover (compiled)
+    """S (n, n) symmetric, in place → (nearly) diagonal; S_in = V diag(lam) Vᵀ.
+
+    Cyclic two-sided Jacobi (Golub & Van Loan, Alg. 8.5.3): each rotation
+    J(p, q, θ) zeroes S[p, q]; a sweep visits every pair. An entry is left
+    alone once |s_pq| ≤ ε √(|s_pp| |s_qq|) (Demmel–Veselić: the eigenvalues
+    are then as accurate as the data) or |s_pq| ≤ ε² ‖S‖_F (by Weyl it moves
+    no eigenvalue by more than that). lam ascending (as numpy.linalg.eigh),
+    V's columns with them. Returns False if the sweeps did not converge.
+    """
+    n = S.shape[0]
+    fro = 0.0
+    for i in range(n):
+        for j in range(n):
+            V[i, j] = 1.0 if i == j else 0.0
+            fro += S[i, j] * S[i, j]
+    tiny = _EPS * _EPS * math.sqrt(fro)
+    converged = False
+    for _ in range(_MAX_SWEEPS):
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = S[p, q]
+                app = S[p, p]
+                aqq = S[q, q]
+                if abs(apq) <= tiny or abs(apq) <= _EPS * math.sqrt(abs(app)) * math.sqrt(abs(aqq)):
+                    continue
+                rotated = True
+                theta = (aqq - app) / (2.0 * apq)
+                if abs(theta) > 1e150:
+                    t = 0.5 / theta
+                else:
+                    t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(1.0 + theta * theta))
+                cs = 1.0 / math.sqrt(1.0 + t * t)
+                sn = t * cs
+                # S ← Jᵀ S J: columns (and rows) p, q rotated; s_pq → 0
+                for r in range(n):
+                    if r != p and r != q:
+                        srp = S[r, p]
+                        srq = S[r, q]
+                        S[r, p] = cs * srp - sn * srq
+                        S[p, r] = S[r, p]
+                        S[r, q] = sn * srp + cs * srq
+                        S[q, r] = S[r, q]
+                S[p, p] = app - t * apq
+                S[q, q] = aqq + t * apq
+                S[p, q] = 0.0
+                S[q, p] = 0.0
+                for r in range(n):  # V ← V J
+                    vp = V[r, p]
+                    vq = V[r, q]
+                    V[r, p] = cs * vp - sn * vq
+                    V[r, q] = sn * vp + cs * vq
+        if not rotated:
+            converged = True
+            break
+    for i in range(n):
+        lam[i] = S[i, i]
+    for i in range(n - 1):  # ascending (selection sort)
+        best = i
+        for j in range(i + 1, n):
+            if lam[j] < lam[best]:
+                best = j
+        if best != i:
+            lam[i], lam[best] = lam[best], lam[i]
+            for t in range(n):
+                V[t, i], V[t, best] = V[t, best], V[t, i]
+    return converged
+
+
+# ------------------------------------------------------------ Cholesky solve
+@_jit
+def _cholesky_solve(A, b, x):  # pragma: no cover (compiled)
+    """A (n, n) symmetric positive definite, in place → its lower Cholesky factor;
+    x = A⁻¹ b. Returns False on a pivot that is not positive (A not numerically SPD)."""
+    n = A.shape[0]
+    for j in range(n):
+        acc = A[j, j]
+        for t in range(j):
+            acc -= A[j, t] * A[j, t]
+        if not acc > 0.0:
+            return False
+        ljj = math.sqrt(acc)
+        A[j, j] = ljj
+        for i in range(j + 1, n):
+            acc = A[i, j]
+            for t in range(j):
+                acc -= A[i, t] * A[j, t]
+            A[i, j] = acc / ljj
+    for i in range(n):  # L y = b
+        acc = b[i]
+        for t in range(i):
+            acc -= A[i, t] * x[t]
+        x[i] = acc / A[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        acc = x[i]
+        for t in range(i + 1, n):
+            acc -= A[t, i] * x[t]
+        x[i] = acc / A[i, i]
+    return True
+
+
+@_jit
+def _f_phi(Fk, phi, n, FPhi, Ff):  # pragma: no cover (compiled)
+    """F_nLᵀ Φ = F[:, L:] Φ into FPhi (d, n) (F symmetric: column j = F[:, L + jL : L + (j+1)L] φ)
+    and F[:, :L] φ into Ff (d)."""
+    d = Fk.shape[0]
+    L = phi.shape[0]
+    for r in range(d):
+        acc = 0.0
+        for l_ in range(L):
+            acc += Fk[r, l_] * phi[l_]
+        Ff[r] = acc
+        for j in range(n):
+            acc = 0.0
+            for l_ in range(L):
+                acc += Fk[r, L + j * L + l_] * phi[l_]
+            FPhi[r, j] = acc
+
+
 # ----------------------------------------------------- LU with partial pivoting
 @_jit
 def _lu_solve(A, b, piv, u):  # pragma: no cover (compiled)
@@ -291,6 +416,119 @@ def _lu_solve(A, b, piv, u):  # pragma: no cover (compiled)
     return abs(det)
 
 
+@_jit
+def _floor_step(  # pragma: no cover (compiled)
+    k,
+    x,
+    z_d,
+    e_prev,
+    C,
+    gain,
+    tau,
+    Fk,
+    phi,
+    G,
+    f,
+    g0,
+    A,
+    V1,
+    sigma,
+    S,
+    Ve,
+    lam,
+    X,
+    AtA,
+    w,
+    FPhi,
+    Ff,
+    rhs,
+    u,
+    rec_p,
+    rec_diag,
+):
+    """Law (25) with the floor (modification._modify_floor) instead of (12)–(24).
+
+    Ḡ = V max(Λ, g₀) Vᵀ with V Λ Vᵀ = (Ĝ + Ĝᵀ)/2;  X = Ḡ − Ĝ;  A = F_nLᵀ Φ (d × n);
+    β = A (AᵀA)⁻¹ Xᵀ (so βᵀA = X), of which law (25) needs only
+    f̄ = f̂ + βᵀ F[:, :L] φ = f̂ + X (AᵀA)⁻¹ Aᵀ F[:, :L] φ  (never β, never W̄).
+    The law's solve uses the same eigendecomposition: Ḡ⁻¹ = V max(Λ, g₀)⁻¹ Vᵀ,
+    |det Ḡ| = Π max(λᵢ, g₀). G and f are Ĝ and f̂ on entry; f becomes f̄. A
+    holds a copy of Ĝ on entry (overwritten).
+    """
+    n = G.shape[0]
+    m = x.shape[0]
+    # σ(Ĝ) (no vectors): the record's σ_min, and law.singular's test when p = n
+    if not _jacobi(A, V1, sigma, False):
+        return 3
+    rec_diag[0, k] = sigma[n - 1]
+    # V Λ Vᵀ = (Ĝ + Ĝᵀ)/2, Λ ascending
+    for r in range(n):
+        for j in range(n):
+            S[r, j] = 0.5 * (G[r, j] + G[j, r])
+    if not _sym_eig(S, Ve, lam):
+        return 3
+    p = 0
+    det = 1.0
+    for i in range(n):
+        if lam[i] > g0:  # p = #{λ > g₀}
+            p += 1
+        lam[i] = max(lam[i], g0)  # from here on: max(Λ, g₀)
+        det *= lam[i]
+    rec_p[k] = p
+    rec_diag[1, k] = g0 ** float(n)  # |det Ḡ| ≥ g₀ⁿ (Ḡ ≥ g₀ I)
+    rec_diag[2, k] = det
+    if p == n:  # unfloored: law (25) refuses Ḡ as law.control does with σ(Ĝ)
+        smax = sigma[0]
+        if smax == 0.0 or sigma[n - 1] <= smax / _COND_LIMIT or not math.isfinite(smax):
+            return 1
+    # X = Ḡ − Ĝ,  Ḡ = V max(Λ, g₀) Vᵀ
+    for r in range(n):
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                acc += Ve[r, i] * lam[i] * Ve[j, i]
+            X[r, j] = acc - G[r, j]
+    # A = F_nLᵀ Φ = F[:, L:] Φ (FPhi), F[:, :L] φ (Ff);  AᵀA and Aᵀ F[:, :L] φ
+    _f_phi(Fk, phi, n, FPhi, Ff)
+    d = FPhi.shape[0]
+    for r in range(n):
+        acc = 0.0
+        for t in range(d):
+            acc += FPhi[t, r] * Ff[t]
+        rhs[r] = acc
+        for j in range(r + 1):
+            acc = 0.0
+            for t in range(d):
+                acc += FPhi[t, r] * FPhi[t, j]
+            AtA[r, j] = acc
+            AtA[j, r] = acc
+    # w = (AᵀA)⁻¹ Aᵀ F[:, :L] φ;  f̄ = f̂ + X w
+    if not _cholesky_solve(AtA, rhs, w):
+        return 3
+    for r in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += X[r, j] * w[j]
+        f[r] += acc
+    # law (25): u = Ḡ⁻¹ ((z_d(k+1) − z)/τ − f̄ + K e(k+1, i−1)),  z = C x;  Ḡ⁻¹ = V max(Λ, g₀)⁻¹ Vᵀ
+    for r in range(n):
+        z = 0.0
+        for j in range(m):
+            z += C[r, j] * x[j]
+        rhs[r] = (z_d[k + 1, r] - z) / tau - f[r] + gain[r] * e_prev[k + 1, r]
+    for i in range(n):
+        acc = 0.0
+        for r in range(n):
+            acc += Ve[r, i] * rhs[r]
+        w[i] = acc / lam[i]
+    for r in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += Ve[r, i] * w[i]
+        u[r] = acc
+    return 0
+
+
 # ------------------------------------------------------------ the control step
 @_jit
 def control_step(  # pragma: no cover (compiled)
@@ -311,6 +549,8 @@ def control_step(  # pragma: no cover (compiled)
     tau,
     threshold,
     c,
+    g0_const,
+    g0_per_norm,
     modification,
     ws_f,
     ws_i,
@@ -327,7 +567,11 @@ def control_step(  # pragma: no cover (compiled)
         e_prev (N+1, n) e(·, i−1), gain (n,) diag K; W (N, d, n), F (N, d, d).
         kind: basis code (:data:`BASIS_KINDS`); centres (L, m), width,
         exponents (L, m) its parameters.
-        tau, threshold T, c; modification: 1 law (25), 0 law (11).
+        tau, threshold T, c; g0_const, g0_per_norm: the floor level
+        g₀ = g0_const + g0_per_norm ‖φ‖ (the caller's
+        ``IterativeNNController.floor_coefficients``); g₀ > 0 takes the floor
+        instead of the threshold rule, as ``modify(floor=g₀)`` does.
+        modification: 1 law (25), 0 law (11).
         ws_f, ws_i: float and int work arrays (:class:`Workspace`).
         u (n,): out. rec_x (N+1, m), rec_p (N,) int, rec_diag (3, N) σ_min,
         bound, |det| of the trial record: written at k.
@@ -378,6 +622,16 @@ def control_step(  # pragma: no cover (compiled)
     o += n
     LU = ws_f[o : o + n * n].reshape((n, n))
     o += n * n
+    S = ws_f[o : o + n * n].reshape((n, n))
+    o += n * n
+    Ve = ws_f[o : o + n * n].reshape((n, n))
+    o += n * n
+    X = ws_f[o : o + n * n].reshape((n, n))
+    o += n * n
+    lam = ws_f[o : o + n]
+    o += n
+    wv = ws_f[o : o + n]
+    o += n
     piv = ws_i[:n]
 
     # ξ = (x − x_d(k)) / s,  φ(k, x) (4)
@@ -401,6 +655,41 @@ def control_step(  # pragma: no cover (compiled)
             if not math.isfinite(G[r, j]):
                 return 3
             A[r, j] = G[r, j]
+    if modification != 0:
+        nrm = 0.0
+        for l_ in range(L):
+            nrm += phi[l_] * phi[l_]
+        g0 = g0_const + g0_per_norm * math.sqrt(nrm)
+        if g0 > 0.0:  # the floor departure (modify(floor=g₀), _modify_floor)
+            return _floor_step(
+                k,
+                x,
+                z_d,
+                e_prev,
+                C,
+                gain,
+                tau,
+                F[k],
+                phi,
+                G,
+                f,
+                g0,
+                A,
+                V1,
+                sigma,
+                S,
+                Ve,
+                lam,
+                X,
+                LU,
+                wv,
+                FPhi,
+                Ff,
+                rhs,
+                u,
+                rec_p,
+                rec_diag,
+            )
     # (12) SVD Ĝ = U₁ S₁ V₁ᵀ (one-sided Jacobi: A ← Ĝ V₁ = U₁ S₁)
     if not _jacobi(A, V1, sigma):
         return 3
@@ -432,18 +721,8 @@ def control_step(  # pragma: no cover (compiled)
                 LU[r, j] = G[r, j]
     else:
         q = n - p
-        Fk = F[k]
-        # F_nLᵀ Φ = F[:, L:] Φ (F symmetric): column j = F[:, L + jL : L + (j+1)L] φ;  F[:, :L] φ
-        for r in range(d):
-            acc = 0.0
-            for l_ in range(L):
-                acc += Fk[r, l_] * phi[l_]
-            Ff[r] = acc
-            for j in range(n):
-                acc = 0.0
-                for l_ in range(L):
-                    acc += Fk[r, L + j * L + l_] * phi[l_]
-                FPhi[r, j] = acc
+        # F_nLᵀ Φ = F[:, L:] Φ (F symmetric);  F[:, :L] φ
+        _f_phi(F[k], phi, n, FPhi, Ff)
         # (14)–(16) M = F_nLᵀ Φ V₁[:, p:]  (d × q)
         Mq = M[: d * q].reshape((d, q))
         for r in range(d):
@@ -543,6 +822,8 @@ def observe_act(  # pragma: no cover (compiled)
     tau,
     threshold,
     c,
+    g0_const,
+    g0_per_norm,
     modification,
     ws_f,
     ws_i,
@@ -581,6 +862,8 @@ def observe_act(  # pragma: no cover (compiled)
         tau,
         threshold,
         c,
+        g0_const,
+        g0_per_norm,
         modification,
         ws_f,
         ws_i,
@@ -597,7 +880,7 @@ class Workspace:
 
     def __init__(self, n: int, L: int, m: int) -> None:
         d = (n + 1) * L
-        self.f = np.zeros(m + L + 7 * n * n + 5 * n + 2 * d * n + d)
+        self.f = np.zeros(m + L + 10 * n * n + 7 * n + 2 * d * n + d)
         self.i = np.zeros(max(n, 1), dtype=np.int64)
         self.u = np.zeros(n)
 
@@ -623,9 +906,10 @@ _STEP_FIELDS = frozenset(
         "position_leakage",
         "basis",
         "segments",
+        "floor",  # g₀ comes in as the caller's floor_coefficients (a, b): g₀ = a + b‖φ‖
     }
 )
-_REQUIRED = {"svd_alignment": False, "floor": 0.0, "blend": 0.0}  # floor, blend: numpy path
+_REQUIRED = {"svd_alignment": False, "blend": 0.0}  # the blend: numpy path
 
 
 def covers(config) -> bool:
