@@ -3,7 +3,9 @@
 One control step (basis, modification (12)–(24), law (25)) must agree with
 the reference to round-off for every p = 0 … n; where the SVD is not unique
 (rank-deficient Ĝ) the kernel hands the step to the reference, so the two
-agree exactly. Over a whole closed-loop trial round-off is amplified by the
+agree exactly. The floor (Ḡ = V max(Λ, g₀) Vᵀ, unique for any Ĝ) the kernel
+computes itself for every Ĝ: symmetric positive definite, indefinite,
+rank-deficient, zero. Over a whole closed-loop trial round-off is amplified by the
 plant and the learning: the kernel's difference from the reference must stay
 of the size a one-ulp change of the reference's own input makes.
 """
@@ -12,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from itnn_mujoco.core import kernel
 from itnn_mujoco.core.config import BasisConfig, ControllerConfig
@@ -24,7 +28,7 @@ def controllers(n: int, basis: BasisConfig, rng, **cfg):
     N = 20
     q_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-2, axis=0)
     prob = TrackingProblem.for_robot(q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0))
-    cfg.setdefault("floor", 0.0)  # the threshold rule: the kernel does not cover the floor
+    cfg.setdefault("floor", 0.0)  # the threshold rule unless a test asks for the floor
     config = ControllerConfig(basis=basis, gain=(3.0,), **cfg)
     ref = IterativeNNController(prob, config, kernel=False)
     ker = IterativeNNController(prob, config, kernel=True)
@@ -144,9 +148,10 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     assert kernel.covers(threshold_rule)
     assert kernel.covers(ControllerConfig.paper())
     assert kernel.covers(ControllerConfig(modification=False, floor=0.0))
-    # not (yet) compiled: the floor (the tuned default) and the blend run the numpy path
-    assert not kernel.covers(ControllerConfig())
+    assert kernel.covers(ControllerConfig())  # the tuned default: the floor
+    # not (yet) compiled: the blend runs the numpy path
     assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
+    assert not kernel.covers(ControllerConfig(blend=1.0))
     aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
@@ -154,7 +159,7 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     with pytest.raises(ValueError, match="does not cover"):
         IterativeNNController(prob, aligned, kernel=True)
     assert IterativeNNController(prob, threshold_rule).uses_kernel
-    assert not IterativeNNController(prob, ControllerConfig()).uses_kernel
+    assert IterativeNNController(prob, ControllerConfig()).uses_kernel
     monkeypatch.setenv("ITNN_KERNEL", "0")
     assert not IterativeNNController(prob, threshold_rule).uses_kernel
 
@@ -176,13 +181,115 @@ def test_law_11_agrees_and_refuses_a_singular_coupling():
             c.act(4, prob.x_d[4])
 
 
+# ------------------------------------------------------------------ the floor
+def kernel_only(ker, monkeypatch):
+    """Make a step the kernel hands to the numpy path fail: the kernel must finish it."""
+
+    def refuse(k, x):
+        raise AssertionError(f"the kernel handed step {k} to the numpy path")
+
+    monkeypatch.setattr(ker, "_act_numpy", refuse)
+
+
+def coupling_of_kind(kind, n, g0, rng):
+    """Ĝ: 'spd' (eigenvalues of its symmetric part about g₀ on both sides), 'indefinite',
+    'rank' (rank < n, not symmetric), 'skew' (a large antisymmetric part), 'zero'."""
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    if kind == "spd":
+        lam = g0 * np.exp(rng.uniform(-3, 3, n))
+        return (Q * lam) @ Q.T
+    if kind == "indefinite":
+        return (Q * (g0 * rng.uniform(-5, 5, n))) @ Q.T + 0.3 * g0 * rng.normal(size=(n, n))
+    if kind == "rank":
+        r = int(rng.integers(0, n))
+        s = np.concatenate([g0 * rng.uniform(0.5, 10, r), np.zeros(n - r)])
+        return with_singular_values(n, s, rng)
+    if kind == "skew":
+        B = rng.normal(size=(n, n)) * g0 * 5
+        return (Q * (g0 * np.exp(rng.uniform(-1, 2, n)))) @ Q.T + (B - B.T)
+    return np.zeros((n, n))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(1, 7),
+    kind=st.sampled_from(["spd", "indefinite", "rank", "skew", "zero"]),
+    basis_kind=st.sampled_from(["constant", "taylor"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_floor_one_step_agrees_to_round_off(n, kind, basis_kind, seed):
+    """Ḡ = V max(Λ, g₀) Vᵀ, f̄ = f̂ + βᵀF[:, :L]φ and law (25), kernel vs modify(floor=g₀):
+    u to 1e-13 relative, the same p = #{λ > g₀}, bound g₀ⁿ, |det Ḡ|, σ_min(Ĝ)."""
+    rng = np.random.default_rng(seed)
+    basis = BasisConfig(kind=basis_kind, scale=(0.05, 0.5))
+    prob, ref, ker = controllers(n, basis, rng, floor=1.0)
+    with pytest.MonkeyPatch.context() as mp:
+        kernel_only(ker, mp)
+        L = ref.basis.size
+        k = 4
+        x = prob.x_d[k].copy()  # ξ = 0: φ = [1, 0, …] and Ĝ is what set_instant puts there
+        g0 = ref.floor_level(1.0)
+        G = coupling_of_kind(kind, n, g0, rng)
+        set_instant((ref, ker), k, G, rng, L)
+        if kind == "zero":
+            for c in (ref, ker):
+                c.networks.W[k][L:] = 0.0
+        u_ref, u_ker, tr, tk = step_both(ref, ker, k, x)
+    lam = np.linalg.eigvalsh(0.5 * (G + G.T))
+    assert tk["p"][k] == tr["p"][k] == np.count_nonzero(lam > g0)
+    np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
+    np.testing.assert_allclose(tk["bound"][k], g0**n, rtol=1e-14)
+    np.testing.assert_allclose(tk["absdet"][k], tr["absdet"][k], rtol=1e-13)
+    smax = np.linalg.svd(G, compute_uv=False)[0]  # σ_min: to LAPACK's accuracy, ε σ_max
+    np.testing.assert_allclose(tk["smin"][k], tr["smin"][k], rtol=0, atol=1e-13 * smax + 1e-300)
+
+
+def test_floor_from_zero_weights_is_the_trial_0_coupling(monkeypatch):
+    """W = 0, F = γI (trial 0): Ĝ = 0, f̂ = 0, and F[:, :L]φ ⊥ the columns of F_nLᵀΦ, so
+    f̄ = 0 and Ḡ = g₀ I = ϑcγ‖φ‖ I: u = ((z_d(k+1) − z)/τ + K e(k+1, i−1)) / (ϑcγ‖φ‖)."""
+    rng = np.random.default_rng(5)
+    n = 4
+    prob, _, ker = controllers(n, BasisConfig(kind="taylor", scale=(0.05, 0.5)), rng, floor=1.3)
+    kernel_only(ker, monkeypatch)
+    cfg = ker.config
+    k = 7
+    e = rng.normal(size=n) * 1e-3
+    ker.e_prev[k + 1] = e
+    x = prob.x_d[k] + rng.normal(size=prob.m) * 0.01
+    phi = ker.basis((x - prob.x_d[k]) / ker.basis.scale)
+    ker.start_trial()
+    u = ker.act(k, x)
+    g0 = 1.3 * cfg.c * cfg.gamma * np.linalg.norm(phi)
+    expected = ((ker._z_d[k + 1] - prob.C @ x) / prob.tau + ker.K * e) / g0
+    np.testing.assert_allclose(u, expected, rtol=1e-13)
+    assert ker._trial["p"][k] == 0
+    np.testing.assert_allclose(ker._trial["absdet"][k], g0**n, rtol=1e-13)
+
+
+def test_floor_level_is_the_callers():
+    """g₀ comes from the controller's floor_coefficients() on both paths: change it there
+    and the kernel follows (it bakes in no formula of its own)."""
+    rng = np.random.default_rng(9)
+    n = 3
+    prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng, floor=1.0)
+    for c in (ref, ker):
+        c.floor_coefficients = lambda: (0.7, 0.0)  # a level that does not scale with ‖φ‖
+    G = coupling_of_kind("indefinite", n, 0.7, rng)
+    set_instant((ref, ker), 2, G, rng, 1)
+    u_ref, u_ker, tr, tk = step_both(ref, ker, 2, prob.x_d[2])
+    assert tk["p"][2] == tr["p"][2] == np.count_nonzero(np.linalg.eigvalsh(G + G.T) > 1.4)
+    np.testing.assert_allclose(tk["bound"][2], 0.7**n, rtol=1e-14)
+    np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
+
+
 # ------------------------------------------------------------------ full trials
 def rel(a, b):
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(a)), 1e-300))
 
 
+@pytest.mark.parametrize("rule", ["threshold", "floor"])
 @pytest.mark.parametrize(("task_name", "warmup"), [("two_link", 3), ("jaco_pick_place", 12)])
-def test_full_trial_agrees_as_round_off_does(task_name, warmup):
+def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
     """One learning trial, kernel vs reference from the same networks: states, controls
     and the weights after the update differ by no more than a one-ulp change of Ŵ makes
     the reference differ from itself (and by ≤ 1e-8 relative: the per-step 1e-15 grows
@@ -192,7 +299,9 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup):
     from itnn_mujoco.training.runner import make_controller, run_trial
 
     task = load_task(task_name)
-    cfg = task.controller.replace(floor=0.0)  # the threshold rule, which the kernel covers
+    cfg = task.controller.for_scheme("tuned")  # the tuned default: the floor
+    if rule == "threshold":
+        cfg = cfg.replace(floor=0.0)
     env = make_environment(task)
     base = make_controller(env, cfg)
     prob = base.problem
@@ -201,8 +310,13 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup):
         run_trial(env, ref)
     state = {k: np.copy(v) for k, v in ref.state_dict().items()}
 
+    handed_over = []
+
     def trial(use_kernel, ulp=False):
         c = IterativeNNController(prob, cfg, kernel=use_kernel)
+        if use_kernel:  # count the steps the kernel hands to the numpy path
+            numpy_step = c._act_numpy
+            c._act_numpy = lambda k, x: handed_over.append(k) or numpy_step(k, x)
         s = {k: np.copy(v) for k, v in state.items()}
         if ulp:
             s["W"] *= 1 + np.finfo(float).eps
@@ -212,6 +326,8 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup):
 
     (ra, sa), (rb, sb), (rc, sc) = trial(False), trial(True), trial(False, ulp=True)
     assert ra.reached == rb.reached == rc.reached
+    if rule == "floor":  # Ḡ is unique for every Ĝ: the kernel finishes every step itself
+        assert handed_over == []
     runs = {"reference": (ra, sa), "kernel": (rb, sb), "one ulp": (rc, sc)}
     for name in ("x", "u", "W", "F"):
         v = {
@@ -219,6 +335,6 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup):
             for key, (r, s) in runs.items()
         }
         diff, one_ulp = rel(v["reference"], v["kernel"]), rel(v["reference"], v["one ulp"])
-        print(f"{task_name} {name}: kernel {diff:.2e}, one ulp of W {one_ulp:.2e}")
+        print(f"{task_name} {rule} {name}: kernel {diff:.2e}, one ulp of W {one_ulp:.2e}")
         assert diff <= max(30 * one_ulp, 1e-13), name
         assert diff <= 1e-8, name
