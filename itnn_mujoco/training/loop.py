@@ -105,9 +105,10 @@ def run_trial(
     torque = np.zeros((N, n))
     requested = np.zeros((N, n))
     x = x_true if sensor is None else sensor(0, x_true)
-    fault, stopped_at, saturated = "", None, 0
-    saturated_joint = np.zeros(n, int)  # steps at which joint j's request was clipped
+    fault, stopped_at = "", None
+    clipped_steps = 0  # steps whose request was clipped to the limits (saturation, below)
     lo = -lim
+    total_of = np.add.reduce  # as ndarray.sum, without its Python-level wrapper
     # a controller may fuse observe(k) and act(k+1) into one call (the NN controller's
     # compiled kernel does); u is then the control of instant k computed by that call
     observe_act = getattr(ctrl, "observe_act", None)
@@ -119,14 +120,14 @@ def run_trial(
             except (SingularCouplingError, np.linalg.LinAlgError) as exc:
                 fault, stopped_at = _act_fault(exc, k), k
                 break
-        if not math.isfinite(u.sum()):  # a NaN or ±inf anywhere makes the sum non-finite
+        if not math.isfinite(total_of(u)):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
         applied = np.minimum(np.maximum(u, lo), lim)
-        clipped = applied != u
-        if clipped.any():
-            saturated += 1
-            saturated_joint += clipped
+        # kept for samples 0 … K−1 only; every step clipped counts in the saturation
+        torque[k] = applied
+        requested[k] = u
+        clipped_steps = k + 1
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
@@ -140,15 +141,13 @@ def run_trial(
             break
         if sensor is None:
             x = x_true
-            finite = math.isfinite(x.sum())
+            finite = math.isfinite(total_of(x))
         else:
             x = sensor(k + 1, x_true)
-            finite = math.isfinite(x_true.sum()) and math.isfinite(x.sum())
+            finite = math.isfinite(total_of(x_true)) and math.isfinite(total_of(x))
         if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
-        torque[k] = applied
-        requested[k] = u
         states[k + 1] = x_true
         trace.sample(k + 1)
         if observe_act is None:
@@ -164,6 +163,11 @@ def run_trial(
         if stop:
             break
     report = ctrl.end_trial(learn=learn, reached=stopped_at)
+    # saturation: the steps (and per joint) at which the request was clipped, counted once
+    # for the trial instead of per step
+    clipped = torque[:clipped_steps] != requested[:clipped_steps]
+    saturated = int(np.count_nonzero(clipped.any(axis=1)))
+    saturated_joint = np.count_nonzero(clipped, axis=0)
     K = report.reached
     try:  # the controls asked for before the clipping here: the recording's saturation
         report.u_requested = requested[:K].copy()
