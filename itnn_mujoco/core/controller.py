@@ -330,7 +330,7 @@ class IterativeNNController:
         """(a, b) of the floor's level g₀ = a + b‖φ‖ (ControllerConfig.floor; g₀ = 0: the
         threshold rule). The one definition of g₀: :meth:`floor_level` (the numpy path,
         :meth:`modified`) and the compiled kernel (which computes ‖φ‖ itself, from these
-        two numbers, per step) both use it. Today a = 0, b = ϑcγ."""
+        two numbers, per step; read at each start_trial) both use it. Today a = 0, b = ϑcγ."""
         cfg = self.config
         return 0.0, cfg.floor * cfg.c * cfg.gamma
 

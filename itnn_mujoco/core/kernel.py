@@ -15,26 +15,37 @@ reference to round-off (``tests/test_kernel.py``). What it does differently:
   one-sided Jacobi (Hestenes) sweeps, which for n ≤ 7 cost less than one
   LAPACK call's overhead;
 - one LU factorisation of Ḡ serves both |det Ḡ| and the solve of law (25);
+- the floor (``ControllerConfig.floor``, modification._modify_floor), for
+  which Ḡ = V max(Λ, g₀) Vᵀ is unique for every Ĝ: a cyclic Jacobi
+  eigendecomposition of (Ĝ + Ĝᵀ)/2, the singular values of Ĝ (for the
+  record's σ_min) without vectors, one Cholesky solve with AᵀA for
+  f̄ = f̂ + X (AᵀA)⁻¹ Aᵀ F[:, :L] φ, and law (25) solved with the same
+  eigendecomposition (Ḡ⁻¹ = V max(Λ, g₀)⁻¹ Vᵀ, |det Ḡ| = Π max(λ, g₀)).
+  The level g₀ = a + b‖φ‖ comes in as the caller's two numbers (the
+  controller's ``floor_coefficients``); the kernel computes ‖φ‖;
 - observe (the error of the next sample) and act (the control at it) fused in
   one call for a trial loop (:func:`observe_act`).
 
 Covered settings (anything else runs the numpy path, see
-:func:`covers`): every basis kind, law (25) with the modification and law (11)
-without it, ``svd_alignment = false``. Where the SVD is not unique (singular
+:func:`covers`): every basis kind, law (25) with the modification (the
+threshold rule or the floor) and law (11) without it, ``blend = 0``,
+``svd_alignment = false``. Where the SVD is not unique (singular
 values exactly equal to zero, e.g. Ĝ = 0 at the first trial) the kernel picks
 the null-space bases as LAPACK does for Ĝ = 0 (the identity) and otherwise any
 orthonormal completion: Ḡ may then differ from the reference by more than
 round-off, as it may between two LAPACK builds; Theorem 1 holds for both.
+The floor has no such choice: the kernel finishes every step of it itself.
 A step the kernel cannot finish (a non-finite input, a Jacobi sweep that does
-not converge, a degenerate M) returns :data:`FALLBACK` and the caller runs
-the numpy path for that step.
+not converge, a degenerate M, an AᵀA that is not numerically positive
+definite) returns :data:`FALLBACK` and the caller runs the numpy path for
+that step.
 
 Compilation is cached on disk (numba ``cache=True``): in the package's
 ``__pycache__`` when it is writable, else (an installed, read-only tree) in
 numba's user-wide cache directory (``~/.cache/numba``, or ``NUMBA_CACHE_DIR``).
 The environment variable ``ITNN_KERNEL=0`` switches the kernel off.
 
-Size: about 640 lines of compiled kernels, each beside the equation it
+Size: about 940 lines of compiled kernels, each beside the equation it
 computes; splitting them would separate a kernel from the work arrays it shares.
 """
 
@@ -260,17 +271,17 @@ def _sym_eig(S, V, lam):  # pragma: no cover (compiled)
     Cyclic two-sided Jacobi (Golub & Van Loan, Alg. 8.5.3): each rotation
     J(p, q, θ) zeroes S[p, q]; a sweep visits every pair. An entry is left
     alone once |s_pq| ≤ ε √(|s_pp| |s_qq|) (Demmel–Veselić: the eigenvalues
-    are then as accurate as the data) or |s_pq| ≤ ε² ‖S‖_F (by Weyl it moves
+    are then as accurate as the data) or |s_pq| ≤ ε² max |s_ij| (by Weyl it moves
     no eigenvalue by more than that). lam ascending (as numpy.linalg.eigh),
     V's columns with them. Returns False if the sweeps did not converge.
     """
     n = S.shape[0]
-    fro = 0.0
+    big = 0.0
     for i in range(n):
         for j in range(n):
             V[i, j] = 1.0 if i == j else 0.0
-            fro += S[i, j] * S[i, j]
-    tiny = _EPS * _EPS * math.sqrt(fro)
+            big = max(big, abs(S[i, j]))
+    tiny = _EPS * _EPS * big  # max |s_ij| ≤ ‖S‖_F ≤ n max |s_ij| (no overflow in squares)
     converged = False
     for _ in range(_MAX_SWEEPS):
         rotated = False
