@@ -204,8 +204,8 @@ class IterativeNNController:
             raise ValueError("the compiled kernel does not cover this configuration")
         self.uses_kernel = covered and (kernel or (kernel is None and _kernel.enabled()))
         self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
-        self._kargs: tuple = ()
-        self._kobs: tuple = ()
+        self._kact: tuple = ()  # control_step's arguments after (k, x), per trial
+        self._kobs_act: tuple = ()  # observe_act's after (k, u_applied, x_next, act_next)
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -274,7 +274,7 @@ class IterativeNNController:
         m = prob.m
         centres = basis._centres if basis._centres is not None else np.zeros((1, m))
         exps = basis._exponents if basis._exponents is not None else np.zeros((1, m))
-        self._kargs = (
+        kargs = (
             prob.x_d,
             self._inv_scale,
             prob.C,
@@ -297,15 +297,19 @@ class IterativeNNController:
             ws.u,
         )
         seg = cfg.segments
-        self._kobs = (self._err_idx, bool(seg.enabled), float(seg.omega))
-        self._krec = (tr["x"], tr["p"], diag)
-        self._krec_obs = (tr["u"], tr["x"], tr["err"], tr["p"], diag)
+        # one tuple per call (one star-unpack per step)
+        self._kact = (*kargs, tr["x"], tr["p"], diag)
+        self._kobs_act = (
+            *(self._err_idx, bool(seg.enabled), float(seg.omega)),
+            *kargs,
+            *(tr["u"], tr["x"], tr["err"], tr["p"], diag),
+        )
 
     def act(self, k: int, x: np.ndarray) -> np.ndarray:
         """The control at instant k for state x(k, i) (law (25), or (11))."""
         if self._ws is not None:
             x = np.asarray(x, dtype=float)
-            if _kernel.control_step(k, x, *self._kargs, *self._krec) == _kernel.OK:
+            if _kernel.control_step(k, x, *self._kact) == _kernel.OK:
                 return self._ws.u.copy()
             # singular or not handled by the kernel: the reference decides (and raises)
         return self._act_numpy(k, x)
@@ -396,13 +400,7 @@ class IterativeNNController:
         tr = self._trial
         x_next = np.asarray(x_next, dtype=float)
         stop, status, _ = _kernel.observe_act(
-            k,
-            np.asarray(u_applied, dtype=float),
-            x_next,
-            *self._kobs,
-            act_next,
-            *self._kargs,
-            *self._krec_obs,
+            k, np.asarray(u_applied, dtype=float), x_next, act_next, *self._kobs_act
         )
         tr["reached"] = k + 1
         if stop:
