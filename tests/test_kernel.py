@@ -266,6 +266,26 @@ def test_floor_from_zero_weights_is_the_trial_0_coupling(monkeypatch):
     np.testing.assert_allclose(ker._trial["absdet"][k], g0**n, rtol=1e-13)
 
 
+def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths():
+    """p = n (every eigenvalue of (Ĝ + Ĝᵀ)/2 above g₀): the numpy path hands σ(Ĝ) to law (25),
+    which refuses σ_min ≤ σ_max · 1e-12. Ĝ = aI + K, K antisymmetric with eigenvalues
+    0, ±iω: σ(Ĝ) = a, √(a² + ω²), √(a² + ω²); with ω = 1e13 a both paths refuse."""
+    from itnn_mujoco.errors import SingularCouplingError
+
+    rng = np.random.default_rng(2)
+    n = 3
+    prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng, floor=1.0)
+    a = 2 * ref.floor_level(1.0)
+    w = 1e13 * a / np.sqrt(2)
+    K = np.array([[0.0, w, w], [-w, 0.0, 0.0], [-w, 0.0, 0.0]])  # eigenvalues 0, ±i·√2·w
+    set_instant((ref, ker), 3, a * np.eye(n) + K, rng, 1)
+    for c in (ref, ker):
+        c.start_trial()
+        with pytest.raises(SingularCouplingError):
+            c.act(3, prob.x_d[3])
+        assert c._trial["p"][3] == n
+
+
 def test_floor_level_is_the_callers():
     """g₀ comes from the controller's floor_coefficients() on both paths: change it there
     and the kernel follows (it bakes in no formula of its own)."""
