@@ -152,6 +152,7 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     # not (yet) compiled: the blend runs the numpy path
     assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
     assert not kernel.covers(ControllerConfig(blend=1.0))
+    assert not kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
@@ -228,7 +229,7 @@ def test_floor_one_step_agrees_to_round_off(n, kind, basis_kind, seed):
         L = ref.basis.size
         k = 4
         x = prob.x_d[k].copy()  # ξ = 0: φ = [1, 0, …] and Ĝ is what set_instant puts there
-        g0 = ref.floor_level(1.0)
+        g0 = ref.floor_level(np.ones(1))
         G = coupling_of_kind(kind, n, g0, rng)
         set_instant((ref, ker), k, G, rng, L)
         if kind == "zero":
@@ -275,7 +276,7 @@ def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths()
     rng = np.random.default_rng(2)
     n = 3
     prob, ref, ker = controllers(n, BasisConfig(kind="constant"), rng, floor=1.0)
-    a = 2 * ref.floor_level(1.0)
+    a = 2 * ref.floor_level(np.ones(1))
     w = 1e13 * a / np.sqrt(2)
     K = np.array([[0.0, w, w], [-w, 0.0, 0.0], [-w, 0.0, 0.0]])  # eigenvalues 0, ±i·√2·w
     set_instant((ref, ker), 3, a * np.eye(n) + K, rng, 1)

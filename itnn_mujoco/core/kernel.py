@@ -901,6 +901,7 @@ class Workspace:
 # controller runs the numpy path
 _STEP_FIELDS = frozenset(
     {
+        "probe_trials",
         "gamma",
         "c",
         "threshold",
@@ -920,7 +921,8 @@ _STEP_FIELDS = frozenset(
         "floor",  # g₀ comes in as the caller's floor_coefficients (a, b): g₀ = a + b‖φ‖
     }
 )
-_REQUIRED = {"svd_alignment": False, "blend": 0.0}  # the blend: numpy path
+# the blend, and the floor in the probe's metric (Ḡ ≥ g₀ P): numpy path
+_REQUIRED = {"svd_alignment": False, "blend": 0.0, "probe": 0.0}
 
 
 def covers(config) -> bool:
