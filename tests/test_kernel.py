@@ -152,7 +152,7 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     # not (yet) compiled: the blend runs the numpy path
     assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
     assert not kernel.covers(ControllerConfig(blend=1.0))
-    assert not kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
+    assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
@@ -287,6 +287,50 @@ def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths()
         assert c._trial["p"][3] == n
 
 
+@settings(max_examples=30, deadline=None)
+@given(
+    n=st.integers(1, 7),
+    kind=st.sampled_from(["spd", "indefinite", "rank", "skew", "zero"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed):
+    """Ḡ ≥ g₀P with P = LLᵀ (the probe's metric) and the probe's excitation d(k), kernel vs
+    modify(metric=L) + d(k): u (and the recorded request) to 1e-13 relative, p, bound
+    g₀ⁿ det P, |det Ḡ|."""
+    rng = np.random.default_rng(seed)
+    N = 20
+    q_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-2, axis=0)
+    prob = TrackingProblem.for_robot(
+        q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0), u_max=np.full(n, 5.0)
+    )
+    config = ControllerConfig(basis=BasisConfig(kind="constant"), gain=(3.0,), probe=0.2)
+    ref = IterativeNNController(prob, config, kernel=False)
+    ker = IterativeNNController(prob, config, kernel=True)
+    assert ref.probing and ker.probing and ker.uses_kernel
+    B = rng.normal(size=(N, n, n))
+    metric = np.linalg.cholesky(B @ B.transpose(0, 2, 1) + 0.5 * np.eye(n))
+    for c in (ref, ker):
+        c._metric = metric.copy()
+    k = 6
+    g0 = ref.floor_level(np.ones(1))
+    G = coupling_of_kind(kind, n, g0 * float(np.mean(np.diag(metric[k] @ metric[k].T))), rng)
+    set_instant((ref, ker), k, G, rng, 1)
+    if kind == "zero":
+        for c in (ref, ker):
+            c.networks.W[k][1:] = 0.0
+    with pytest.MonkeyPatch.context() as mp:
+        kernel_only(ker, mp)
+        u_ref, u_ker, tr, tk = step_both(ref, ker, k, prob.x_d[k])
+    assert np.any(ker._dither[k] != 0)  # the first visits probe
+    assert tk["p"][k] == tr["p"][k]
+    np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
+    np.testing.assert_allclose(
+        ker._u_req[k], ref._u_req[k], rtol=0, atol=1e-13 * np.abs(u_ref).max()
+    )
+    for key in ("bound", "absdet"):
+        np.testing.assert_allclose(tk[key][k], tr[key][k], rtol=1e-12)
+
+
 def test_floor_level_is_the_callers():
     """g₀ comes from the controller's floor_coefficients() on both paths: change it there
     and the kernel follows (it bakes in no formula of its own)."""
@@ -308,7 +352,7 @@ def rel(a, b):
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(a)), 1e-300))
 
 
-@pytest.mark.parametrize("rule", ["threshold", "floor"])
+@pytest.mark.parametrize("rule", ["threshold", "floor", "probe"])
 @pytest.mark.parametrize(("task_name", "warmup"), [("two_link", 3), ("jaco_pick_place", 12)])
 def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
     """One learning trial, kernel vs reference from the same networks: states, controls
@@ -323,6 +367,8 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
     cfg = task.controller.for_scheme("tuned")  # the tuned default: the floor
     if rule == "threshold":
         cfg = cfg.replace(floor=0.0)
+    if rule == "probe":  # the floor in the probe's measured metric, with its excitation
+        cfg = cfg.replace(probe=0.2)
     env = make_environment(task)
     base = make_controller(env, cfg)
     prob = base.problem
@@ -347,8 +393,10 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
 
     (ra, sa), (rb, sb), (rc, sc) = trial(False), trial(True), trial(False, ulp=True)
     assert ra.reached == rb.reached == rc.reached
-    if rule == "floor":  # Ḡ is unique for every Ĝ: the kernel finishes every step itself
+    if rule != "threshold":  # Ḡ is unique for every Ĝ: the kernel finishes every step itself
         assert handed_over == []
+    if rule == "probe":
+        assert ref.probing
     runs = {"reference": (ra, sa), "kernel": (rb, sb), "one ulp": (rc, sc)}
     for name in ("x", "u", "W", "F"):
         v = {

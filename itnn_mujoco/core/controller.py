@@ -39,6 +39,8 @@ from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 
+_NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument when not probing (unused)
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
@@ -292,13 +294,13 @@ class IterativeNNController:
             "reached": 0,
             "stopped": False,
         }
-        if self._ws is not None:
-            self._kernel_args(tr, diag)
         if self.probing:
             fresh = self.probe.visits < self.config.probe_trials  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
             self._u_req = np.full((N, n), np.nan)
+        if self._ws is not None:
+            self._kernel_args(tr, diag)
         return h
 
     def _set_metric(self) -> None:
@@ -330,6 +332,11 @@ class IterativeNNController:
             float(cfg.threshold),
             float(cfg.c),
             *(float(v) for v in self.floor_coefficients()),
+            # the probe: the floor's metric (Cholesky factors), the excitation, u requested
+            int(self.probing),
+            self._metric if self.probing else _NO_METRIC,
+            self._dither,
+            self._u_req if self.probing else self._dither,
             int(cfg.modification),
             ws.f,
             ws.i,

@@ -22,14 +22,17 @@ reference to round-off (``tests/test_kernel.py``). What it does differently:
   f̄ = f̂ + X (AᵀA)⁻¹ Aᵀ F[:, :L] φ, and law (25) solved with the same
   eigendecomposition (Ḡ⁻¹ = V max(Λ, g₀)⁻¹ Vᵀ, |det Ḡ| = Π max(λ, g₀)).
   The level g₀ = a + b‖φ‖ comes in as the caller's two numbers (the
-  controller's ``floor_coefficients``); the kernel computes ‖φ‖;
+  controller's ``floor_coefficients``); the kernel computes ‖φ‖. With the
+  probe (``ControllerConfig.probe``) the floor is taken in its metric P(k)
+  (the caller's Cholesky factors: two triangular solves more) and its
+  excitation d(k) is added to the control;
 - observe (the error of the next sample) and act (the control at it) fused in
   one call for a trial loop (:func:`observe_act`).
 
 Covered settings (anything else runs the numpy path, see
 :func:`covers`): every basis kind, law (25) with the modification (the
-threshold rule or the floor) and law (11) without it, ``blend = 0``,
-``svd_alignment = false``. Where the SVD is not unique (singular
+threshold rule, the floor, the floor in the probe's metric) and law (11)
+without it, ``blend = 0``, ``svd_alignment = false``. Where the SVD is not unique (singular
 values exactly equal to zero, e.g. Ĝ = 0 at the first trial) the kernel picks
 the null-space bases as LAPACK does for Ĝ = 0 (the identity) and otherwise any
 orthonormal completion: Ḡ may then differ from the reference by more than
@@ -456,6 +459,11 @@ def _floor_step(  # pragma: no cover (compiled)
     u,
     rec_p,
     rec_diag,
+    probing,
+    Lk,
+    LV,
+    dither_k,
+    u_req_k,
 ):
     """Law (25) with the floor (modification._modify_floor) instead of (12)–(24).
 
@@ -465,6 +473,11 @@ def _floor_step(  # pragma: no cover (compiled)
     The law's solve uses the same eigendecomposition: Ḡ⁻¹ = V max(Λ, g₀)⁻¹ Vᵀ,
     |det Ḡ| = Π max(λᵢ, g₀). G and f are Ĝ and f̂ on entry; f becomes f̄. A
     holds a copy of Ĝ on entry (overwritten).
+
+    ``probing``: the floor in the probe's metric P = L Lᵀ (Lk lower-triangular):
+    Ḡ = L Ṽ max(Λ̃, g₀) Ṽᵀ Lᵀ with Ṽ Λ̃ Ṽᵀ = L⁻¹ (Ĝ + Ĝᵀ)/2 L⁻ᵀ (so Ḡ ≥ g₀ P),
+    Ḡ⁻¹ = L⁻ᵀ Ṽ max(Λ̃, g₀)⁻¹ Ṽᵀ L⁻¹, |det Ḡ| = Π max(λ̃ᵢ, g₀) (Π Lᵢᵢ)², and the
+    probe's excitation d(k) is added to the control: u ← u + d(k), recorded in u_req_k.
     """
     n = G.shape[0]
     m = x.shape[0]
@@ -476,6 +489,29 @@ def _floor_step(  # pragma: no cover (compiled)
     for r in range(n):
         for j in range(n):
             S[r, j] = 0.5 * (G[r, j] + G[j, r])
+    det_metric = 1.0
+    if probing:  # S ← L⁻¹ S L⁻ᵀ: Y = L⁻¹ S (into X), then L⁻¹ Yᵀ (S symmetric)
+        for j in range(n):
+            for r in range(n):
+                acc = S[r, j]
+                for t in range(r):
+                    acc -= Lk[r, t] * X[t, j]
+                X[r, j] = acc / Lk[r, r]
+        for j in range(n):
+            for r in range(n):
+                acc = X[j, r]
+                for t in range(r):
+                    acc -= Lk[r, t] * S[t, j]
+                S[r, j] = acc / Lk[r, r]
+        for r in range(n):
+            for j in range(r):
+                t_ = 0.5 * (S[r, j] + S[j, r])
+                S[r, j] = t_
+                S[j, r] = t_
+        dl = 1.0
+        for r in range(n):
+            dl *= Lk[r, r]
+        det_metric = dl * dl  # det P
     if not _sym_eig(S, Ve, lam):
         return 3
     p = 0
@@ -486,18 +522,27 @@ def _floor_step(  # pragma: no cover (compiled)
         lam[i] = max(lam[i], g0)  # from here on: max(Λ, g₀)
         det *= lam[i]
     rec_p[k] = p
-    rec_diag[1, k] = g0 ** float(n)  # |det Ḡ| ≥ g₀ⁿ (Ḡ ≥ g₀ I)
-    rec_diag[2, k] = det
+    rec_diag[1, k] = g0 ** float(n) * det_metric  # |det Ḡ| ≥ g₀ⁿ det P (Ḡ ≥ g₀ P)
+    rec_diag[2, k] = det * det_metric
+    B = Ve  # Ḡ = B max(Λ, g₀) Bᵀ: B = V, or L Ṽ in the probe's metric
+    if probing:
+        for r in range(n):
+            for i in range(n):
+                acc = 0.0
+                for t in range(r + 1):
+                    acc += Lk[r, t] * Ve[t, i]
+                LV[r, i] = acc
+        B = LV
     if p == n:  # unfloored: law (25) refuses Ḡ as law.control does with σ(Ĝ)
         smax = sigma[0]
         if smax == 0.0 or sigma[n - 1] <= smax / _COND_LIMIT or not math.isfinite(smax):
             return 1
-    # X = Ḡ − Ĝ,  Ḡ = V max(Λ, g₀) Vᵀ
+    # X = Ḡ − Ĝ,  Ḡ = B max(Λ, g₀) Bᵀ
     for r in range(n):
         for j in range(n):
             acc = 0.0
             for i in range(n):
-                acc += Ve[r, i] * lam[i] * Ve[j, i]
+                acc += B[r, i] * lam[i] * B[j, i]
             X[r, j] = acc - G[r, j]
     # A = F_nLᵀ Φ = F[:, L:] Φ (FPhi), F[:, :L] φ (Ff);  AᵀA and Aᵀ F[:, :L] φ
     _f_phi(Fk, phi, n, FPhi, Ff)
@@ -527,6 +572,12 @@ def _floor_step(  # pragma: no cover (compiled)
         for j in range(m):
             z += C[r, j] * x[j]
         rhs[r] = (z_d[k + 1, r] - z) / tau - f[r] + gain[r] * e_prev[k + 1, r]
+    if probing:  # rhs ← L⁻¹ rhs
+        for r in range(n):
+            acc = rhs[r]
+            for t in range(r):
+                acc -= Lk[r, t] * rhs[t]
+            rhs[r] = acc / Lk[r, r]
     for i in range(n):
         acc = 0.0
         for r in range(n):
@@ -537,6 +588,15 @@ def _floor_step(  # pragma: no cover (compiled)
         for i in range(n):
             acc += Ve[r, i] * w[i]
         u[r] = acc
+    if probing:  # u ← L⁻ᵀ u, then the probe's excitation: u + d(k)
+        for r in range(n - 1, -1, -1):
+            acc = u[r]
+            for t in range(r + 1, n):
+                acc -= Lk[t, r] * u[t]
+            u[r] = acc / Lk[r, r]
+        for r in range(n):
+            u[r] = u[r] + dither_k[r]
+            u_req_k[r] = u[r]
     return 0
 
 
@@ -562,6 +622,10 @@ def control_step(  # pragma: no cover (compiled)
     c,
     g0_const,
     g0_per_norm,
+    probing,
+    metric,
+    dither,
+    u_req,
     modification,
     ws_f,
     ws_i,
@@ -582,6 +646,10 @@ def control_step(  # pragma: no cover (compiled)
         g₀ = g0_const + g0_per_norm ‖φ‖ (the caller's
         ``IterativeNNController.floor_coefficients``); g₀ > 0 takes the floor
         instead of the threshold rule, as ``modify(floor=g₀)`` does.
+        probing: 1 the floor in the probe's metric (the controller's ``probing``):
+        metric (N, n, n) the Cholesky factors of P(k), dither (N, n) the
+        excitation d(k) added to u, u_req (N, n) the controls requested (out);
+        0: unused (any arrays of those types).
         modification: 1 law (25), 0 law (11).
         ws_f, ws_i: float and int work arrays (:class:`Workspace`).
         u (n,): out. rec_x (N+1, m), rec_p (N,) int, rec_diag (3, N) σ_min,
@@ -671,6 +739,9 @@ def control_step(  # pragma: no cover (compiled)
         for l_ in range(L):
             nrm += phi[l_] * phi[l_]
         g0 = g0_const + g0_per_norm * math.sqrt(nrm)
+        if probing and not g0 > 0.0:
+            return 3  # the threshold rule with the probe's excitation: the numpy path
+        k_metric = k if probing else 0  # (metric is (1, 1, 1) when not probing)
         if g0 > 0.0:  # the floor departure (modify(floor=g₀), _modify_floor)
             return _floor_step(
                 k,
@@ -700,7 +771,14 @@ def control_step(  # pragma: no cover (compiled)
                 u,
                 rec_p,
                 rec_diag,
+                probing,
+                metric[k_metric],
+                U1,
+                dither[k],
+                u_req[k],
             )
+    elif probing:
+        return 3  # law (11) with the probe's excitation: the numpy path
     # (12) SVD Ĝ = U₁ S₁ V₁ᵀ (one-sided Jacobi: A ← Ĝ V₁ = U₁ S₁)
     if not _jacobi(A, V1, sigma):
         return 3
@@ -835,6 +913,10 @@ def observe_act(  # pragma: no cover (compiled)
     c,
     g0_const,
     g0_per_norm,
+    probing,
+    metric,
+    dither,
+    u_req,
     modification,
     ws_f,
     ws_i,
@@ -875,6 +957,10 @@ def observe_act(  # pragma: no cover (compiled)
         c,
         g0_const,
         g0_per_norm,
+        probing,
+        metric,
+        dither,
+        u_req,
         modification,
         ws_f,
         ws_i,
@@ -919,10 +1005,10 @@ _STEP_FIELDS = frozenset(
         "basis",
         "segments",
         "floor",  # g₀ comes in as the caller's floor_coefficients (a, b): g₀ = a + b‖φ‖
+        "probe",  # the metric P(k) and the excitation d(k) come in as the caller's arrays
     }
 )
-# the blend, and the floor in the probe's metric (Ḡ ≥ g₀ P): numpy path
-_REQUIRED = {"svd_alignment": False, "blend": 0.0, "probe": 0.0}
+_REQUIRED = {"svd_alignment": False, "blend": 0.0}  # the blend: numpy path
 
 
 def covers(config) -> bool:
