@@ -292,10 +292,12 @@ def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths()
     n=st.integers(1, 7),
     kind=st.sampled_from(["spd", "indefinite", "rank", "skew", "zero"]),
     seed=st.integers(0, 2**32 - 1),
+    probing=st.booleans(),
 )
-def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed):
-    """Ḡ ≥ g₀P with P = LLᵀ (the probe's metric) and the probe's excitation d(k), kernel vs
-    modify(metric=L) + d(k): u (and the recorded request) to 1e-13 relative, p, bound
+def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed, probing):
+    """Ḡ ≥ g₀P with P = LLᵀ (the probe's metric, or one set from outside without probing,
+    as scripts/metric_oracle.py does) and, probing, its excitation d(k), kernel vs
+    modify(metric=L) (+ d(k)): u (and the recorded request) to 1e-13 relative, p, bound
     g₀ⁿ det P, |det Ḡ|."""
     rng = np.random.default_rng(seed)
     N = 20
@@ -303,10 +305,11 @@ def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed):
     prob = TrackingProblem.for_robot(
         q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0), u_max=np.full(n, 5.0)
     )
-    config = ControllerConfig(basis=BasisConfig(kind="constant"), gain=(3.0,), probe=0.2)
+    probe = 0.2 if probing else 0.0
+    config = ControllerConfig(basis=BasisConfig(kind="constant"), gain=(3.0,), probe=probe)
     ref = IterativeNNController(prob, config, kernel=False)
     ker = IterativeNNController(prob, config, kernel=True)
-    assert ref.probing and ker.probing and ker.uses_kernel
+    assert ref.probing == ker.probing == probing and ker.uses_kernel
     B = rng.normal(size=(N, n, n))
     metric = np.linalg.cholesky(B @ B.transpose(0, 2, 1) + 0.5 * np.eye(n))
     for c in (ref, ker):
@@ -321,12 +324,13 @@ def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed):
     with pytest.MonkeyPatch.context() as mp:
         kernel_only(ker, mp)
         u_ref, u_ker, tr, tk = step_both(ref, ker, k, prob.x_d[k])
-    assert np.any(ker._dither[k] != 0)  # the first visits probe
     assert tk["p"][k] == tr["p"][k]
     np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
-    np.testing.assert_allclose(
-        ker._u_req[k], ref._u_req[k], rtol=0, atol=1e-13 * np.abs(u_ref).max()
-    )
+    if probing:
+        assert np.any(ker._dither[k] != 0)  # the first visits probe
+        np.testing.assert_allclose(
+            ker._u_req[k], ref._u_req[k], rtol=0, atol=1e-13 * np.abs(u_ref).max()
+        )
     for key in ("bound", "absdet"):
         np.testing.assert_allclose(tk[key][k], tr[key][k], rtol=1e-12)
 

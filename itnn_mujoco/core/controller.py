@@ -333,9 +333,11 @@ class IterativeNNController:
             float(cfg.threshold),
             float(cfg.c),
             *(float(v) for v in self.floor_coefficients()),
-            # the probe: the floor's metric (Cholesky factors), the excitation, u requested
+            # the floor's metric (Cholesky factors, as modified() uses it), the probe's
+            # excitation and the controls requested
+            int(self._metric is not None),
+            self._metric if self._metric is not None else _NO_METRIC,
             int(self.probing),
-            self._metric if self.probing else _NO_METRIC,
             self._dither,
             self._u_req if self.probing else self._dither,
             int(cfg.modification),

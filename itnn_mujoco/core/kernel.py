@@ -459,6 +459,7 @@ def _floor_step(  # pragma: no cover (compiled)
     u,
     rec_p,
     rec_diag,
+    use_metric,
     probing,
     Lk,
     LV,
@@ -474,10 +475,10 @@ def _floor_step(  # pragma: no cover (compiled)
     |det Ḡ| = Π max(λᵢ, g₀). G and f are Ĝ and f̂ on entry; f becomes f̄. A
     holds a copy of Ĝ on entry (overwritten).
 
-    ``probing``: the floor in the probe's metric P = L Lᵀ (Lk lower-triangular):
+    ``use_metric``: the floor in a metric P = L Lᵀ (Lk lower-triangular; the probe's):
     Ḡ = L Ṽ max(Λ̃, g₀) Ṽᵀ Lᵀ with Ṽ Λ̃ Ṽᵀ = L⁻¹ (Ĝ + Ĝᵀ)/2 L⁻ᵀ (so Ḡ ≥ g₀ P),
-    Ḡ⁻¹ = L⁻ᵀ Ṽ max(Λ̃, g₀)⁻¹ Ṽᵀ L⁻¹, |det Ḡ| = Π max(λ̃ᵢ, g₀) (Π Lᵢᵢ)², and the
-    probe's excitation d(k) is added to the control: u ← u + d(k), recorded in u_req_k.
+    Ḡ⁻¹ = L⁻ᵀ Ṽ max(Λ̃, g₀)⁻¹ Ṽᵀ L⁻¹, |det Ḡ| = Π max(λ̃ᵢ, g₀) (Π Lᵢᵢ)². ``probing``: the
+    probe's excitation d(k) is added to the control, u ← u + d(k), recorded in u_req_k.
     """
     n = G.shape[0]
     m = x.shape[0]
@@ -490,7 +491,7 @@ def _floor_step(  # pragma: no cover (compiled)
         for j in range(n):
             S[r, j] = 0.5 * (G[r, j] + G[j, r])
     det_metric = 1.0
-    if probing:  # S ← L⁻¹ S L⁻ᵀ: Y = L⁻¹ S (into X), then L⁻¹ Yᵀ (S symmetric)
+    if use_metric:  # S ← L⁻¹ S L⁻ᵀ: Y = L⁻¹ S (into X), then L⁻¹ Yᵀ (S symmetric)
         for j in range(n):
             for r in range(n):
                 acc = S[r, j]
@@ -525,7 +526,7 @@ def _floor_step(  # pragma: no cover (compiled)
     rec_diag[1, k] = g0 ** float(n) * det_metric  # |det Ḡ| ≥ g₀ⁿ det P (Ḡ ≥ g₀ P)
     rec_diag[2, k] = det * det_metric
     B = Ve  # Ḡ = B max(Λ, g₀) Bᵀ: B = V, or L Ṽ in the probe's metric
-    if probing:
+    if use_metric:
         for r in range(n):
             for i in range(n):
                 acc = 0.0
@@ -572,7 +573,7 @@ def _floor_step(  # pragma: no cover (compiled)
         for j in range(m):
             z += C[r, j] * x[j]
         rhs[r] = (z_d[k + 1, r] - z) / tau - f[r] + gain[r] * e_prev[k + 1, r]
-    if probing:  # rhs ← L⁻¹ rhs
+    if use_metric:  # rhs ← L⁻¹ rhs
         for r in range(n):
             acc = rhs[r]
             for t in range(r):
@@ -588,12 +589,13 @@ def _floor_step(  # pragma: no cover (compiled)
         for i in range(n):
             acc += Ve[r, i] * w[i]
         u[r] = acc
-    if probing:  # u ← L⁻ᵀ u, then the probe's excitation: u + d(k)
+    if use_metric:  # u ← L⁻ᵀ u
         for r in range(n - 1, -1, -1):
             acc = u[r]
             for t in range(r + 1, n):
                 acc -= Lk[t, r] * u[t]
             u[r] = acc / Lk[r, r]
+    if probing:  # the probe's excitation: u + d(k)
         for r in range(n):
             u[r] = u[r] + dither_k[r]
             u_req_k[r] = u[r]
@@ -622,8 +624,9 @@ def control_step(  # pragma: no cover (compiled)
     c,
     g0_const,
     g0_per_norm,
-    probing,
+    use_metric,
     metric,
+    probing,
     dither,
     u_req,
     modification,
@@ -646,10 +649,10 @@ def control_step(  # pragma: no cover (compiled)
         g₀ = g0_const + g0_per_norm ‖φ‖ (the caller's
         ``IterativeNNController.floor_coefficients``); g₀ > 0 takes the floor
         instead of the threshold rule, as ``modify(floor=g₀)`` does.
-        probing: 1 the floor in the probe's metric (the controller's ``probing``):
-        metric (N, n, n) the Cholesky factors of P(k), dither (N, n) the
-        excitation d(k) added to u, u_req (N, n) the controls requested (out);
-        0: unused (any arrays of those types).
+        use_metric: 1 the floor in the metric P(k) (the controller's ``_metric``,
+        the probe's): metric (N, n, n) its Cholesky factors; 0: metric unused.
+        probing: 1 the probe's excitation: dither (N, n) d(k) added to u,
+        u_req (N, n) the controls requested (out); 0: unused.
         modification: 1 law (25), 0 law (11).
         ws_f, ws_i: float and int work arrays (:class:`Workspace`).
         u (n,): out. rec_x (N+1, m), rec_p (N,) int, rec_diag (3, N) σ_min,
@@ -741,7 +744,7 @@ def control_step(  # pragma: no cover (compiled)
         g0 = g0_const + g0_per_norm * math.sqrt(nrm)
         if probing and not g0 > 0.0:
             return 3  # the threshold rule with the probe's excitation: the numpy path
-        k_metric = k if probing else 0  # (metric is (1, 1, 1) when not probing)
+        k_metric = k if use_metric else 0  # (metric is (1, 1, 1) without one)
         if g0 > 0.0:  # the floor departure (modify(floor=g₀), _modify_floor)
             return _floor_step(
                 k,
@@ -771,6 +774,7 @@ def control_step(  # pragma: no cover (compiled)
                 u,
                 rec_p,
                 rec_diag,
+                use_metric,
                 probing,
                 metric[k_metric],
                 U1,
@@ -913,8 +917,9 @@ def observe_act(  # pragma: no cover (compiled)
     c,
     g0_const,
     g0_per_norm,
-    probing,
+    use_metric,
     metric,
+    probing,
     dither,
     u_req,
     modification,
@@ -957,8 +962,9 @@ def observe_act(  # pragma: no cover (compiled)
         c,
         g0_const,
         g0_per_norm,
-        probing,
+        use_metric,
         metric,
+        probing,
         dither,
         u_req,
         modification,
