@@ -39,6 +39,8 @@ from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 
+_NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument when not probing (unused)
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
@@ -218,8 +220,8 @@ class IterativeNNController:
             raise ValueError("the compiled kernel does not cover this configuration")
         self.uses_kernel = covered and (kernel or (kernel is None and _kernel.enabled()))
         self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
-        self._kargs: tuple = ()
-        self._kobs: tuple = ()
+        self._kact: tuple = ()  # control_step's arguments after (k, x), per trial
+        self._kobs_act: tuple = ()  # observe_act's after (k, u_applied, x_next, act_next)
         # the floor's metric measured by the probe (core/probe.py); None: Ḡ ≥ g₀ I
         self.probing = config.floor > 0 and config.probe > 0 and problem.u_max is not None
         self.probe: Probe | None = None
@@ -295,14 +297,14 @@ class IterativeNNController:
             "reached": 0,
             "stopped": False,
         }
-        if self._ws is not None:
-            self._kernel_args(tr, diag)
         if self.probing:
             # an instant is probed on its first visits, and until its window is measured
             fresh = (self.probe.visits < self.config.probe_trials) | ~self.measured  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
             self._u_req = np.full((N, n), np.nan)
+        if self._ws is not None:
+            self._kernel_args(tr, diag)
         return h
 
     def _set_metric(self) -> None:
@@ -317,7 +319,7 @@ class IterativeNNController:
         m = prob.m
         centres = basis._centres if basis._centres is not None else np.zeros((1, m))
         exps = basis._exponents if basis._exponents is not None else np.zeros((1, m))
-        self._kargs = (
+        kargs = (
             prob.x_d,
             self._inv_scale,
             prob.C,
@@ -333,21 +335,33 @@ class IterativeNNController:
             float(prob.tau),
             float(cfg.threshold),
             float(cfg.c),
+            *(float(v) for v in self.floor_coefficients()),
+            # the floor's metric (Cholesky factors, as modified() uses it), the probe's
+            # excitation and the controls requested
+            int(self._metric is not None),
+            self._metric if self._metric is not None else _NO_METRIC,
+            int(self.probing),
+            self._dither,
+            self._u_req if self.probing else self._dither,
             int(cfg.modification),
             ws.f,
             ws.i,
             ws.u,
         )
         seg = cfg.segments
-        self._kobs = (self._err_idx, bool(seg.enabled), float(seg.omega))
-        self._krec = (tr["x"], tr["p"], diag)
-        self._krec_obs = (tr["u"], tr["x"], tr["err"], tr["p"], diag)
+        # one tuple per call (one star-unpack per step)
+        self._kact = (*kargs, tr["x"], tr["p"], diag)
+        self._kobs_act = (
+            *(self._err_idx, bool(seg.enabled), float(seg.omega)),
+            *kargs,
+            *(tr["u"], tr["x"], tr["err"], tr["p"], diag),
+        )
 
     def act(self, k: int, x: np.ndarray) -> np.ndarray:
         """The control at instant k for state x(k, i) (law (25), or (11))."""
         if self._ws is not None:
             x = np.asarray(x, dtype=float)
-            if _kernel.control_step(k, x, *self._kargs, *self._krec) == _kernel.OK:
+            if _kernel.control_step(k, x, *self._kact) == _kernel.OK:
                 return self._ws.u.copy()
             # singular or not handled by the kernel: the reference decides (and raises)
         return self._act_numpy(k, x)
@@ -369,11 +383,20 @@ class IterativeNNController:
             metric=None if self._metric is None else self._metric[k],
         )
 
-    def floor_level(self, phi: np.ndarray) -> float:
-        """g₀ of the floor at basis values phi: ϑ‖φ‖ in the probe's metric, else ϑcγ‖φ‖."""
+    def floor_coefficients(self) -> tuple[float, float]:
+        """(a, b) of the floor's level g₀ = a + b‖φ‖ (ControllerConfig.floor; g₀ = 0: the
+        threshold rule): b = ϑ in the probe's metric, else ϑcγ; a = 0. The one definition
+        of g₀: :meth:`floor_level` (the numpy path, :meth:`modified`) and the compiled
+        kernel (which computes ‖φ‖ itself from these two numbers, read at each
+        start_trial) both use it."""
         cfg = self.config
         scale = 1.0 if self._metric is not None else cfg.c * cfg.gamma
-        return cfg.floor * scale * float(np.linalg.norm(phi))
+        return 0.0, cfg.floor * scale
+
+    def floor_level(self, phi: np.ndarray) -> float:
+        """g₀ of the floor at basis values phi (see :meth:`floor_coefficients`)."""
+        a, b = self.floor_coefficients()
+        return a + b * float(np.linalg.norm(phi))
 
     def _act_numpy(self, k: int, x: np.ndarray) -> np.ndarray:
         """act() by the numpy reference path."""
@@ -436,13 +459,7 @@ class IterativeNNController:
         tr = self._trial
         x_next = np.asarray(x_next, dtype=float)
         stop, status, _ = _kernel.observe_act(
-            k,
-            np.asarray(u_applied, dtype=float),
-            x_next,
-            *self._kobs,
-            act_next,
-            *self._kargs,
-            *self._krec_obs,
+            k, np.asarray(u_applied, dtype=float), x_next, act_next, *self._kobs_act
         )
         tr["reached"] = k + 1
         if stop:
