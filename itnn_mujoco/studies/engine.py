@@ -359,11 +359,10 @@ def _run_on_ray(
                 )
             finished(cell, row)
     except KeyboardInterrupt:
-        for ref in list(pending):
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:
-                pass
+        # no ray.cancel(force=True) here: racing a task that completes at that moment it
+        # aborts the driver inside Ray's core worker (a failed check, "Tried to complete
+        # task that was not pending", seen with Ray 2.61), exit status 1 instead of 130.
+        # The driver's exit ends the tasks it owns; the finished cells are on disk.
         raise
     finally:
         if started:
