@@ -66,7 +66,6 @@ def test_paper_scheme_is_the_papers():
         "position_learning",
         "position_leakage",
         "floor",
-        "probe",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
     assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance

@@ -91,11 +91,10 @@ def test_requested_torque_and_saturation_per_joint(two_link):
     per-joint saturation counts are the steps at which that joint's applied torque sits at
     its limit (counted here from the captured torques, not from the runner's counter)."""
     env = make_environment(two_link)
-    # the identity floor at γ = 1: stiff for this arm, its first trials saturate
-    ctrl = make_controller(env, two_link.controller.replace(probe=0.0, gamma=1.0))
+    ctrl = make_controller(env, two_link.controller.for_scheme("tuned"))
     lim = np.asarray(env.torque_limits)
     saturated_trials = 0
-    for _ in range(3):
+    for _ in range(3):  # the first trials of two_link saturate (README: "while it learns")
         _, rec, cap = run_trial(env, ctrl, capture=True)
         at_limit = np.isclose(np.abs(cap.torque), lim, rtol=0, atol=1e-12)  # (K, n)
         assert rec.saturated_per_joint == tuple(int(v) for v in at_limit.sum(axis=0))

@@ -30,12 +30,12 @@ setting                paper      tuned       departure
                                               eigenvalues lifted to ≥ ϑcγ‖φ‖
                                               (replaces the threshold rule:
                                               SPD, continuous, no SVD choice)
-``probe``              ``0``      ``0.2``     the floor's metric measured: the
-                                              first visits of each instant add
-                                              a random ±a ū torque, G is
-                                              measured with it, Ḡ ≥ ϑ‖φ‖P(k)
-                                              with P ≈ G (no γ, c in the
-                                              floor; needs the torque limits)
+``probe``              ``0``      ``0``       a > 0: the floor's metric measured:
+                                              the first visits of each instant
+                                              add a random ±a ū torque and G is
+                                              measured with it (Ḡ ≥ ϑ P(k),
+                                              P ≈ G; no γ, c in the floor);
+                                              off: see docs/algorithm.md §9
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -188,7 +188,7 @@ class ControllerConfig:
         "arm); 0: the paper's threshold rule with T",
     )
     probe: float = doc(
-        0.2,
+        0.0,
         "a in [0, 0.5]: with the floor, the first `probe_trials` visits of each instant add "
         "a random ±a × torque limit to each joint's torque, and the floor's metric becomes "
         "the coupling P(k) ≈ G measured with it (Ḡ ≥ ϑ‖φ‖P; before any measurement P₀: an "
