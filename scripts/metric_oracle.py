@@ -8,6 +8,7 @@ does not have — to bound what a perfect measurement would give:
 
     python scripts/metric_oracle.py --case jaco_pick_place --iterations 40
     python scripts/metric_oracle.py --case light_arm --case panda_pick_place --theta 1
+    python scripts/metric_oracle.py --case light_arm --diagonal-scale 380   (S·diag(1/ū))
 
 It prints converged_iteration, late RMS and saturated steps per case.
 """
@@ -47,10 +48,17 @@ def inverse_inertia(env) -> np.ndarray:
     return np.array(out)
 
 
-def run_case(name: str, iterations: int, theta: float, extra: list[str]) -> dict:
-    task = apply_overrides(load_task(name), [f"controller.floor={theta}", *extra])
+def run_case(
+    name: str, iterations: int, theta: float, extra: list[str], diagonal: float | None = None
+) -> dict:
+    # the exact metric instead of the probe's (the probe off: no excitation, no estimate)
+    overrides = [f"controller.floor={theta}", "controller.probe=0", *extra]
+    task = apply_overrides(load_task(name), overrides)
     env = make_environment(task)
-    chol = np.linalg.cholesky(inverse_inertia(env))
+    P = inverse_inertia(env)
+    if diagonal is not None:  # S · diag(1/ū): one scale, the torque limits' directions
+        P = np.broadcast_to(np.diag(diagonal / np.asarray(env.torque_limits)), P.shape)
+    chol = np.linalg.cholesky(P)
     original = core_controller.IterativeNNController.__init__
 
     def with_exact_metric(self, *args, **kwargs):
@@ -84,6 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=40)
     ap.add_argument("--theta", type=float, default=1.0, help="ϑ: Ḡ ≥ ϑ M⁻¹ (default 1)")
     ap.add_argument("--set", action="append", default=[], help="override for every case")
+    ap.add_argument(
+        "--diagonal-scale",
+        type=float,
+        help="instead of M⁻¹, the metric S·diag(1/ū) (ū the torque limits): one scale S",
+    )
     args = ap.parse_args(argv)
     cases = args.case or [
         "jaco_pick_place",
@@ -95,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| case | converged | late RMS (rad) | saturated steps |")
     print("|---|---|---|---|")
     for name in cases:
-        r = run_case(name, args.iterations, args.theta, args.set)
+        r = run_case(name, args.iterations, args.theta, args.set, args.diagonal_scale)
         late = "—" if r["late"] is None else f"{r['late']:.3g}"
         print(f"| {r['case']} | {r['converged']} | {late} | {r['sat']} |", flush=True)
     return 0
