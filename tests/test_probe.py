@@ -101,3 +101,34 @@ def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():
         same = modify(W, F, phi, threshold=0.1, c=0.5, floor=g0, metric=np.eye(n))
         np.testing.assert_allclose(same.G_bar, plain.G_bar, atol=1e-12)
         np.testing.assert_allclose(same.f_bar, plain.f_bar, atol=1e-12)
+
+
+def test_probe_measures_the_two_link_arms_inverse_inertia():
+    """One probed trial of the two-link arm in MuJoCo: P(k) against the true M(q_d(k))⁻¹."""
+    import mujoco
+
+    from itnn_mujoco.controllers.nn import make_controller
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.overrides import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.loop import run_trial
+
+    task = apply_overrides(load_task("two_link"), ["controller.probe=0.2"])
+    env = make_environment(task)
+    ctrl = make_controller(env, task.controller)
+    rep, _, _ = run_trial(env, ctrl)
+    assert rep.reached == ctrl.problem.N and ctrl.measured.mean() > 0.9
+    m, d = env.model, env.data
+    dof, qadr = env.index.dof_adr, env.index.qpos_adr
+    M = np.zeros((m.nv, m.nv))
+    worst = []
+    for k in range(30, ctrl.problem.N - 30, 10):
+        d.qpos[qadr] = ctrl.problem.x_d[k, : ctrl.problem.n]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M)
+        G = np.linalg.inv(M[np.ix_(dof, dof)])
+        Li = np.linalg.inv(np.linalg.cholesky(ctrl.P[k]))
+        ev = np.linalg.eigvalsh(Li @ G @ Li.T)  # eigenvalues of P⁻¹G: 1 if P = G
+        worst.append(max(ev.max(), 1 / ev.min()))
+    # the floor at ϑ = 1 stays a contraction while P is within 2× of G in every direction
+    assert np.median(worst) < 1.3 and max(worst) < 2.0, (np.median(worst), max(worst))

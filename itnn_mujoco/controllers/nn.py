@@ -9,10 +9,11 @@ from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 
 __all__ = ["KNOWS", "make_controller"]
 
-KNOWS = "nothing of f, G (tuned: sizes its probe by the torque limits)"
-"""What the NN controller is given of the model: its weights start at zero; the tuned
-scheme measures the floor's metric P ≈ G with the probe from the declared torque limits
-(docs/algorithm.md §9); the paper scheme uses the library's γ, c, T."""
+KNOWS = "nothing of f, G (γ, T set in the task)"
+"""What the NN controller is given of the model: its weights start at zero; the task
+file's γ (F = γ I) and threshold T are chosen by whoever wrote it. With ``probe`` on
+(off by default) the floor's metric is measured from the declared torque limits instead
+(docs/algorithm.md §9)."""
 
 
 def make_controller(env: Any, config: ControllerConfig) -> IterativeNNController:
