@@ -114,11 +114,11 @@ class Probe:
             r0 = max(0, lag - 1)
             D[r0:, lag * n : (lag + 1) * n] = d[r0 + 1 - lag : K - lag]
         live = np.any(d[1:] != 0, axis=1) & keep[1:] & keep[:-1]
-        if not live.any():
+        if np.count_nonzero(live) <= 2 * D.shape[1]:
+            # a trial too short to judge its own noise level (one that left Ω within a
+            # few steps is the violent kind): its samples are not used
             return
-        # too few samples for the residual regression (a short trial): weight 1
-        few = np.count_nonzero(live) <= 2 * D.shape[1]
-        w = np.ones(np.count_nonzero(live)) if few else self._weights(da[live], D[live])
+        w = self._weights(da[live], D[live])
         ks = np.arange(1, K)[live]
         self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
         self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
