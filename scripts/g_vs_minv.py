@@ -41,6 +41,7 @@ from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.network import coupling
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task, task_from_mapping
 from itnn_mujoco.training.checkpoint import load_checkpoint
 from itnn_mujoco.training.runner import make_controller, run_trial
@@ -57,6 +58,8 @@ def trained_controller(args: argparse.Namespace):
         ctrl.load_state_dict(arrays)
         return task, env, ctrl, f"the checkpoint of {args.run} ({ctrl.iteration} trials)"
     task = load_task(args.task)
+    if args.set:
+        task = apply_overrides(task, args.set)
     cfg = task.controller.for_scheme(args.scheme)
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
@@ -212,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="docs/g_vs_minv.png", help="figure (PNG)")
     ap.add_argument("--json", help="also write the figures here")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--set", action="append", default=[], help="override a task setting")
     args = ap.parse_args(argv)
     try:
         task, env, ctrl, where = trained_controller(args)
