@@ -62,8 +62,8 @@ def prior_coupling(e_omega: np.ndarray, u_max: np.ndarray, tau: float) -> np.nda
     static sag under any load the motors can carry stays within Ω, and the
     first steps are a contraction for every arm whose acceleration authority
     ū_j λ(M⁻¹) stays below 2 e_Ω/τ (400 rad/s² at Λ = 10/s, Ω = 0.2 rad,
-    τ = 10 ms). Softer priors (s = 3, 10) were measured: they sag out of Ω
-    within 15–100 steps and made training slower on every shipped arm.
+    τ = 10 ms). Softer priors (s > 1) were tried during development: they sag
+    out of Ω early and slowed training on every shipped arm.
     """
     e = np.asarray(e_omega, float) / (tau * np.asarray(u_max, float))
     return np.diag(PRIOR_SOFTNESS * e)
