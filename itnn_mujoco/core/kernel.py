@@ -4,7 +4,7 @@ The readable reference is the numpy code of :mod:`~itnn_mujoco.core.basis`,
 :mod:`~itnn_mujoco.core.modification` and :mod:`~itnn_mujoco.core.law`; this
 module computes the same quantities for one control step in one compiled
 call, with the equation numbers beside the code, and agrees with the
-reference to round-off (``tests/test_kernel.py``). What it does differently:
+reference to round-off (``tests/core/test_kernel.py``). What it does differently:
 
 - no per-step allocation: every intermediate lives in work arrays made once
   per controller (:class:`Workspace`);

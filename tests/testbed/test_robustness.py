@@ -217,7 +217,7 @@ def test_robustness_script_writes_the_table(tmp_path, capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "robustness.py"
+    path = Path(__file__).resolve().parents[2] / "scripts" / "robustness.py"
     spec = importlib.util.spec_from_file_location("robustness_script", path)
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)

@@ -22,7 +22,7 @@ from itnn_mujoco.studies.engine import cell_rows, run_sweep
 from itnn_mujoco.studies.sweep import cell_row, load_sweep, result_figures
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable
 RAY = str(Path(PY).with_name("ray"))
 

@@ -18,7 +18,7 @@ from itnn_mujoco.testbed.task import (
     task_from_mapping,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:

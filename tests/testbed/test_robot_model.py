@@ -20,7 +20,7 @@ from itnn_mujoco.training.runner import RunSettings, train
 
 MANIPULATOR = Path(dm_control.__file__).parent / "suite" / "manipulator.xml"
 TWO_LINK = (MODELS_DIR / "two_link.xml").read_text()
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 # The two-link arm written in degrees (MJCF's default unit): the elbow's range
 # ±160°, the base rotated by euler 90°, a tilted elbow body by 30° about z.

@@ -9,7 +9,7 @@ OpenBLAS): another LAPACK build may legitimately differ in the last bits.
 The figures are those of the numpy reference path (``ITNN_KERNEL=0``): the
 compiled kernel (``core/kernel.py``, the default) agrees with it to round-off
 per step, and the learning amplifies round-off as a one-ulp change of the
-input does (``tests/test_kernel.py``), so its runs are not bit-identical to these.
+input does (``tests/core/test_kernel.py``), so its runs are not bit-identical to these.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training import runner
 from itnn_mujoco.training.runner import RunSettings, train
 
-GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_30_trials.json").read_text())
+GOLDEN = json.loads((Path(__file__).parents[1] / "data" / "golden_30_trials.json").read_text())
 
 
 @pytest.mark.parametrize("case", sorted(GOLDEN))
