@@ -218,6 +218,12 @@ class ControllerConfig:
         check(self.floor >= 0, "floor", self.floor, "a number ≥ 0")
         check(0 <= self.probe <= 0.5, "probe", self.probe, "a number in [0, 0.5]")
         check(
+            self.probe == 0 or self.floor > 0,
+            "probe",
+            self.probe,
+            f"0 while floor = {self.floor} (the probe measures the floor's metric)",
+        )
+        check(
             1 <= self.probe_trials <= 100, "probe_trials", self.probe_trials, "an integer in 1..100"
         )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")

@@ -223,7 +223,12 @@ class IterativeNNController:
         self._kact: tuple = ()  # control_step's arguments after (k, x), per trial
         self._kobs_act: tuple = ()  # observe_act's after (k, u_applied, x_next, act_next)
         # the floor's metric measured by the probe (core/probe.py); None: Ḡ ≥ g₀ I
-        self.probing = config.floor > 0 and config.probe > 0 and problem.u_max is not None
+        if config.probe > 0 and problem.u_max is None:
+            raise ValueError(
+                f"probe = {config.probe}: the probe sizes its excitation by the plant's "
+                "input limits, and this problem declares none (TrackingProblem.u_max)"
+            )
+        self.probing = config.floor > 0 and config.probe > 0
         self.probe: Probe | None = None
         self._metric: np.ndarray | None = None
         self._dither = np.zeros((N, n))

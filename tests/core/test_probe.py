@@ -132,3 +132,21 @@ def test_probe_measures_the_two_link_arms_inverse_inertia():
         worst.append(max(ev.max(), 1 / ev.min()))
     # the floor at ϑ = 1 stays a contraction while P is within 2× of G in every direction
     assert np.median(worst) < 1.3 and max(worst) < 2.0, (np.median(worst), max(worst))
+
+
+def test_a_probe_that_could_not_act_is_refused():
+    """Nothing silently off: the probe needs the floor and the plant's input limits."""
+    import re
+
+    import pytest
+
+    from itnn_mujoco.core.config import ControllerConfig
+    from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+    from itnn_mujoco.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape("probe = 0.2: expected 0 while floor = 0")):
+        ControllerConfig(probe=0.2, floor=0.0)
+    problem = TrackingProblem.for_state(np.zeros((11, 2)), 0.01)  # no u_max
+    with pytest.raises(ValueError, match="declares none"):
+        IterativeNNController(problem, ControllerConfig(probe=0.2))
+    IterativeNNController(problem, ControllerConfig())  # the default does not probe
