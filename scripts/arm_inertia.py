@@ -16,7 +16,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco
 import numpy as np
 
 from itnn_mujoco.testbed.environment import make_environment
@@ -26,16 +25,11 @@ from itnn_mujoco.testbed.task import load_task, shipped_tasks
 def along_motion(task) -> dict[str, float]:
     env = make_environment(task)
     traj = env.trajectory
-    m, d = env.model, env.data
-    dof, qadr = env.index.dof_adr, env.index.qpos_adr
     env.reset()
-    M = np.zeros((m.nv, m.nv))
+    arm = env.model_access()
     quad, smin, smax = [], [], []
     for k in range(0, traj.N + 1, 2):
-        d.qpos[qadr] = traj.q[k]
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, M)
-        Minv = np.linalg.inv(M[np.ix_(dof, dof)])
+        Minv = np.linalg.inv(arm.mass_matrix_at(traj.q[k]))
         s = np.linalg.svd(Minv, compute_uv=False)
         smin.append(s[-1])
         smax.append(s[0])

@@ -21,7 +21,6 @@ import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco
 import numpy as np
 
 from itnn_mujoco.core import controller as core_controller
@@ -34,18 +33,9 @@ from itnn_mujoco.training.runner import RunSettings, train
 
 def inverse_inertia(env) -> np.ndarray:
     """M(q_d(k))⁻¹ of the arm's joints at every sample, (N+1, n, n)."""
-    m, d = env.model, env.data
-    dof, qadr = env.index.dof_adr, env.index.qpos_adr
-    traj = env.trajectory
     env.reset()
-    M = np.zeros((m.nv, m.nv))
-    out = []
-    for k in range(traj.N + 1):
-        d.qpos[qadr] = traj.q[k]
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, M)
-        out.append(np.linalg.inv(M[np.ix_(dof, dof)]))
-    return np.array(out)
+    arm = env.model_access()
+    return np.array([np.linalg.inv(arm.mass_matrix_at(q)) for q in env.trajectory.q])
 
 
 def run_case(

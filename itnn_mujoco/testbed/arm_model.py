@@ -38,6 +38,7 @@ class ArmModel:
         self._grav = mujoco.MjData(cf)  # for g(q)
         self._g = np.zeros(cf.nv)
         self._M = np.zeros((env.model.nv, env.model.nv))
+        self._at = mujoco.MjData(env.model)  # for M at a given q
         self._qpos = env.index.qpos_adr
         self._dof = env.index.dof_adr
 
@@ -45,6 +46,16 @@ class ArmModel:
         """M(q) (n, n) of the controlled joints at the current state (armature included)."""
         env = self._env
         mujoco.mj_fullM(env.model, env.data, self._M)
+        return self._M[np.ix_(self._dof, self._dof)].copy()
+
+    def mass_matrix_at(self, q: np.ndarray) -> np.ndarray:
+        """M(q) (n, n) of the controlled joints at joint positions q (n,), every other
+        degree of freedom (fingers, box) where the simulation has it now."""
+        env, d = self._env, self._at
+        d.qpos[:] = env.data.qpos
+        d.qpos[self._qpos] = q
+        mujoco.mj_forward(env.model, d)
+        mujoco.mj_fullM(env.model, d, self._M)
         return self._M[np.ix_(self._dof, self._dof)].copy()
 
     def bias_forces(self) -> np.ndarray:

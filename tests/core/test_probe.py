@@ -105,8 +105,6 @@ def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():
 
 def test_probe_measures_the_two_link_arms_inverse_inertia():
     """One probed trial of the two-link arm in MuJoCo: P(k) against the true M(q_d(k))⁻¹."""
-    import mujoco
-
     from itnn_mujoco.controllers.nn import make_controller
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.overrides import apply_overrides
@@ -118,15 +116,10 @@ def test_probe_measures_the_two_link_arms_inverse_inertia():
     ctrl = make_controller(env, task.controller)
     rep, _, _ = run_trial(env, ctrl)
     assert rep.reached == ctrl.problem.N and ctrl.measured.mean() > 0.9
-    m, d = env.model, env.data
-    dof, qadr = env.index.dof_adr, env.index.qpos_adr
-    M = np.zeros((m.nv, m.nv))
+    arm = env.model_access()
     worst = []
     for k in range(30, ctrl.problem.N - 30, 10):
-        d.qpos[qadr] = ctrl.problem.x_d[k, : ctrl.problem.n]
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, M)
-        G = np.linalg.inv(M[np.ix_(dof, dof)])
+        G = np.linalg.inv(arm.mass_matrix_at(ctrl.problem.x_d[k, : ctrl.problem.n]))
         Li = np.linalg.inv(np.linalg.cholesky(ctrl.P[k]))
         ev = np.linalg.eigvalsh(Li @ G @ Li.T)  # eigenvalues of P⁻¹G: 1 if P = G
         worst.append(max(ev.max(), 1 / ev.min()))
