@@ -251,8 +251,7 @@ class IterativeNNController:
             "iteration": np.array(self.iteration),
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
-            **(self.probe.state() if self.probe is not None else {}),
-            **({"probe_prior": self._P0} if self.probe is not None else {}),
+            **({**self.probe.state(), "probe_prior": self._P0} if self.probe is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
