@@ -196,6 +196,13 @@ class ControllerConfig:
         "declared input limits",
     )
     probe_trials: int = doc(2, "trials that probe each instant (its first visits)")
+    probe_axis: Literal["time", "iteration"] = doc(
+        "time",
+        "what the probe differences to cancel the drift f: 'time' Δa(k) = a(k) − a(k−1) "
+        "within a trial; 'iteration' a_i(k) − a_{i−1}(k) between two probed trials at the "
+        "same instant (also cancels what repeats at that instant: contacts, friction); "
+        "'iteration' needs probe_trials ≥ 2",
+    )
     basis: BasisConfig = doc(default_factory=BasisConfig, text="basis functions")
     segments: SegmentConfig = doc(default_factory=SegmentConfig, text="segmented training")
 
@@ -225,6 +232,18 @@ class ControllerConfig:
         )
         check(
             1 <= self.probe_trials <= 100, "probe_trials", self.probe_trials, "an integer in 1..100"
+        )
+        check(
+            self.probe_axis in ("time", "iteration"),
+            "probe_axis",
+            self.probe_axis,
+            "'time' or 'iteration'",
+        )
+        check(
+            self.probe == 0 or self.probe_axis == "time" or self.probe_trials >= 2,
+            "probe_trials",
+            self.probe_trials,
+            "≥ 2 with probe_axis = 'iteration' (one difference needs two probed trials)",
         )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
         check(0 < self.forgetting <= 1, "forgetting", self.forgetting, "a number in (0, 1]")

@@ -34,7 +34,7 @@ from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_u
 from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
-from itnn_mujoco.core.probe import Probe, excitation, prior_coupling
+from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
@@ -233,7 +233,7 @@ class IterativeNNController:
         self._metric: np.ndarray | None = None
         self._dither = np.zeros((N, n))
         if self.probing:
-            self.probe = Probe(N, n, window=10 * n)
+            self.probe = make_probe(config.probe_axis, N, n, window=10 * n)
             e_omega = config.segments.omega * np.abs(C_pos).sum(axis=1)
             self._P0 = prior_coupling(e_omega, problem.u_max, problem.tau)
             self._set_metric()

@@ -25,6 +25,22 @@ Using the applied Δu (not d) in the second sum makes it exact under torque
 saturation. P is symmetrised and its eigenvalues kept ≥ ``rel_floor`` × the
 largest (a torque-driven arm's G ≈ M⁻¹ is symmetric positive definite).
 
+That is the ``time`` axis (:class:`TimeProbe`). It leaves in Δa whatever
+jumps between neighbouring instants (a grasp closing, a box set down, dry
+friction changing sign). The ``iteration`` axis (:class:`IterationProbe`)
+differences instead the same instant of two probed trials,
+
+    Δa(k) = a_i(k) − a_{i−1}(k) = G Δu(k) + f(x_i(k)) − f(x_{i−1}(k)),
+
+which cancels everything that repeats at instant k; f's change depends on
+x(k), i.e. only on the excitation of instants before k, so Δd(k) is an
+instrument for the applied Δu(k): P = Σ Δa Zᵀ (Σ X Zᵀ)⁻¹ (first block) with
+X = [Δu(k); Δd(k−1); Δd(k−2)], Z = [Δd(k); Δd(k−1); Δd(k−2)] (the lagged
+differences are exogenous controls: they explain the response to earlier
+excitation). Regressing on the applied Δu keeps it unbiased when the learning
+changes u between the two trials. Pairs in which either torque saturated are
+not used (the excitation did not act there).
+
 Where no data are yet available (instants not yet reached), the prior P₀ is
 what the robot declares: the coupling at which an output error of Ω (the
 segmentation region) commands the full torque limit,
@@ -39,7 +55,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Probe", "excitation", "prior_coupling"]
+__all__ = ["IterationProbe", "Probe", "TimeProbe", "excitation", "make_probe", "prior_coupling"]
 
 
 def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
@@ -70,16 +86,18 @@ def prior_coupling(e_omega: np.ndarray, u_max: np.ndarray, tau: float) -> np.nda
 
 
 class Probe:
-    """Accumulated instrument sums per instant and the coupling they measure.
+    """Accumulated instrument sums per instant and the coupling they measure (the base of
+    :class:`TimeProbe` and :class:`IterationProbe`, which differ in :meth:`add`).
 
     Args:
         N: instants; n: inputs.
         window: half-width h of the window of samples k−h … k+h that measure P(k).
+        lags: excitations d(k), d(k−1), … in the regression.
         rel_floor: eigenvalues of P kept ≥ rel_floor × its largest.
 
     Attributes:
-        S_aD: (N, n, lags·n) Σ over probed trials of Δa(k) D(k)ᵀ.
-        S_DD: (N, lags·n, lags·n) Σ of D(k) D(k)ᵀ.
+        S_aD: (N, n, lags·n) Σ of Δa(k) Zᵀ (Z the instruments).
+        S_DD: (N, lags·n, lags·n) Σ of X Zᵀ (X the regressors; X = Z on the time axis).
         visits: (N,) probed trials that ran instant k.
     """
 
@@ -94,34 +112,8 @@ class Probe:
 
     def add(
         self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
-    ) -> None:
-        """Add one trial: z (K+1, n) outputs, u (K, n) applied, d (K, n) excitation,
-        keep (K,) samples to use (e.g. not saturated: the applied torque is the requested one).
-
-        Sample k contributes Δa(k) Dᵀ and D Dᵀ with D = [d(k); d(k−1); …] (the
-        lagged excitations: their effect on Δa(k), through the feedback and the
-        integration, is estimated alongside G instead of left as noise).
-        """
-        K = u.shape[0]
-        self.visits[:K] += np.any(d != 0, axis=1)
-        if K < 2:
-            return
-        n, lags = self.n, self.lags
-        a = np.diff(z, axis=0) / tau  # (K, n)
-        da = a[1:] - a[:-1]  # Δa(k), k = 1 … K−1
-        D = np.zeros((K - 1, lags * n))
-        for lag in range(lags):  # row r is sample k = r + 1: D[r, lag block] = d(k − lag)
-            r0 = max(0, lag - 1)
-            D[r0:, lag * n : (lag + 1) * n] = d[r0 + 1 - lag : K - lag]
-        live = np.any(d[1:] != 0, axis=1) & keep[1:] & keep[:-1]
-        if np.count_nonzero(live) <= 2 * D.shape[1]:
-            # a trial too short to judge its own noise level (one that left Ω within a
-            # few steps is the violent kind): its samples are not used
-            return
-        w = self._weights(da[live], D[live])
-        ks = np.arange(1, K)[live]
-        self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
-        self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
+    ) -> None:  # pragma: no cover - each axis defines it
+        raise NotImplementedError
 
     def _weights(self, da: np.ndarray, D: np.ndarray) -> np.ndarray:
         """Per-sample weights 1/σ²(k) from the local residual level (weighted least squares).
@@ -190,8 +182,10 @@ class Probe:
         ok = np.linalg.cond(B) < 1e10
         if not ok.any():
             return None
-        # [G, H₁, …] = A B⁻¹  ⇔  B θᵀ = Aᵀ (B symmetric); G is the first block
-        G = np.swapaxes(np.linalg.solve(B[ok], np.swapaxes(A[ok], 1, 2)), 1, 2)[:, :, :n]
+        # [G, H₁, …] = A B⁻¹  ⇔  Bᵀ θᵀ = Aᵀ; G is the first block
+        G = np.swapaxes(np.linalg.solve(np.swapaxes(B[ok], 1, 2), np.swapaxes(A[ok], 1, 2)), 1, 2)[
+            :, :, :n
+        ]
         Gw = whiten[:, None] * G * whiten[None, :]
         lam, V = np.linalg.eigh(0.5 * (Gw + np.swapaxes(Gw, 1, 2)))
         top = lam[:, -1]
@@ -202,16 +196,126 @@ class Probe:
         out[ok] = Pm
         return out if np.isfinite(out).any() else None
 
-    def state(self) -> dict[str, np.ndarray]:
+    def _arrays(self) -> dict[str, np.ndarray]:
         return {"probe_S_aD": self.S_aD, "probe_S_DD": self.S_DD, "probe_visits": self.visits}
 
+    def state(self) -> dict[str, np.ndarray]:
+        return self._arrays()
+
     def load(self, state: dict) -> None:
-        for key, arr in (
-            ("probe_S_aD", self.S_aD),
-            ("probe_S_DD", self.S_DD),
-            ("probe_visits", self.visits),
-        ):
+        for key, arr in self._arrays().items():
             if key in state:
                 if np.shape(state[key]) != arr.shape:
                     raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
                 arr[...] = state[key]
+
+
+class TimeProbe(Probe):
+    """The probe on the time axis: Δa(k) = a(k) − a(k−1) within each probed trial."""
+
+    def add(
+        self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
+    ) -> None:
+        """Add one trial: z (K+1, n) outputs, u (K, n) applied, d (K, n) excitation,
+        keep (K,) samples to use (e.g. not saturated: the applied torque is the requested one).
+
+        Sample k contributes Δa(k) Dᵀ and D Dᵀ with D = [d(k); d(k−1); …] (the
+        lagged excitations: their effect on Δa(k), through the feedback and the
+        integration, is estimated alongside G instead of left as noise).
+        """
+        K = u.shape[0]
+        self.visits[:K] += np.any(d != 0, axis=1)
+        if K < 2:
+            return
+        n, lags = self.n, self.lags
+        a = np.diff(z, axis=0) / tau  # (K, n)
+        da = a[1:] - a[:-1]  # Δa(k), k = 1 … K−1
+        D = np.zeros((K - 1, lags * n))
+        for lag in range(lags):  # row r is sample k = r + 1: D[r, lag block] = d(k − lag)
+            r0 = max(0, lag - 1)
+            D[r0:, lag * n : (lag + 1) * n] = d[r0 + 1 - lag : K - lag]
+        live = np.any(d[1:] != 0, axis=1) & keep[1:] & keep[:-1]
+        if np.count_nonzero(live) <= 2 * D.shape[1]:
+            # a trial too short to judge its own noise level (one that left Ω within a
+            # few steps is the violent kind): its samples are not used
+            return
+        w = self._weights(da[live], D[live])
+        ks = np.arange(1, K)[live]
+        self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
+        self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
+
+
+class IterationProbe(Probe):
+    """The probe on the iteration axis: the same instant k of two probed trials.
+
+    Attributes (besides :class:`Probe`'s): last_a, last_u, last_d (N, n) and
+    last_keep, has_last (N,) of the last probed trial that ran each instant.
+    """
+
+    def __init__(
+        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.05
+    ) -> None:
+        super().__init__(N, n, window=window, lags=lags, rel_floor=rel_floor)
+        self.last_a = np.zeros((N, n))
+        self.last_u = np.zeros((N, n))
+        self.last_d = np.zeros((N, n))
+        self.last_keep = np.zeros(N, bool)
+        self.has_last = np.zeros(N, bool)
+
+    def add(
+        self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
+    ) -> None:
+        """Add one trial: z (K+1, n) outputs, u (K, n) applied, d (K, n) excitation,
+        keep (K,) samples whose applied torque is the requested one (not saturated).
+
+        Instant k contributes Δa Zᵀ and X Zᵀ (module docstring) where both this trial
+        and the last probed trial that ran it were probed and unsaturated there.
+        """
+        K = u.shape[0]
+        d = d[:K]
+        probed = np.any(d != 0, axis=1)
+        self.visits[:K] += probed
+        if K == 0:
+            return
+        n, lags = self.n, self.lags
+        a = np.diff(z, axis=0) / tau  # (K, n)
+        ks = np.flatnonzero(probed & keep[:K] & self.has_last[:K] & self.last_keep[:K])
+        if ks.size:
+            dd = d - self.last_d[:K]  # Δd (K, n)
+            X = np.zeros((ks.size, lags * n))
+            Z = np.zeros((ks.size, lags * n))
+            X[:, :n] = u[ks] - self.last_u[ks]  # the applied Δu(k)
+            Z[:, :n] = dd[ks]
+            for lag in range(1, lags):  # Δd(k − lag), 0 before the first instant
+                j = ks - lag
+                blk = np.where((j >= 0)[:, None], dd[np.maximum(j, 0)], 0.0)
+                X[:, lag * n : (lag + 1) * n] = blk
+                Z[:, lag * n : (lag + 1) * n] = blk
+            da = a[ks] - self.last_a[ks]
+            w = self._weights(da, X) if ks.size > 2 * X.shape[1] else np.ones(ks.size)
+            self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da, Z)
+            self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, X, Z)
+        self.last_a[:K][probed] = a[probed]
+        self.last_u[:K][probed] = u[probed]
+        self.last_d[:K][probed] = d[probed]
+        self.last_keep[:K][probed] = keep[:K][probed]
+        self.has_last[:K] |= probed
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return {
+            **super()._arrays(),
+            "probe_last_a": self.last_a,
+            "probe_last_u": self.last_u,
+            "probe_last_d": self.last_d,
+            "probe_last_keep": self.last_keep,
+            "probe_has_last": self.has_last,
+        }
+
+
+def make_probe(axis: str, N: int, n: int, *, window: int) -> Probe:
+    """The probe of ``ControllerConfig.probe_axis``."""
+    if axis == "time":
+        return TimeProbe(N, n, window=window)
+    if axis == "iteration":
+        return IterationProbe(N, n, window=window)
+    raise ValueError(f"probe_axis = {axis!r}: expected 'time' or 'iteration'")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from itnn_mujoco.core.modification import modify
-from itnn_mujoco.core.probe import Probe, excitation, prior_coupling
+from itnn_mujoco.core.probe import IterationProbe, TimeProbe, excitation, prior_coupling
 
 
 def _spd(rng, n, lo, hi):
@@ -35,7 +35,7 @@ def test_probe_measures_a_constant_coupling():
     n, N, tau = 3, 600, 0.01
     G = _spd(rng, n, 0.5, 4.0)
     z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5)
-    probe = Probe(N, n, window=10 * n)
+    probe = TimeProbe(N, n, window=10 * n)
     probe.add(z, u, d, tau, np.ones(N, bool))
     P, measured = probe.coupling(np.eye(n))
     assert measured[20:-20].all()
@@ -53,7 +53,7 @@ def test_probe_follows_a_slowly_varying_coupling():
         return (1 - s) * G0 + s * G1
 
     z, u, d = _closed_loop(G_of_k, N, n, tau, amp=0.5)
-    probe = Probe(N, n, window=10 * n)
+    probe = TimeProbe(N, n, window=10 * n)
     probe.add(z, u, d, tau, np.ones(N, bool))
     P, _ = probe.coupling(np.eye(n))
     for k in (200, 750, 1300):
@@ -65,7 +65,7 @@ def test_unmeasured_instants_take_the_prior_then_the_run_wide_estimate():
     n, N, tau = 2, 300, 0.01
     G = np.diag([1.0, 2.0])
     z, u, d = _closed_loop(lambda k: G, 100, n, tau, amp=0.5)
-    probe = Probe(N, n, window=10 * n)
+    probe = TimeProbe(N, n, window=10 * n)
     prior = prior_coupling(np.array([2.0, 2.0]), np.array([10.0, 5.0]), tau)
     np.testing.assert_allclose(prior, np.diag([20.0, 40.0]))  # e_Ω / (τ ū)
     P, measured = probe.coupling(prior)
@@ -143,3 +143,150 @@ def test_a_probe_that_could_not_act_is_refused():
     with pytest.raises(ValueError, match="declares none"):
         IterativeNNController(problem, ControllerConfig(probe=0.2))
     IterativeNNController(problem, ControllerConfig())  # the default does not probe
+
+
+def _contact_plant(G, N, n, tau, amp, trials, *, friction=0.0, learning=0.0, seed=0):
+    """Trials of z(k+1) = z(k) + τ (f(k) + c(k) − μ sign(v(k) + z(k)) + G u(k)).
+
+    c(k): contacts made at the same instants every trial (jumps of ~40, against a
+    dither effect G d of ~1); μ sign(·): dry friction of the (nearly) same motion.
+    Between trials the feedforward learns ``learning`` × what the trial's outcome asks
+    (the dither's effect included: the echo an update leaves in the next trial's u).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(N) * tau
+    f = np.stack([np.sin(1.3 * t + j) * 3.0 for j in range(n)], axis=1)
+    contacts = np.zeros((N, n))
+    for s in range(25, N, 60):
+        contacts[s : s + 6] = rng.normal(0, 40.0, n)
+    v = np.stack([np.cos(0.9 * t + 2 * j) for j in range(n)], axis=1)
+    u_ff = np.zeros((N, n))
+    out = []
+    for it in range(trials):
+        d = amp * excitation(seed, it, N, n)
+        z = np.zeros((N + 1, n))
+        u = np.zeros((N, n))
+        for k in range(N):
+            u_fb = -np.linalg.solve(5.0 * G, z[k] / tau)
+            u[k] = u_ff[k] + u_fb + d[k] + 0.01 * rng.standard_normal(n)
+            dry = -friction * np.sign(v[k] + z[k])
+            z[k + 1] = z[k] + tau * (f[k] + contacts[k] + dry + G @ u[k])
+        out.append((z, u, d))
+        a = np.diff(z, axis=0) / tau
+        u_ff = u_ff - learning * np.linalg.solve(G, (a + z[:-1] / tau).T).T
+    return out
+
+
+def _iteration_estimate(G, data, N, n, tau):
+    probe = IterationProbe(N, n, window=10 * n)
+    for z, u, d in data:
+        probe.add(z, u, d, tau, np.ones(N, bool))
+    P, measured = probe.coupling(np.eye(n))
+    return P, measured
+
+
+def test_iteration_probe_cancels_what_repeats_at_an_instant():
+    """Contacts at the same instants and a feedforward that learned between the two trials
+    (with the first trial's dither in it) leave the iteration-axis estimate exact up to
+    the torque noise."""
+    rng = np.random.default_rng(3)
+    n, N, tau = 3, 600, 0.01
+    G = _spd(rng, n, 0.5, 4.0)
+    data = _contact_plant(G, N, n, tau, 0.5, 2, learning=0.5)
+    P, measured = _iteration_estimate(G, data, N, n, tau)
+    assert measured.all()
+    err = np.linalg.norm(P - G, axis=(1, 2)) / np.linalg.norm(G)
+    assert np.median(err) < 0.01 and err.max() < 0.05, (np.median(err), err.max())
+
+
+def test_iteration_probe_under_dry_friction():
+    """Dry friction whose sign flips between trials where the motion's velocity crosses
+    zero: heavy-tailed residuals, weighted down; the estimate stays within a few %."""
+    rng = np.random.default_rng(3)
+    n, N, tau = 3, 600, 0.01
+    G = _spd(rng, n, 0.5, 4.0)
+    data = _contact_plant(G, N, n, tau, 0.5, 2, friction=4.0)
+    P, _ = _iteration_estimate(G, data, N, n, tau)
+    err = np.linalg.norm(P - G, axis=(1, 2)) / np.linalg.norm(G)
+    assert np.median(err) < 0.03, np.median(err)
+
+
+def test_iteration_probe_needs_two_trials_and_skips_saturated_pairs():
+    rng = np.random.default_rng(3)
+    n, N, tau = 2, 300, 0.01
+    G = _spd(rng, n, 0.5, 4.0)
+    (z0, u0, d0), (z1, u1, d1) = _contact_plant(G, N, n, tau, 0.5, 2)
+    probe = IterationProbe(N, n, window=10 * n)
+    prior = np.eye(n) * 7.0
+    probe.add(z0, u0, d0, tau, np.ones(N, bool))
+    P, measured = probe.coupling(prior)
+    assert not measured.any() and np.allclose(P, prior)  # one trial: no difference yet
+    keep = np.ones(N, bool)
+    keep[: N // 2] = False  # the first half saturated in the second trial
+    probe.add(z1, u1, d1, tau, keep)
+    assert not probe.S_DD[: N // 2].any() and probe.S_DD[N // 2 :].any()
+
+
+def test_probe_state_continues_bit_for_bit():
+    """A controller rebuilt from state_dict() after two probed trials runs the third
+    exactly as the original (the iteration probe's last-trial arrays included)."""
+    from itnn_mujoco.controllers.nn import make_controller
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.overrides import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.loop import run_trial
+
+    for axis in ("iteration", "time"):
+        sets = [
+            "controller.probe=0.2",
+            f"controller.probe_axis={axis}",
+            "controller.probe_trials=3",
+        ]
+        task = apply_overrides(load_task("two_link"), sets)
+        env = make_environment(task)
+        a = make_controller(env, task.controller)
+        for _ in range(2):
+            run_trial(env, a)
+        state = {k: np.array(v, copy=True) for k, v in a.state_dict().items()}
+        b = make_controller(env, task.controller)
+        b.load_state_dict(state)
+        ra, _, _ = run_trial(env, a)
+        rb, _, _ = run_trial(env, b)
+        assert np.array_equal(ra.u, rb.u) and np.array_equal(a.P, b.P), axis
+
+
+def test_iteration_probe_measures_the_two_link_arms_inverse_inertia():
+    """Two probed trials of the two-link arm in MuJoCo: P(k) against the true M(q_d(k))⁻¹."""
+    from itnn_mujoco.controllers.nn import make_controller
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.overrides import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.loop import run_trial
+
+    sets = ["controller.probe=0.2", "controller.probe_axis=iteration"]
+    task = apply_overrides(load_task("two_link"), sets)
+    env = make_environment(task)
+    ctrl = make_controller(env, task.controller)
+    for _ in range(2):
+        rep, _, _ = run_trial(env, ctrl)
+    assert rep.reached == ctrl.problem.N and ctrl.measured.mean() > 0.9
+    arm = env.model_access()
+    worst = []
+    for k in range(30, ctrl.problem.N - 30, 10):
+        G = np.linalg.inv(arm.mass_matrix_at(ctrl.problem.x_d[k, : ctrl.problem.n]))
+        Li = np.linalg.inv(np.linalg.cholesky(ctrl.P[k]))
+        ev = np.linalg.eigvalsh(Li @ G @ Li.T)
+        worst.append(max(ev.max(), 1 / ev.min()))
+    assert np.median(worst) < 1.3 and max(worst) < 2.0, (np.median(worst), max(worst))
+
+
+def test_probe_axis_is_validated():
+    import pytest
+
+    from itnn_mujoco.core.config import ControllerConfig
+    from itnn_mujoco.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="probe_axis"):
+        ControllerConfig.from_mapping({"probe_axis": "space"})
+    with pytest.raises(ConfigError, match="probe_trials = 1"):
+        ControllerConfig(probe=0.2, probe_axis="iteration", probe_trials=1)
