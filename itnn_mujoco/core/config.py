@@ -26,6 +26,10 @@ setting                paper      tuned       departure
                                               (1 − ℓ) per trial (robust ILC)
 ``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
                                               least squares, tr F bounded
+``error_weighting``    off        off         samples weighted by
+                                              1/max(e, Ω_D)² (weighted least
+                                              squares: a sample far from x_d
+                                              carries a larger modelling error)
 ``floor``              ``0``      ``1``       Ḡ = symmetric part of Ĝ with its
                                               eigenvalues lifted to ≥ ϑcγ‖φ‖
                                               (replaces the threshold rule:
@@ -35,7 +39,8 @@ setting                paper      tuned       departure
                                               add a random ±a ū torque and G is
                                               measured with it (Ḡ ≥ ϑ P(k),
                                               P ≈ G; no γ, c in the floor);
-                                              off: see docs/algorithm.md §9
+                                              off: see docs/algorithm.md §9;
+                                              ``probe_axis`` time or iteration
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -163,6 +168,13 @@ class ControllerConfig:
         "ρ in (0, 1]: exponential forgetting of old trials (1: the paper's least squares); "
         "tr F is then kept ≤ tr F(k, 0)",
     )
+    error_weighting: bool = doc(
+        False,
+        "samples weighted by 1/max(e, Ω_D)², e the trial's error at the sample (weighted "
+        "least squares: the local networks model f near x_d, so a sample taken farther "
+        "away carries a larger modelling error); applied as a per-instant forgetting "
+        "ρ = min(1, (max(e_i, Ω_D)/max(e_{i−1}, Ω_D))²) of the earlier trials, tr F ≤ tr F(k, 0)",
+    )
     position_learning: float = doc(
         0.5,
         "β in [0, 1]: after each trial the output target z_d(k) grows by β Λ (q_d − q)(k) "
@@ -268,6 +280,7 @@ class ControllerConfig:
             init="zero",
             window=0,
             forgetting=1.0,
+            error_weighting=False,
             position_learning=0.0,
             position_leakage=0.0,
             svd_alignment=False,
@@ -350,6 +363,7 @@ _DEPARTURES = (
     "init",
     "window",
     "forgetting",
+    "error_weighting",
     "position_learning",
     "position_leakage",
     "svd_alignment",

@@ -215,6 +215,8 @@ class IterativeNNController:
         self._inv_scale = 1.0 / self.basis.scale
         self._err_idx = np.asarray(problem.error_index)
         self._trial: dict | None = None
+        # the error level of each instant's last learned sample (config.error_weighting)
+        self._level = np.full(N, np.nan)
         covered = _kernel.covers(config) and _kernel.available()
         if kernel and not covered:
             raise ValueError("the compiled kernel does not cover this configuration")
@@ -251,6 +253,7 @@ class IterativeNNController:
             "iteration": np.array(self.iteration),
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
+            **({"error_level": self._level} if self.config.error_weighting else {}),
             **({**self.probe.state(), "probe_prior": self._P0} if self.probe is not None else {}),
         }
 
@@ -275,6 +278,8 @@ class IterativeNNController:
             if "probe_prior" in state:
                 self._P0 = np.array(state["probe_prior"], dtype=float).reshape(self._P0.shape)
             self._set_metric()
+        if "error_level" in state:
+            self._level[:] = state["error_level"]
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
         self.segmenter.state = SegmentState(
@@ -504,6 +509,8 @@ class IterativeNNController:
         w2 = delta2 = dW = np.zeros(K)
         if learn and K > 0:
             W_before = self.networks.W[:K].copy()
+            if self.config.error_weighting:
+                self._weigh_by_error(tr["err"][: K + 1])
             res = self._update(tr["x"][: K + 1], tr["u"][:K])
             updated, w2, delta2 = res.updated, res.w2, res.delta2
             step = self.networks.W[:K] - W_before  # (K, d, n)
@@ -569,6 +576,26 @@ class IterativeNNController:
             self.iteration += 1
         self._trial = None
         return report
+
+    def _weigh_by_error(self, err: np.ndarray) -> None:
+        """Forget the earlier trials of instants 0 … K−1 by how much closer to x_d this one ran.
+
+        Weighted least squares with weights 1/max(e, Ω_D)² is recursive least squares
+        in which F(k) is divided by ρ = w_{i−1}/w_i before trial i's samples enter; the
+        trace is kept ≤ tr F(k, 0) = dγ (no wind-up). Within Ω_D, ρ = 1: plain least
+        squares. err: (K+1,) the trial's errors e(k).
+        """
+        K = err.shape[0] - 1
+        od = self.config.segments.omega_d
+        level = np.maximum(np.maximum(err[:-1], err[1:]), od)  # sample k: x(k) → x(k+1)
+        prev = self._level[:K]
+        rho = np.where(np.isfinite(prev), np.minimum(1.0, (level / prev) ** 2), 1.0)
+        F = self.networks.F[:K]
+        F /= rho[:, None, None]
+        limit = self.networks.d * self.networks.gamma
+        tr = np.trace(F, axis1=1, axis2=2)
+        F *= np.minimum(1.0, limit / tr)[:, None, None]
+        self._level[:K] = level
 
     def _judged_error(self, x: np.ndarray) -> float:
         """max over k ≥ 1 and joints of |e_j(k)| − |e_j(0)| e^{−λ_j kτ} (reset allowance).

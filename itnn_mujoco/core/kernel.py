@@ -994,6 +994,8 @@ class Workspace:
 _STEP_FIELDS = frozenset(
     {
         "probe_trials",
+        "probe_axis",  # the probe's estimate: trial end, numpy
+        "error_weighting",  # trial end, numpy
         "gamma",
         "c",
         "threshold",

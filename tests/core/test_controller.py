@@ -1,5 +1,7 @@
 """The controller learns a nonlinear plant from zero weights (paper scheme and departures)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -160,3 +162,46 @@ def test_state_dict_of_another_scheme_is_refused():
     with pytest.raises(ValueError, match="W: shape"):
         tuned.load_state_dict(state)
     np.testing.assert_array_equal(tuned.networks.W, W0)
+
+
+def test_error_weighting_is_plain_least_squares_within_omega_d():
+    """Samples within Ω_D all weigh 1: once a run tracks within Ω_D, a trial updates Ŵ and F
+    exactly as plain least squares does (ρ = 1, nothing forgotten)."""
+    plant = SyntheticPlant(n=2, N=200)
+    cfg = ControllerConfig(gamma=4.0, c=0.5, threshold=0.2, segments=SEG, error_weighting=True)
+    ctrl, reports = train(plant, cfg, 8)
+    assert all(r.max_error < SEG.omega_d for r in reports[-2:])
+    plain = IterativeNNController(plant.problem(), dataclasses.replace(cfg, error_weighting=False))
+    plain.load_state_dict(ctrl.state_dict())
+    run_trial(plant, ctrl)
+    run_trial(plant, plain)
+    assert np.array_equal(ctrl.networks.W, plain.networks.W)
+    assert np.array_equal(ctrl.networks.F, plain.networks.F)
+
+
+def test_error_weighting_forgets_by_the_error_ratio():
+    """A trial that ran r× closer to x_d (outside Ω_D) divides F by r² before its samples
+    enter (capped at tr F(k, 0)): the information of the farther trial is discounted."""
+    plant = SyntheticPlant(n=2, N=200)
+    cfg = ControllerConfig(gamma=4.0, c=0.5, threshold=0.2, segments=SEG, window=0)
+    weighted = IterativeNNController(
+        plant.problem(), dataclasses.replace(cfg, error_weighting=True)
+    )
+    plain = IterativeNNController(plant.problem(), cfg)
+    r0 = run_trial(plant, weighted)
+    run_trial(plant, plain)  # identical first trials: nothing to forget yet
+    assert np.array_equal(weighted.networks.F, plain.networks.F)
+    F_before = weighted.networks.F.copy()
+    r1 = run_trial(plant, weighted)
+    run_trial(plant, plain)
+    od = SEG.omega_d
+    lvl = [np.maximum(np.maximum(r.error[:-1], r.error[1:]), od) for r in (r0, r1)]
+    rho = np.minimum(1.0, (lvl[1] / lvl[0]) ** 2)
+    k = int(np.argmin(rho))
+    assert rho[k] < 0.5  # the second trial ran well over √2× closer there
+    # trace of F after the update: the weighted run started it from F/ρ (capped), the plain
+    # one from F: more information left to gain in the weighted one
+    d, gamma = weighted.networks.d, cfg.gamma
+    start = min(np.trace(F_before[k]) / rho[k], d * gamma)
+    assert np.trace(weighted.networks.F[k]) > np.trace(plain.networks.F[k])
+    assert np.trace(weighted.networks.F[k]) <= start + 1e-9

@@ -153,6 +153,9 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
     assert not kernel.covers(ControllerConfig(blend=1.0))
     assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
+    # what happens at a trial's end only (numpy) leaves the step compiled
+    assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration"))
+    assert kernel.covers(ControllerConfig(error_weighting=True))
     aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
