@@ -26,7 +26,11 @@ setting                paper      tuned       departure
                                               (1 − ℓ) per trial (robust ILC)
 ``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
                                               least squares, tr F bounded
-``error_weighting``    off        off         samples weighted by
+``prior_scale``        ``1``      ``100``     κ: F(k, 0) = κγ I, the floor
+                                              keeps cγ (the prior's two roles
+                                              apart: a trial's update fits
+                                              its own sample)
+``error_weighting``    off        on          samples weighted by
                                               1/max(e, Ω_D)² (weighted least
                                               squares: a sample far from x_d
                                               carries a larger modelling error)
@@ -168,8 +172,14 @@ class ControllerConfig:
         "ρ in (0, 1]: exponential forgetting of old trials (1: the paper's least squares); "
         "tr F is then kept ≤ tr F(k, 0)",
     )
+    prior_scale: float = doc(
+        100.0,
+        "κ ≥ 1: the weights' prior covariance is F(k, 0) = κγ I while the trial-0 coupling "
+        "(the floor g₀ = ϑcγ‖φ‖) keeps γ (1: the paper, where one γ is both); κγ‖Ȳ‖² ≫ 1 "
+        "makes a trial's update reproduce its own sample",
+    )
     error_weighting: bool = doc(
-        False,
+        True,
         "samples weighted by 1/max(e, Ω_D)², e the trial's error at the sample (weighted "
         "least squares: the local networks model f near x_d, so a sample taken farther "
         "away carries a larger modelling error); applied as a per-instant forgetting "
@@ -259,6 +269,7 @@ class ControllerConfig:
         )
         check(0 <= self.window <= 50, "window", self.window, "an integer in 0..50")
         check(0 < self.forgetting <= 1, "forgetting", self.forgetting, "a number in (0, 1]")
+        check(self.prior_scale >= 1, "prior_scale", self.prior_scale, "a number ≥ 1")
         check(
             0 <= self.position_learning <= 1,
             "position_learning",
@@ -280,6 +291,7 @@ class ControllerConfig:
             init="zero",
             window=0,
             forgetting=1.0,
+            prior_scale=1.0,
             error_weighting=False,
             position_learning=0.0,
             position_leakage=0.0,
@@ -363,6 +375,7 @@ _DEPARTURES = (
     "init",
     "window",
     "forgetting",
+    "prior_scale",
     "error_weighting",
     "position_learning",
     "position_leakage",

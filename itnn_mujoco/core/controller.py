@@ -197,7 +197,9 @@ class IterativeNNController:
         self.config = config
         self.basis: Basis = make_basis(config.basis, problem.m)
         n, N = problem.n, problem.N
-        self.networks = networks or LocalNetworks.zeros(N, n, self.basis.size, config.gamma)
+        # F(k, 0) = κγ I; the floor's trial-0 coupling keeps cγ (floor_coefficients)
+        prior = config.prior_scale * config.gamma
+        self.networks = networks or LocalNetworks.zeros(N, n, self.basis.size, prior)
         if self.networks.W.shape != (N, (n + 1) * self.basis.size, n):
             raise ValueError(f"networks have shape {self.networks.W.shape}")
         self.K = config.gain_vector(n)

@@ -51,6 +51,8 @@ PAPER = dict(
     position_learning=0.0,
     position_leakage=0.0,
     forgetting=1.0,
+    prior_scale=1.0,  # F(k, 0) = γI, the γ of the trial-0 coupling
+    error_weighting=False,
     svd_alignment=False,
 )
 
@@ -65,6 +67,8 @@ def test_paper_scheme_is_the_papers():
         "window",
         "position_learning",
         "position_leakage",
+        "prior_scale",
+        "error_weighting",
         "floor",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise

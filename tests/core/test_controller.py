@@ -183,7 +183,9 @@ def test_error_weighting_forgets_by_the_error_ratio():
     """A trial that ran r× closer to x_d (outside Ω_D) divides F by r² before its samples
     enter (capped at tr F(k, 0)): the information of the farther trial is discounted."""
     plant = SyntheticPlant(n=2, N=200)
-    cfg = ControllerConfig(gamma=4.0, c=0.5, threshold=0.2, segments=SEG, window=0)
+    cfg = ControllerConfig(
+        gamma=4.0, c=0.5, threshold=0.2, segments=SEG, window=0, error_weighting=False
+    )
     weighted = IterativeNNController(
         plant.problem(), dataclasses.replace(cfg, error_weighting=True)
     )
@@ -201,7 +203,31 @@ def test_error_weighting_forgets_by_the_error_ratio():
     assert rho[k] < 0.5  # the second trial ran well over √2× closer there
     # trace of F after the update: the weighted run started it from F/ρ (capped), the plain
     # one from F: more information left to gain in the weighted one
-    d, gamma = weighted.networks.d, cfg.gamma
+    d, gamma = weighted.networks.d, weighted.networks.gamma  # κγ
     start = min(np.trace(F_before[k]) / rho[k], d * gamma)
     assert np.trace(weighted.networks.F[k]) > np.trace(plain.networks.F[k])
     assert np.trace(weighted.networks.F[k]) <= start + 1e-9
+
+
+def test_prior_scale_widens_the_prior_but_not_the_trial_zero_coupling():
+    """κ multiplies F(k, 0) only: trial 0 (zero weights, Ḡ = the floor) runs identically,
+    and the first update fits the trial's own samples closer (RLS: the residual left is
+    E/(1 + ȲᵀFȲ), smaller for the wider prior)."""
+    plant = SyntheticPlant(n=2, N=200)
+    base = ControllerConfig(
+        gamma=1.0, c=0.5, threshold=0.2, segments=SEG, window=0, prior_scale=1.0
+    )
+    one = IterativeNNController(plant.problem(), base)
+    wide = IterativeNNController(plant.problem(), dataclasses.replace(base, prior_scale=100.0))
+    np.testing.assert_array_equal(wide.networks.F, 100.0 * one.networks.F)
+    r1, r100 = run_trial(plant, one), run_trial(plant, wide)
+    np.testing.assert_array_equal(r1.u, r100.u)  # the same trial 0
+    prob = plant.problem()
+    K = r1.reached
+    a = np.diff(r1.x @ prob.C.T, axis=0) / prob.tau  # (K, n)
+    residual = []
+    for ctrl in (one, wide):
+        W = ctrl.networks.W[:K]  # constant basis: Y = [1, u]
+        Y = np.concatenate([np.ones((K, 1)), r1.u], axis=1)
+        residual.append(np.median(np.linalg.norm(np.einsum("kdn,kd->kn", W, Y) - a, axis=1)))
+    assert residual[1] < 0.1 * residual[0], residual

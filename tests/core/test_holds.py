@@ -253,7 +253,8 @@ def test_null_space_rotations_leave_a_run_unchanged(monkeypatch):
 
     base = _own_plant_run(15, N=100)
     conv0, _ = _converged_and_bursts(base)
-    paper = dict(floor=0.0, window=0, init="zero")  # the threshold rule, one sample per trial
+    # the threshold rule, one sample per trial, the paper's prior and least squares
+    paper = dict(floor=0.0, window=0, init="zero", prior_scale=1.0, error_weighting=False)
     paper0 = _own_plant_run(8, N=100, **paper)
     monkeypatch.setattr(modification, "svd", rotating)
     for _ in range(5):

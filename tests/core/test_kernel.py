@@ -156,6 +156,7 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     # what happens at a trial's end only (numpy) leaves the step compiled
     assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration"))
     assert kernel.covers(ControllerConfig(error_weighting=True))
+    assert kernel.covers(ControllerConfig(prior_scale=100.0))
     aligned = ControllerConfig(floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
