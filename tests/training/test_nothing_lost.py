@@ -135,14 +135,17 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
     )
 
 
-@pytest.mark.parametrize("at_call", [2, 3])  # between a metric and its log10 twin; after both
+# a commit sends the new styles, then one batch per index: the metrics (on
+# iteration and step), then the trial views' per-iteration series (iteration only)
+@pytest.mark.parametrize("at_call", [2, 3])  # before any row; between the two batches
 def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_call):
     """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
     from itnn_mujoco.training.recording import Recorder
 
     rec = Recorder(tmp_path / "r.rrd", run_name="t", joint_names=["a"], tau=0.01)
     rec.log_iteration(0, {"rms_joint_error": 1.0, "max_joint_error": 2.0})
-    send, calls = rec._rec.send_columns, []
+    rec.log_trial_scalars(0, {"trial/q/a/per_iteration": [("RMS e_j [rad]", 1.0)]})
+    send, calls = rec._rec.send_chunks, []
 
     def interrupted_send(*args, **kwargs):
         calls.append(args[0])
@@ -150,15 +153,17 @@ def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_cal
             raise KeyboardInterrupt
         return send(*args, **kwargs)
 
-    monkeypatch.setattr(rec._rec, "send_columns", interrupted_send)
+    monkeypatch.setattr(rec._rec, "send_chunks", interrupted_send)
     with pytest.raises(KeyboardInterrupt):
         rec.commit()
-    monkeypatch.setattr(rec._rec, "send_columns", send)
+    monkeypatch.setattr(rec._rec, "send_chunks", send)
     rec.close()  # as train's `finally` does
     its = metric_iterations(tmp_path / "r.rrd")
     for name in ("rms_joint_error", "max_joint_error"):
         assert its[f"/metrics/{name}"] == [0], its
         assert its[f"/metrics/log10/{name}"] == [0], its
+    rows = read_rows(tmp_path / "r.rrd")
+    assert rows["/trial/q/a/per_iteration"] == 1, rows
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

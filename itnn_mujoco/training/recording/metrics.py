@@ -3,10 +3,12 @@
 Metrics and events arrive one iteration at a time; sending each as a row
 would cost a chunk per scalar, so they wait here until the recorder commits
 (with every trial, at least every ``commit_interval`` seconds, and on close)
-and go out as one column per series. The queue is built so that a Ctrl-C in
-the middle of a send loses nothing and sends nothing twice: one entry per
-series sent (a metric and its log10 twin are two), each leaving the queue
-once sent, so close() sends just what was not sent yet.
+and go out as one column per series, the series on the same iterations in
+one :class:`~.columns.Columns` batch (one call to Rerun for all of them).
+The queue is built so that a Ctrl-C in the middle of a send loses nothing
+and sends nothing twice: one entry per series (a metric and its log10 twin
+are two), the entries of a batch leaving the queue once the batch is sent,
+so close() sends just what was not sent yet.
 """
 
 from __future__ import annotations
@@ -18,9 +20,13 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from itnn_mujoco.training.recording.columns import Columns
 from itnn_mujoco.training.recording.scene import entity_part
 
 __all__ = ["MetricQueue"]
+
+_Send = tuple[str, Any, np.ndarray, np.ndarray, bool]
+"""(path, legend names, iterations, values (rows[, lines]), also stamped on `step`)"""
 
 _LEVELS = {"fault": "ERROR", "error": "ERROR", "warning": "WARN", "warn": "WARN"}
 
@@ -49,8 +55,7 @@ class MetricQueue:
         self._pending_events: list[tuple[int, int, str, str]] = []
         self._pending_series: dict[str, list[tuple[int, tuple[float, ...]]]] = {}
         self._series_names: dict[str, tuple[str, ...]] = {}
-        # (path, legend names, iterations, values (rows[, lines]), also stamped on `step`)
-        self._sends: list[tuple[str, Any, np.ndarray, np.ndarray, bool]] = []
+        self._sends: list[_Send] = []
         self._last_values: dict[int, float] = {}  # iteration → value of the first metric
         self._styled: set[str] = set()
 
@@ -101,22 +106,37 @@ class MetricQueue:
         self._sends.extend(sends)
         self._pending_metrics = {}
         self._pending_series = {}
-        while self._sends:
-            path, name, its, vals, on_step = self._sends[0]
-            if path not in self._styled:
-                rec.log(path, rr.SeriesLines(names=name, widths=2.0), static=True)
-                self._styled.add(path)
-            idx = [rr.TimeColumn("iteration", sequence=its)]
-            if on_step:  # the metric views show beside the trial views on `step`
-                idx.append(rr.TimeColumn("step", sequence=its))
-            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals))
-            del self._sends[0]
+        styles, styling = Columns(), []
+        for path, name, *_ in self._sends:
+            if path not in self._styled and path not in styling:
+                styles.archetypes(path, rr.SeriesLines(names=name, widths=2.0))
+                styling.append(path)
+        styles.send(rec)
+        self._styled.update(styling)
+        while self._sends:  # one batch per index: a commit's rows share their iterations
+            batch, taken = self._batch(self._sends)
+            batch.send(rec)
+            self._sends = [s for n, s in enumerate(self._sends) if n not in taken]
         events, self._pending_events = self._pending_events, []
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
         for ev in events:
             by_kind.setdefault(entity_part(ev[2], "event"), []).append(ev)
         for kind, evs in by_kind.items():
             self._send_events(rec, kind, evs)
+
+    @staticmethod
+    def _batch(sends: list[_Send]) -> tuple[Columns, set[int]]:
+        """The series in ``sends`` on the first one's index, one batch; and their positions."""
+        _, _, its, _, on_step = sends[0]
+        idx = {"iteration": its, **({"step": its} if on_step else {})}  # metrics: also on step
+        batch, taken, paths = Columns(idx), set(), set()
+        for n, (path, _, its_n, vals, on_step_n) in enumerate(sends):
+            same = on_step_n == on_step and np.array_equal(its_n, its)
+            if same and path not in paths:
+                batch.scalars(path, vals)
+                taken.add(n)
+                paths.add(path)
+        return batch, taken
 
     def _send_events(
         self, rec: rr.RecordingStream, kind: str, evs: list[tuple[int, int, str, str]]

@@ -177,6 +177,8 @@ class Recorder(TrialViews):
         self._closed = False
         self._last_commit = -math.inf
         self._styled: set[str] = set()
+        self._styling: list[str] = []
+        self._target_logged: np.ndarray | None = None
         self._scene: list[GeomVisual] | None = None
         self._moving: np.ndarray = np.zeros(0, dtype=int)
         self._bodies: list[str] = []

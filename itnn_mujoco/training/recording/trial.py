@@ -22,6 +22,7 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
+from itnn_mujoco.training.recording.columns import Columns
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -52,18 +53,13 @@ def check_array(name: str, value: Any, shape: tuple[int | None, ...], where: str
     return arr
 
 
-def _cols(steps: np.ndarray, times: np.ndarray) -> list[Any]:
-    """The ``step`` index column for the given instants (``times``: unused, kept for
-    callers; a ``sim_time`` = k·τ timeline would add a column to every row and
-    tell nothing ``step`` does not)."""
-    return [rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64))]
-
-
 class TrialViews:
     """Trial logging of :class:`~.recorder.Recorder` (which sets these attributes)."""
 
     _rec: rr.RecordingStream
     _styled: set[str]
+    _styling: list[str]  # paths styled in the batch being built
+    _target_logged: np.ndarray | None
     _bodies: list[str]
     _moving: np.ndarray
     _desired_steps: int
@@ -86,18 +82,26 @@ class TrialViews:
     def _queue_series(self, i: int, values: Mapping[str, Sequence[tuple[str, float]]]) -> None:
         raise NotImplementedError  # pragma: no cover - the recorder's
 
-    def _style(self, path: str, name: str, rgb: Sequence[int], width: float) -> None:
-        if path not in self._styled:
-            key = (name, tuple(rgb), width)
+    def _style(
+        self, styles: Columns, path: str, name: str | list[str], rgb: Any, width: float
+    ) -> None:
+        """Queue ``path``'s legend name, colour and width in ``styles`` (once per path)."""
+        if path not in self._styled and path not in self._styling:
+            key = (str(name), str(rgb), width)
             cache = self.__dict__.setdefault("_style_cache", {})
             if key not in cache:  # one archetype for the joints' views of an iteration
                 cache.clear()
-                cache[key] = rr.SeriesLines(names=name, colors=[rgb], widths=width)
-            self._rec.log(path, cache[key], static=True)
-            self._styled.add(path)
+                colors = rgb if isinstance(name, list) else [rgb]
+                cache[key] = rr.SeriesLines(names=name, colors=colors, widths=width)
+            styles.archetypes(path, cache[key])
+            self._styling.append(path)
 
-    def _series(self, path: str, idx: list[Any], values: np.ndarray) -> None:
-        self._rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=values))
+    def _send(self, *batches: Columns) -> None:
+        """Send the batches (the styles first), then note the styled paths."""
+        for batch in batches:
+            batch.send(self._rec)
+        self._styled.update(self._styling)
+        self._styling.clear()
 
     # ------------------------------------------------------------------ full trials
 
@@ -148,6 +152,9 @@ class TrialViews:
             dW: The update's size ‖ΔŴ(k)‖_F per instant, (K,).
             trace_F: tr F(k) after the update, (K,).
 
+        Everything goes out in a few :class:`~.columns.Columns` batches (styles,
+        per-step series, limits, poses, paths), then the trial is committed.
+
         Raises:
             RecordingError: an array has the wrong shape, or the recorder is closed.
         """
@@ -159,47 +166,43 @@ class TrialViews:
         q_des = check_array("q_des", q_des, (K, n), where)
         torque = check_array("torque", torque, (K, n), where)
         steps = np.arange(K, dtype=np.int64)
-        times = steps * self.tau if t is None else check_array("t", t, (K,), where)
-        idx = _cols(steps, times)
+        if t is not None:  # checked, not logged: `step` is k, and t = k·τ tells nothing more
+            check_array("t", t, (K,), where)
         it = f"it{int(i)}"
         label = f"iteration {int(i)}"
         color = iteration_color(int(i), self.iterations)
         blue = iteration_color(int(i), self.iterations, "blue")
         ref_rgba, ref_width = REFERENCE_STYLE
-
+        styles = Columns()  # static: legend names, colours, widths of the new entities
+        series = Columns({"step": steps})
+        # one contiguous row per joint: (n, K)
+        qT, qdT, tauT = (np.ascontiguousarray(a.T) for a in (q, q_des, torque))
+        errT = qdT - qT
+        reference = None
+        if K > self._desired_steps:
+            k0 = self._desired_steps
+            reference = Columns({"step": steps[k0:]})
         for j, part in enumerate(self.joint_parts):
             base = f"trial/q/{part}"
-            if K > self._desired_steps:
-                k0 = self._desired_steps
-                self._style(f"{base}/reference", "q_d (reference)", ref_rgba, ref_width)
-                self._series(f"{base}/reference", _cols(steps[k0:], times[k0:]), q_des[k0:, j])
-            self._style(f"{base}/{it}", label, color, 1.5)
-            self._series(f"{base}/{it}", idx, q[:, j])
-            eb = f"trial/error/{part}/{it}"
-            self._style(eb, label, color, 1.5)
-            self._series(eb, idx, q_des[:, j] - q[:, j])
-            tb = f"trial/torque/{part}"
-            self._style(f"{tb}/{it}", label, color, 1.5)
-            self._series(f"{tb}/{it}", idx, torque[:, j])
-        self._desired_steps = max(self._desired_steps, K)
+            if reference is not None:
+                self._style(styles, f"{base}/reference", "q_d (reference)", ref_rgba, ref_width)
+                reference.scalars(f"{base}/reference", qdT[j, k0:])
+            for path, values in (
+                (f"{base}/{it}", qT[j]),
+                (f"trial/error/{part}/{it}", errT[j]),
+                (f"trial/torque/{part}/{it}", tauT[j]),
+            ):
+                self._style(styles, path, label, color, 1.5)
+                series.scalars(path, values)
 
-        if torque_limit is not None and K > self._limit_steps:
+        ends = Columns({"step": np.asarray([0, K - 1], dtype=np.int64)})
+        new_limits = torque_limit is not None and K > self._limit_steps
+        if new_limits:
             lim = check_array("torque_limit", torque_limit, (n,), where)
-            ends = np.asarray([0, K - 1], dtype=np.int64)
-            end_idx = _cols(ends, times[ends])
             for j, part in enumerate(self.joint_parts):
                 path = f"trial/torque/{part}/limit"
-                if path not in self._styled:
-                    self._rec.log(
-                        path,
-                        rr.SeriesLines(
-                            names=["+τ_max", "−τ_max"], colors=[(255, 90, 90)] * 2, widths=1.5
-                        ),
-                        static=True,
-                    )
-                    self._styled.add(path)
-                self._series(path, end_idx, np.asarray([[lim[j], -lim[j]]] * 2))
-            self._limit_steps = K
+                self._style(styles, path, ["+τ_max", "−τ_max"], [(255, 90, 90)] * 2, 1.5)
+                ends.scalars(path, np.asarray([[lim[j], -lim[j]]] * 2))
 
         mod = "trial/modification"
         red = iteration_color(int(i), self.iterations, "red")
@@ -215,29 +218,35 @@ class TrialViews:
             if arr is None:
                 continue
             values = check_array(path.rsplit("/", 1)[-1], arr, (K,), where)
-            self._style(f"{path}/{it}", f"{name} {label}", rgb, 1.5)
-            self._series(f"{path}/{it}", idx, values)
-        if threshold is not None and K > self._threshold_steps:
-            ends = np.asarray([0, K - 1], dtype=np.int64)
-            self._style(f"{mod}/threshold", "threshold T", (255, 90, 90), 2.0)
-            self._series(f"{mod}/threshold", _cols(ends, times[ends]), np.full(2, float(threshold)))
-            self._threshold_steps = K
+            self._style(styles, f"{path}/{it}", f"{name} {label}", rgb, 1.5)
+            series.scalars(f"{path}/{it}", values)
+        new_threshold = threshold is not None and K > self._threshold_steps
+        if new_threshold:
+            self._style(styles, f"{mod}/threshold", "threshold T", (255, 90, 90), 2.0)
+            ends.scalars(f"{mod}/threshold", np.full(2, float(threshold)))
 
-        self._log_trial_scene(int(i), K, times, where, body_xpos, body_xquat)
-        self._log_paths(int(i), K, where, tool_pos, tool_des, box_pos, target_pos, blue)
+        poses = self._trial_poses(int(i), K, where, body_xpos, body_xquat)
+        paths = self._trial_paths(int(i), K, where, tool_pos, tool_des, box_pos, target_pos, blue)
+        first = [styles] if reference is None else [styles, reference]
+        self._send(*first, series, ends, *poses, *paths)
+        self._desired_steps = max(self._desired_steps, K)
+        if new_limits:
+            self._limit_steps = K
+        if new_threshold:
+            self._threshold_steps = K
         self.commit()
 
-    def _log_trial_scene(
+    def _trial_poses(
         self,
         i: int,
         K: int,
-        times: np.ndarray,
         where: str,
         body_xpos: np.ndarray | None,
         body_xquat: np.ndarray | None,
-    ) -> None:
+    ) -> list[Columns]:
+        """The moving bodies' poses at every step (the 3D scene), one batch."""
         if body_xpos is None and body_xquat is None:
-            return
+            return []
         if not self._bodies:
             raise RecordingError(
                 f"{where}: body poses given before the scene: expected log_scene_static first"
@@ -245,22 +254,15 @@ class TrialViews:
         nbody = len(self._bodies)
         xpos = check_array("body_xpos", body_xpos, (K, nbody, 3), where).astype(np.float32)
         xquat = xyzw(check_array("body_xquat", body_xquat, (K, nbody, 4), where))
-        idx = [
-            rr.TimeColumn("step", sequence=np.arange(K, dtype=np.int64)),
-            # on `iteration` the latest pose is the trial's last; resume drops by it too
-            rr.TimeColumn("iteration", sequence=np.full(K, i, dtype=np.int64)),
-        ]
+        # on `iteration` the latest pose is the trial's last; resume drops by it too
+        batch = Columns(
+            {"step": np.arange(K, dtype=np.int64), "iteration": np.full(K, i, dtype=np.int64)}
+        )
         for b in self._moving:
-            self._rec.send_columns(
-                self._bodies[b],
-                indexes=idx,
-                columns=rr.Transform3D.columns(
-                    translation=np.ascontiguousarray(xpos[:, b]),
-                    quaternion=np.ascontiguousarray(xquat[:, b]),
-                ),
-            )
+            batch.transforms(self._bodies[b], xpos[:, b], xquat[:, b])
+        return [batch]
 
-    def _log_paths(
+    def _trial_paths(
         self,
         i: int,
         K: int,
@@ -270,33 +272,34 @@ class TrialViews:
         box_pos: np.ndarray | None,
         target_pos: np.ndarray | None,
         color: tuple[int, int, int],
-    ) -> None:
-        rec = self._rec
-        at_start = [rr.TimeColumn("step", sequence=[0]), rr.TimeColumn("iteration", sequence=[i])]
+    ) -> list[Columns]:
+        """The tool's and the box's paths (at step 0 of the trial); the desired tool
+        path and the target, static, the first time they are given."""
+        at_start = Columns({"step": [0], "iteration": [i]})
         for name, arr, rgb in (("tool", tool_pos, color), ("box", box_pos, (255, 150, 40))):
             if arr is None:
                 continue
             pts = check_array(f"{name}_pos", arr, (K, 3), where).astype(np.float32)
-            rec.send_columns(
-                f"scene/paths/{name}",
-                indexes=at_start,
-                columns=rr.LineStrips3D.columns(strips=[pts], colors=[rgb], radii=[0.003]),
+            at_start.archetypes(
+                f"scene/paths/{name}", rr.LineStrips3D([pts], colors=[rgb], radii=[0.003])
             )
+        static = Columns()
         if tool_des is not None and not self._tool_des_logged:
             pts = check_array("tool_des", tool_des, (K, 3), where).astype(np.float32)
-            rec.log(
+            static.archetypes(
                 "scene/paths/tool_desired",
                 rr.LineStrips3D([pts], colors=[(255, 255, 255)], radii=[0.002]),
-                static=True,
             )
             self._tool_des_logged = True
         if target_pos is not None:
             tgt = check_array("target_pos", target_pos, (3,), where).astype(np.float32)
-            rec.log(
-                "scene/markers/target",
-                rr.Points3D([tgt], colors=[(40, 200, 80)], radii=[0.015], labels=["target"]),
-                static=True,
-            )
+            if self._target_logged is None or not np.array_equal(self._target_logged, tgt):
+                static.archetypes(  # static: once, again only if it moves
+                    "scene/markers/target",
+                    rr.Points3D([tgt], colors=[(40, 200, 80)], radii=[0.015], labels=["target"]),
+                )
+                self._target_logged = tgt
+        return [at_start, static]
 
     # ------------------------------------------------------------------ every trial
 
@@ -357,29 +360,25 @@ class TrialViews:
         if saturated is not None:
             sat = check_array("saturated", saturated, (None,), where)
             rows["saturation"] = mask_row(binned(sat, lay.bin, lay.width, how="any"), lay.row)
-        rec = self._rec
-        rec.set_time("iteration", sequence=int(i))
-        rec.set_time("step", sequence=0)
-        try:
-            for name, pixels in rows.items():
-                extra: list[Any] = []
-                if marks and name != "joints":
-                    extra.append(
-                        rr.Points2D(
-                            [((at + 0.5) / lay.bin, lay.row / 2) for _, at in marks],
-                            colors=[EVENT_COLORS.get(k, (255, 255, 255)) for k, _ in marks],
-                            radii=rr.components.Radius.ui_points(2.0),
-                            draw_order=20.0,
-                        )
+        batch = Columns({"iteration": [int(i)], "step": [0]})
+        for name, pixels in rows.items():
+            extra: list[Any] = []
+            if marks and name != "joints":
+                extra.append(
+                    rr.Points2D(
+                        [((at + 0.5) / lay.bin, lay.row / 2) for _, at in marks],
+                        colors=[EVENT_COLORS.get(k, (255, 255, 255)) for k, _ in marks],
+                        radii=rr.components.Radius.ui_points(2.0),
+                        draw_order=20.0,
                     )
-                rec.log(
-                    f"heatmap/{name}/trial{int(i)}",
-                    rr.Image(pixels, color_model="RGBA"),
-                    rr.Transform3D(translation=[0.0, y, 0.0]),
-                    *extra,
                 )
-        finally:
-            rec.reset_time()
+            batch.archetypes(
+                f"heatmap/{name}/trial{int(i)}",
+                rr.Image(pixels, color_model="RGBA"),
+                rr.Transform3D(translation=[0.0, y, 0.0]),
+                *extra,
+            )
+        batch.send(self._rec)
 
     def _log_heatmap_axes(self) -> None:
         """Static labels of the heat maps: instants along the top, joints, the colour scale."""
