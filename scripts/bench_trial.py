@@ -13,7 +13,9 @@ trial runs the whole horizon), then, interleaved ``--repeat`` times
 * learning  — the same plus the batched update (6)–(10) at the end;
 * recorded  — the same plus a full Rerun log of the trial (every step, meshes'
               poses, joints, torques, modification diagnostics), as
-              ``itnn train`` does for the first, last and every m-th trial.
+              ``itnn train`` does for the first, last and every m-th trial;
+              each repeat is logged as a new iteration (new entities, as in
+              a run), committed (``recording.rrd`` published) before the clock stops.
 
 Each is timed on the wall clock and on the process's CPU time (all its
 threads): on a shared machine other jobs inflate the first by preempting the
@@ -30,6 +32,7 @@ cache it left.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -139,11 +142,14 @@ def main(argv: list[str] | None = None) -> int:
         tmp / "recording.rrd", env=env, task=task, threshold=cfg.threshold
     )
 
+    logged = iter(range(args.warmup, 10**9))
+
     def recorded() -> tuple[float, float]:
         ctrl.load_state_dict(frozen_state)
         t = _clock()
         rep, r, c = run_trial(env, ctrl, capture=True)
-        recorder.log_trial_result(r, rep, c)
+        # each repeat logged as a new iteration, as in a run (its own it<i> entities)
+        recorder.log_trial_result(dataclasses.replace(r, iteration=next(logged)), rep, c)
         return _since(t)
 
     # the controller alone: act + observe on the recorded states, no physics

@@ -20,7 +20,7 @@ them row by row.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -30,14 +30,28 @@ from rerun.chunk import Chunk
 
 from itnn_mujoco.errors import RecordingError
 
-__all__ = ["Columns"]
+__all__ = ["Columns", "components"]
 
 _SCALARS = rr.Scalars.descriptor_scalars()
 _TRANSLATION = rr.Transform3D.descriptor_translation()
 _QUATERNION = rr.Transform3D.descriptor_quaternion()
 
 
+_FIELDS: dict[tuple[str, str, pa.DataType], pa.Field] = {}
+"""Fields made so far: a run sends the same entities (metrics, poses) every trial."""
+
+
 def _field(entity: str, descriptor: Any, array: pa.Array) -> pa.Field:
+    key = (entity, descriptor.component, array.type)
+    field = _FIELDS.get(key)
+    if field is None:
+        if len(_FIELDS) > 8192:  # a long run's it<i> entities: start over
+            _FIELDS.clear()
+        field = _FIELDS[key] = _new_field(entity, descriptor, array)
+    return field
+
+
+def _new_field(entity: str, descriptor: Any, array: pa.Array) -> pa.Field:
     meta = {
         b"rerun:kind": b"data",
         b"rerun:entity_path": entity.encode(),
@@ -48,6 +62,15 @@ def _field(entity: str, descriptor: Any, array: pa.Array) -> pa.Field:
     if descriptor.component_type:
         meta[b"rerun:component_type"] = descriptor.component_type.encode()
     return pa.field(f"{entity}:{descriptor.component}", array.type, metadata=meta)
+
+
+def components(*archetypes: Any) -> list[tuple[Any, pa.Array]]:
+    """(descriptor, Arrow values) of every component of ``archetypes``: one row's worth."""
+    return [
+        (batch.component_descriptor(), batch.as_arrow_array())
+        for arch in archetypes
+        for batch in arch.as_component_batches()
+    ]
 
 
 class Columns:
@@ -124,12 +147,14 @@ class Columns:
     def archetypes(self, entity: str, *archetypes: Any) -> None:
         """Every component of ``archetypes`` (e.g. ``rr.SeriesLines(...)``) as ``entity``'s one row,
         as ``rr.log(entity, *archetypes)`` would log them."""
+        self.components(entity, components(*archetypes))
+
+    def components(self, entity: str, parts: Sequence[tuple[Any, pa.Array]]) -> None:
+        """``entity``'s one row from :func:`components` (converted once, added to many)."""
         if self.rows != 1:
             raise RecordingError(f"Columns: {entity}: archetypes fill one row, not {self.rows}")
-        for arch in archetypes:
-            for batch in arch.as_component_batches():
-                values = batch.as_arrow_array()
-                self.add(entity, batch.component_descriptor(), values, per_row=len(values))
+        for descriptor, values in parts:
+            self.add(entity, descriptor, values, per_row=len(values))
 
     def send(self, rec: rr.RecordingStream) -> None:
         """Send every entity's chunk to ``rec`` (nothing if no component was added)."""

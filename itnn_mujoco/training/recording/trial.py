@@ -22,7 +22,7 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
-from itnn_mujoco.training.recording.columns import Columns
+from itnn_mujoco.training.recording.columns import Columns, components
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -89,11 +89,12 @@ class TrialViews:
         if path not in self._styled and path not in self._styling:
             key = (str(name), str(rgb), width)
             cache = self.__dict__.setdefault("_style_cache", {})
-            if key not in cache:  # one archetype for the joints' views of an iteration
-                cache.clear()
+            if key not in cache:  # converted once for the joints' views of an iteration
+                if len(cache) > 64:
+                    cache.clear()
                 colors = rgb if isinstance(name, list) else [rgb]
-                cache[key] = rr.SeriesLines(names=name, colors=colors, widths=width)
-            styles.archetypes(path, cache[key])
+                cache[key] = components(rr.SeriesLines(names=name, colors=colors, widths=width))
+            styles.components(path, cache[key])
             self._styling.append(path)
 
     def _send(self, *batches: Columns) -> None:
