@@ -18,7 +18,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from itnn_mujoco.errors import RecordingError
-from itnn_mujoco.training.recording.columns import Columns
+from itnn_mujoco.training.recording.columns import Columns, components, series_style
 
 K = 7
 
@@ -108,6 +108,16 @@ def test_columns_hold_what_per_entity_calls_hold(tmp_path: Path) -> None:
     a, b = rows(tmp_path / "a.rrd"), rows(tmp_path / "b.rrd")
     assert sum(a.values()) == 3 * K + 1 + 1
     assert a == b
+
+
+@pytest.mark.parametrize(
+    "names, colors, width",
+    [("iteration 3", [(10, 200, 30)], 1.5), (["+τ_max", "−τ_max"], [(255, 90, 90, 110)] * 2, 2.0)],
+)
+def test_series_style_is_what_series_lines_converts_to(names, colors, width) -> None:
+    want = components(rr.SeriesLines(names=names, colors=colors, widths=width))
+    got = series_style(names, colors, width)
+    assert {str(d): v for d, v in got} == {str(d): v for d, v in want}
 
 
 def test_columns_refuse_mismatched_rows() -> None:

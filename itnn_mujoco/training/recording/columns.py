@@ -30,7 +30,7 @@ from rerun.chunk import Chunk
 
 from itnn_mujoco.errors import RecordingError
 
-__all__ = ["Columns", "components"]
+__all__ = ["Columns", "components", "series_style"]
 
 _SCALARS = rr.Scalars.descriptor_scalars()
 _TRANSLATION = rr.Transform3D.descriptor_translation()
@@ -70,6 +70,28 @@ def components(*archetypes: Any) -> list[tuple[Any, pa.Array]]:
         (batch.component_descriptor(), batch.as_arrow_array())
         for arch in archetypes
         for batch in arch.as_component_batches()
+    ]
+
+
+_NAMES = rr.SeriesLines.descriptor_names()
+_COLORS = rr.SeriesLines.descriptor_colors()
+_WIDTHS = rr.SeriesLines.descriptor_widths()
+
+
+def series_style(
+    names: str | Sequence[str], colors: Sequence[Sequence[int]], width: float
+) -> list[tuple[Any, pa.Array]]:
+    """The components of ``rr.SeriesLines(names=names, colors=colors, widths=width)``,
+    built directly (a trial styles ~24 new entities; the archetype converts slowly).
+
+    ``colors`` are RGB or RGBA (0-255), packed as Rerun's 0xRRGGBBAA.
+    """
+    rgba = np.array([(*c, 255)[:4] for c in colors], dtype=np.uint32).reshape(-1, 4)
+    packed = (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
+    return [
+        (_COLORS, pa.array(packed, pa.uint32())),
+        (_WIDTHS, pa.array([width], pa.float32())),
+        (_NAMES, pa.array([names] if isinstance(names, str) else list(names), pa.utf8())),
     ]
 
 

@@ -22,7 +22,7 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
-from itnn_mujoco.training.recording.columns import Columns, components
+from itnn_mujoco.training.recording.columns import Columns, series_style
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -92,8 +92,7 @@ class TrialViews:
             if key not in cache:  # converted once for the joints' views of an iteration
                 if len(cache) > 64:
                     cache.clear()
-                colors = rgb if isinstance(name, list) else [rgb]
-                cache[key] = components(rr.SeriesLines(names=name, colors=colors, widths=width))
+                cache[key] = series_style(name, rgb if isinstance(name, list) else [rgb], width)
             styles.components(path, cache[key])
             self._styling.append(path)
 
