@@ -1,19 +1,17 @@
-"""Columns of many entities in one Arrow record batch: one call to Rerun per batch.
+"""Columns of many entities built at once and sent to Rerun in one call.
 
 Rerun stores one chunk per entity whichever call made it; what costs is the
-call. ``send_columns`` converts its columns through the archetype classes and
-hands each chunk to the stream's batcher thread: ≈ 0.1 ms of CPU per entity,
-and a fully logged Jaco trial has ~80 entities (a joint's q, error and
-torque, each moving body's pose, each figure of the trial views). Rerun's
-own :meth:`rerun.chunk.Chunk.from_record_batch` reads one record batch whose
-columns name their entity and component in Rerun's field metadata
-(``rerun:entity_path``, ``rerun:component``, ``rerun:component_type``,
-``rerun:archetype``) and makes the same chunks, one per entity, in one call;
-:meth:`rerun.RecordingStream.send_chunks` sends them. :class:`Columns` builds
-such a batch: the values through Rerun's component batch classes (so the
-Arrow types are Rerun's), the component descriptors from Rerun's archetypes,
-the per-row lists around them from numpy offsets (no Python lists). The
-chunks hold what ``send_columns`` (or ``log`` for one row) would have sent:
+way there. ``send_columns`` converts its columns through the archetype
+classes and hands each chunk to the stream's batcher thread: ≈ 0.1 ms of CPU
+per entity, and a fully logged Jaco trial has ~100 entities (a joint's q,
+error and torque, each moving body's pose, each figure of the trial views,
+their legend styles). :class:`Columns` builds the columns from numpy arrays
+(views, no Python lists) through Rerun's component batch classes (so the
+Arrow types are Rerun's), with the component descriptors of Rerun's
+archetypes, makes each entity's chunk with :meth:`rerun.chunk.Chunk.from_columns`
+(what ``send_columns`` does, without the conversions) and sends them all with
+one :meth:`rerun.RecordingStream.send_chunks`. The chunks hold what
+``send_columns`` (or ``log`` for one row) would have sent:
 ``tests/training/test_recording_columns.py`` reads both back and compares
 them row by row.
 """
@@ -37,31 +35,34 @@ _TRANSLATION = rr.Transform3D.descriptor_translation()
 _QUATERNION = rr.Transform3D.descriptor_quaternion()
 
 
-_FIELDS: dict[tuple[str, str, pa.DataType], pa.Field] = {}
-"""Fields made so far: a run sends the same entities (metrics, poses) every trial."""
+class _Index:
+    """A timeline column as :meth:`Chunk.from_columns` reads it."""
+
+    __slots__ = ("array", "name")
+
+    def __init__(self, name: str, array: pa.Array) -> None:
+        self.name, self.array = name, array
+
+    def timeline_name(self) -> str:
+        return self.name
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
 
 
-def _field(entity: str, descriptor: Any, array: pa.Array) -> pa.Field:
-    key = (entity, descriptor.component, array.type)
-    field = _FIELDS.get(key)
-    if field is None:
-        if len(_FIELDS) > 8192:  # a long run's it<i> entities: start over
-            _FIELDS.clear()
-        field = _FIELDS[key] = _new_field(entity, descriptor, array)
-    return field
+class _Column:
+    """A component column (one list of instances per row) as :meth:`Chunk.from_columns` reads it."""
 
+    __slots__ = ("array", "descriptor")
 
-def _new_field(entity: str, descriptor: Any, array: pa.Array) -> pa.Field:
-    meta = {
-        b"rerun:kind": b"data",
-        b"rerun:entity_path": entity.encode(),
-        b"rerun:component": descriptor.component.encode(),
-    }
-    if descriptor.archetype:
-        meta[b"rerun:archetype"] = descriptor.archetype.encode()
-    if descriptor.component_type:
-        meta[b"rerun:component_type"] = descriptor.component_type.encode()
-    return pa.field(f"{entity}:{descriptor.component}", array.type, metadata=meta)
+    def __init__(self, descriptor: Any, array: pa.Array) -> None:
+        self.descriptor, self.array = descriptor, array
+
+    def component_descriptor(self) -> Any:
+        return self.descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
 
 
 def components(*archetypes: Any) -> list[tuple[Any, pa.Array]]:
@@ -96,7 +97,7 @@ def series_style(
 
 
 class Columns:
-    """One record batch of components of many entities on the same index.
+    """Components of many entities on the same index, sent in one call.
 
     Args:
         indexes: Timeline name → sequence values (int), one per row; None
@@ -104,32 +105,27 @@ class Columns:
             chunk with more rows shows only its last).
         rows: The number of rows when ``indexes`` is None.
 
-    Add components with :meth:`scalars`, :meth:`transforms` or
-    :meth:`archetypes`, then :meth:`send` them (one call for every entity).
+    Add components with :meth:`scalars`, :meth:`transforms`,
+    :meth:`archetypes` or :meth:`components`, then :meth:`send` them.
     """
 
     def __init__(self, indexes: Mapping[str, Any] | None = None, *, rows: int = 1) -> None:
-        self._index_names: list[str] | None = None
-        self._fields: list[pa.Field] = []
-        self._arrays: list[pa.Array] = []
-        if indexes is not None:
-            self._index_names = list(indexes)
-            for name, values in indexes.items():
-                arr = pa.array(np.asarray(values, dtype=np.int64))
-                self._fields.append(pa.field(name, pa.int64(), nullable=False))
-                self._arrays.append(arr)
-            rows = len(self._arrays[0]) if self._arrays else 0
-            if any(len(a) != rows for a in self._arrays):
-                raise RecordingError(
-                    f"Columns: index lengths {[len(a) for a in self._arrays]}: expected equal"
-                )
+        self._index: list[_Index] = []
+        for name, values in (indexes or {}).items():
+            self._index.append(_Index(name, pa.array(np.asarray(values, dtype=np.int64))))
+        if self._index:
+            lengths = [len(c.array) for c in self._index]
+            if len(set(lengths)) > 1:
+                raise RecordingError(f"Columns: index lengths {lengths}: expected equal")
+            rows = lengths[0]
         self.rows = int(rows)
+        self.static = indexes is None
         self._unit = pa.array(np.arange(self.rows + 1, dtype=np.int32))  # one instance per row
-        self._names: set[str] = set()
+        self._entities: dict[str, dict[str, _Column]] = {}
 
     def __len__(self) -> int:
-        """The number of component columns added."""
-        return len(self._arrays) - len(self._index_names or ())
+        """The number of entities with components."""
+        return len(self._entities)
 
     def add(self, entity: str, descriptor: Any, values: pa.Array, per_row: int = 1) -> None:
         """Component ``descriptor`` of ``entity``: ``per_row`` instances of ``values`` a row.
@@ -146,13 +142,14 @@ class Columns:
             offsets = self._unit
         else:
             offsets = pa.array(np.arange(self.rows + 1, dtype=np.int32) * np.int32(per_row))
-        column = pa.ListArray.from_arrays(offsets, values)
-        field = _field(entity, descriptor, column)
-        if field.name in self._names:
-            raise RecordingError(f"Columns: {field.name} added twice: expected once per batch")
-        self._names.add(field.name)
-        self._fields.append(field)
-        self._arrays.append(column)
+        columns = self._entities.setdefault(entity, {})
+        if descriptor.component in columns:
+            raise RecordingError(
+                f"Columns: {entity} {descriptor.component} added twice: expected once per batch"
+            )
+        columns[descriptor.component] = _Column(
+            descriptor, pa.ListArray.from_arrays(offsets, values)
+        )
 
     def scalars(self, entity: str, values: np.ndarray) -> None:
         """``rr.Scalars`` of ``entity``: (rows,) one series, or (rows, m) m series."""
@@ -179,8 +176,11 @@ class Columns:
             self.add(entity, descriptor, values, per_row=len(values))
 
     def send(self, rec: rr.RecordingStream) -> None:
-        """Send every entity's chunk to ``rec`` (nothing if no component was added)."""
-        if not len(self):
-            return
-        batch = pa.RecordBatch.from_arrays(self._arrays, schema=pa.schema(self._fields))
-        rec.send_chunks(Chunk.from_record_batch(batch, index=self._index_names))
+        """Send every entity's chunk to ``rec`` in one call (nothing if none was added)."""
+        if self._entities:
+            rec.send_chunks(
+                [
+                    Chunk.from_columns(entity, self._index, list(columns.values()))
+                    for entity, columns in self._entities.items()
+                ]
+            )
