@@ -28,11 +28,14 @@ from rerun.chunk import Chunk
 
 from itnn_mujoco.errors import RecordingError
 
-__all__ = ["Columns", "components", "series_style"]
+__all__ = ["Columns", "components", "send", "series_style"]
 
 _SCALARS = rr.Scalars.descriptor_scalars()
 _TRANSLATION = rr.Transform3D.descriptor_translation()
 _QUATERNION = rr.Transform3D.descriptor_quaternion()
+# Rerun's own Arrow types of a translation and a quaternion (fixed-size lists of float32)
+_VEC3 = rr.components.Translation3DBatch(np.zeros((1, 3), np.float32)).as_arrow_array().type
+_QUAT = rr.components.RotationQuatBatch(np.zeros((1, 4), np.float32)).as_arrow_array().type
 
 
 class _Index:
@@ -159,9 +162,12 @@ class Columns:
 
     def transforms(self, entity: str, translation: np.ndarray, quaternion: np.ndarray) -> None:
         """``rr.Transform3D`` of ``entity``: translations (rows, 3), quaternions (x, y, z, w)."""
-        t = rr.components.Translation3DBatch(translation).as_arrow_array()
-        self.add(entity, _TRANSLATION, t)
-        self.add(entity, _QUATERNION, rr.components.RotationQuatBatch(quaternion).as_arrow_array())
+        for descriptor, kind, values in (
+            (_TRANSLATION, _VEC3, translation),
+            (_QUATERNION, _QUAT, quaternion),
+        ):
+            flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
+            self.add(entity, descriptor, pa.FixedSizeListArray.from_arrays(flat, type=kind))
 
     def archetypes(self, entity: str, *archetypes: Any) -> None:
         """Every component of ``archetypes`` (e.g. ``rr.SeriesLines(...)``) as ``entity``'s one row,
@@ -175,12 +181,20 @@ class Columns:
         for descriptor, values in parts:
             self.add(entity, descriptor, values, per_row=len(values))
 
+    def chunks(self) -> list[Chunk]:
+        """One chunk per entity."""
+        return [
+            Chunk.from_columns(entity, self._index, list(columns.values()))
+            for entity, columns in self._entities.items()
+        ]
+
     def send(self, rec: rr.RecordingStream) -> None:
         """Send every entity's chunk to ``rec`` in one call (nothing if none was added)."""
-        if self._entities:
-            rec.send_chunks(
-                [
-                    Chunk.from_columns(entity, self._index, list(columns.values()))
-                    for entity, columns in self._entities.items()
-                ]
-            )
+        send(rec, self)
+
+
+def send(rec: rr.RecordingStream, *batches: Columns) -> None:
+    """Send the chunks of all ``batches`` to ``rec`` in one call (nothing if all are empty)."""
+    chunks = [c for batch in batches for c in batch.chunks()]
+    if chunks:
+        rec.send_chunks(chunks)

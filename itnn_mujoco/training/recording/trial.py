@@ -22,7 +22,7 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
-from itnn_mujoco.training.recording.columns import Columns, series_style
+from itnn_mujoco.training.recording.columns import Columns, send, series_style
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -97,9 +97,8 @@ class TrialViews:
             self._styling.append(path)
 
     def _send(self, *batches: Columns) -> None:
-        """Send the batches (the styles first), then note the styled paths."""
-        for batch in batches:
-            batch.send(self._rec)
+        """Send the batches in one call, then note the styled paths."""
+        send(self._rec, *batches)
         self._styled.update(self._styling)
         self._styling.clear()
 
@@ -258,8 +257,11 @@ class TrialViews:
         batch = Columns(
             {"step": np.arange(K, dtype=np.int64), "iteration": np.full(K, i, dtype=np.int64)}
         )
-        for b in self._moving:
-            batch.transforms(self._bodies[b], xpos[:, b], xquat[:, b])
+        moving = self._moving
+        pos = np.ascontiguousarray(xpos[:, moving].transpose(1, 0, 2))  # (bodies, K, 3)
+        rot = np.ascontiguousarray(xquat[:, moving].transpose(1, 0, 2))  # (bodies, K, 4)
+        for k, b in enumerate(moving):
+            batch.transforms(self._bodies[b], pos[k], rot[k])
         return [batch]
 
     def _trial_paths(
