@@ -18,7 +18,12 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from itnn_mujoco.errors import RecordingError
-from itnn_mujoco.training.recording.columns import Columns, components, series_style
+from itnn_mujoco.training.recording.columns import (
+    Columns,
+    components,
+    line_strip,
+    series_style,
+)
 
 K = 7
 
@@ -117,6 +122,13 @@ def test_columns_hold_what_per_entity_calls_hold(tmp_path: Path) -> None:
 def test_series_style_is_what_series_lines_converts_to(names, colors, width) -> None:
     want = components(rr.SeriesLines(names=names, colors=colors, widths=width))
     got = series_style(names, colors, width)
+    assert {str(d): v for d, v in got} == {str(d): v for d, v in want}
+
+
+def test_line_strip_is_what_line_strips_converts_to() -> None:
+    pts = np.random.default_rng(1).normal(size=(11, 3)).astype(np.float32)
+    want = components(rr.LineStrips3D([pts], colors=[(255, 150, 40)], radii=[0.003]))
+    got = line_strip(pts, (255, 150, 40), 0.003)
     assert {str(d): v for d, v in got} == {str(d): v for d, v in want}
 
 

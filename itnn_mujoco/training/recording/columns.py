@@ -28,7 +28,7 @@ from rerun.chunk import Chunk
 
 from itnn_mujoco.errors import RecordingError
 
-__all__ = ["Columns", "components", "send", "series_style"]
+__all__ = ["Columns", "components", "line_strip", "send", "series_style"]
 
 _SCALARS = rr.Scalars.descriptor_scalars()
 _TRANSLATION = rr.Transform3D.descriptor_translation()
@@ -36,6 +36,10 @@ _QUATERNION = rr.Transform3D.descriptor_quaternion()
 # Rerun's own Arrow types of a translation and a quaternion (fixed-size lists of float32)
 _VEC3 = rr.components.Translation3DBatch(np.zeros((1, 3), np.float32)).as_arrow_array().type
 _QUAT = rr.components.RotationQuatBatch(np.zeros((1, 4), np.float32)).as_arrow_array().type
+_STRIP = rr.components.LineStrip3DBatch([np.zeros((2, 3), np.float32)]).as_arrow_array().type
+_STRIPS = rr.LineStrips3D.descriptor_strips()
+_STRIP_COLORS = rr.LineStrips3D.descriptor_colors()
+_STRIP_RADII = rr.LineStrips3D.descriptor_radii()
 
 
 class _Index:
@@ -82,6 +86,29 @@ _COLORS = rr.SeriesLines.descriptor_colors()
 _WIDTHS = rr.SeriesLines.descriptor_widths()
 
 
+def _packed(colors: Sequence[Sequence[int]]) -> pa.Array:
+    """RGB or RGBA colours (0-255) as Rerun's 0xRRGGBBAA."""
+    rgba = np.array([(*c, 255)[:4] for c in colors], dtype=np.uint32).reshape(-1, 4)
+    return pa.array((rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3])
+
+
+def line_strip(
+    points: np.ndarray, color: Sequence[int], radius: float
+) -> list[tuple[Any, pa.Array]]:
+    """The components of ``rr.LineStrips3D([points], colors=[color], radii=[radius])``,
+    built directly (the archetype converts a 800-point strip in ≈ 0.9 ms)."""
+    flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
+    vertices = pa.FixedSizeListArray.from_arrays(flat, type=_VEC3)
+    strip = pa.ListArray.from_arrays(
+        pa.array(np.array([0, len(vertices)], dtype=np.int32)), vertices, type=_STRIP
+    )
+    return [
+        (_STRIPS, strip),
+        (_STRIP_RADII, pa.array([radius], pa.float32())),
+        (_STRIP_COLORS, _packed([color])),
+    ]
+
+
 def series_style(
     names: str | Sequence[str], colors: Sequence[Sequence[int]], width: float
 ) -> list[tuple[Any, pa.Array]]:
@@ -90,10 +117,8 @@ def series_style(
 
     ``colors`` are RGB or RGBA (0-255), packed as Rerun's 0xRRGGBBAA.
     """
-    rgba = np.array([(*c, 255)[:4] for c in colors], dtype=np.uint32).reshape(-1, 4)
-    packed = (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
     return [
-        (_COLORS, pa.array(packed, pa.uint32())),
+        (_COLORS, _packed(colors)),
         (_WIDTHS, pa.array([width], pa.float32())),
         (_NAMES, pa.array([names] if isinstance(names, str) else list(names), pa.utf8())),
     ]

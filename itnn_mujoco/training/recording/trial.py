@@ -22,7 +22,7 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
-from itnn_mujoco.training.recording.columns import Columns, send, series_style
+from itnn_mujoco.training.recording.columns import Columns, line_strip, send, series_style
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -282,9 +282,7 @@ class TrialViews:
             if arr is None:
                 continue
             pts = check_array(f"{name}_pos", arr, (K, 3), where).astype(np.float32)
-            at_start.archetypes(
-                f"scene/paths/{name}", rr.LineStrips3D([pts], colors=[rgb], radii=[0.003])
-            )
+            at_start.components(f"scene/paths/{name}", line_strip(pts, rgb, 0.003))
         static = Columns()
         if tool_des is not None and not self._tool_des_logged:
             pts = check_array("tool_des", tool_des, (K, 3), where).astype(np.float32)
