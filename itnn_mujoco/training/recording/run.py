@@ -174,6 +174,34 @@ class RunRecording:
         i = int(record.iteration)
         rec = self.recorder
         self.log_metrics(record)
+        if capture is not None:  # sent first: Rerun's writer encodes it while the rest is built
+            rows = len(capture.t)
+            box = np.asarray(capture.box, dtype=float)
+            target = self.target
+            if target is not None and not np.all(np.isfinite(target)):
+                target = None
+            rec.log_trial(
+                i,
+                np.asarray(capture.t, dtype=float),
+                capture.q_des,
+                capture.q,
+                _pad(capture.torque, rows),
+                torque_limit=self.torque_limit,
+                body_xpos=capture.xpos,
+                body_xquat=capture.xquat,
+                tool_pos=capture.tool,
+                tool_des=capture.tool_des,
+                box_pos=box if np.any(np.isfinite(box)) else None,
+                target_pos=target,
+                sigma_min=_pad(getattr(report, "sigma_min", None), rows),
+                threshold=self.threshold,
+                bound=_pad(getattr(report, "bound", None), rows),
+                absdet=_pad(getattr(report, "absdet", None), rows),
+                p=_pad(getattr(report, "p", None), rows),
+                dW=_pad(getattr(report, "dW", None), rows),
+                trace_F=_pad(getattr(report, "trace_F", None), rows),
+                commit=False,
+            )
         self.log_every_trial(i, report)
         events = list(getattr(report, "events", ()) or ())
         converged = any(ev.kind == "converged" for ev in events)
@@ -184,34 +212,8 @@ class RunRecording:
         self._converged = converged
         if getattr(record, "fault", ""):
             rec.log_event(i, int(record.reached), "fault", str(record.fault))
-        if capture is None:
-            return
-        rows = len(capture.t)
-        box = np.asarray(capture.box, dtype=float)
-        target = (
-            self.target if self.target is not None and np.all(np.isfinite(self.target)) else None
-        )
-        rec.log_trial(
-            i,
-            np.asarray(capture.t, dtype=float),
-            capture.q_des,
-            capture.q,
-            _pad(capture.torque, rows),
-            torque_limit=self.torque_limit,
-            body_xpos=capture.xpos,
-            body_xquat=capture.xquat,
-            tool_pos=capture.tool,
-            tool_des=capture.tool_des,
-            box_pos=box if np.any(np.isfinite(box)) else None,
-            target_pos=target,
-            sigma_min=_pad(getattr(report, "sigma_min", None), rows),
-            threshold=self.threshold,
-            bound=_pad(getattr(report, "bound", None), rows),
-            absdet=_pad(getattr(report, "absdet", None), rows),
-            p=_pad(getattr(report, "p", None), rows),
-            dW=_pad(getattr(report, "dW", None), rows),
-            trace_F=_pad(getattr(report, "trace_F", None), rows),
-        )
+        if capture is not None:
+            rec.commit()  # the trial in full, with its figures: published together
 
     def close(self) -> None:
         """Finish the recording (see :meth:`Recorder.close`)."""

@@ -126,6 +126,7 @@ class TrialViews:
         p: np.ndarray | None = None,
         dW: np.ndarray | None = None,
         trace_F: np.ndarray | None = None,
+        commit: bool = True,
     ) -> None:
         """Record trial ``i`` in full, on the ``step`` timeline.
 
@@ -150,9 +151,13 @@ class TrialViews:
             p: The modification's p per instant, (K,).
             dW: The update's size ‖ΔŴ(k)‖_F per instant, (K,).
             trace_F: tr F(k) after the update, (K,).
+            commit: Commit the recording (publish ``recording.rrd``) when sent.
+                False leaves it to the caller's next :meth:`commit` (the
+                runner logs the trial's other rows first, while Rerun's
+                writer thread encodes these).
 
         Everything goes out in a few :class:`~.columns.Columns` batches (styles,
-        per-step series, limits, poses, paths), then the trial is committed.
+        per-step series, limits, poses, paths), in one call.
 
         Raises:
             RecordingError: an array has the wrong shape, or the recorder is closed.
@@ -233,7 +238,8 @@ class TrialViews:
             self._limit_steps = K
         if new_threshold:
             self._threshold_steps = K
-        self.commit()
+        if commit:
+            self.commit()
 
     def _trial_poses(
         self,
