@@ -41,7 +41,8 @@ the last trial logged up to that iteration.
 
 Modules: :mod:`.scene` (MuJoCo geoms and meshes), :mod:`.colors`,
 :mod:`.blueprint` (the default layout), :mod:`.files` (one writer, crash-safe
-publishing, reading back), :mod:`.metrics` (scalars sent in columns),
+publishing, reading back), :mod:`.columns` (many entities' columns built from
+numpy and sent in one call), :mod:`.metrics` (scalars sent in columns),
 :mod:`.heatmap`, :mod:`.trial` (a trial's data), :mod:`.recorder`,
 :mod:`.run` (the runner's glue), :mod:`.viewer` (live serving, ``itnn view``).
 """

@@ -10,7 +10,8 @@ an atomic rename of a hard link. The published file is not written while it
 is published, so after a ``kill -9`` ``recording.rrd`` is the state of the
 last publish: a valid RRD without footer, which the viewer and
 ``RrdReader(path).stream()`` read (``.store()`` needs the footer). A publish
-costs the bytes logged since the one before it, not the size of the file.
+costs the bytes logged since that copy was last published (the last two
+commits' worth), not the size of the file.
 :meth:`Publisher.finish` renames the live file (with its footer) over
 ``recording.rrd``. A lock in the work folder keeps one writer per recording.
 """
