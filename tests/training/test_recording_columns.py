@@ -143,32 +143,3 @@ def test_columns_refuse_mismatched_rows() -> None:
         batch.archetypes("y", rr.SeriesLines(names="y"))
     with pytest.raises(RecordingError, match="index lengths"):
         Columns({"step": [0, 1], "iteration": [0]})
-
-
-def test_a_trials_series_carry_their_style_on_their_first_row(tmp_path: Path) -> None:
-    """Each logged trial's series name its iteration on row 0 (and nothing after), in
-    the series' own chunk; only the entities logged once keep a static style."""
-    import mujoco
-    from test_recording import XML, fake_trial, new_recorder
-    from test_recording import K as STEPS
-
-    model = mujoco.MjModel.from_xml_string(XML)
-    path = tmp_path / "recording.rrd"
-    with new_recorder(path, model) as rec:
-        rec.log_trial(**fake_trial(model, 3))
-    names: dict[str, list] = {}
-    static: set[str] = set()
-    for chunk in RrdReader(path).store().stream():
-        batch = chunk.to_record_batch()
-        if "SeriesLines:names" not in batch.schema.names:
-            continue
-        if chunk.is_static:
-            static.add(chunk.entity_path)
-        else:
-            names[chunk.entity_path] = batch.column("SeriesLines:names").to_pylist()
-    for entity in ("/trial/q/j1/it3", "/trial/torque/j2/it3", "/trial/modification/p/it3"):
-        first, *rest = names[entity]
-        assert first[0].endswith("iteration 3"), (entity, first)
-        assert len(rest) == STEPS - 1 and not any(rest), entity
-    assert not any(p.endswith("/it3") for p in static)
-    assert {"/trial/q/j1/reference", "/trial/torque/j1/limit"} <= static

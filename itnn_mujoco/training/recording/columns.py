@@ -179,29 +179,6 @@ class Columns:
             descriptor, pa.ListArray.from_arrays(offsets, values)
         )
 
-    def first_row(self, entity: str, parts: Sequence[tuple[Any, pa.Array]]) -> None:
-        """Components on ``entity``'s first row only (null on the others).
-
-        For a series' style (:func:`series_style`) in the series' own chunk
-        instead of a static chunk of its own: Rerun's time-series view applies
-        a style to the points from its row on, and to the whole line when it
-        sits on the first row, in a view of the whole trial and in one that
-        starts later alike (checked with the real viewer; SeriesLines' names,
-        colours and widths may change over time).
-        """
-        columns = self._entities.setdefault(entity, {})
-        nulls = pa.array(np.arange(self.rows) > 0)
-        for descriptor, values in parts:
-            if descriptor.component in columns:
-                raise RecordingError(
-                    f"Columns: {entity} {descriptor.component} added twice: expected once per batch"
-                )
-            offsets = np.full(self.rows + 1, len(values), dtype=np.int32)
-            offsets[0] = 0
-            columns[descriptor.component] = _Column(
-                descriptor, pa.ListArray.from_arrays(pa.array(offsets), values, mask=nulls)
-            )
-
     def scalars(self, entity: str, values: np.ndarray) -> None:
         """``rr.Scalars`` of ``entity``: (rows,) one series, or (rows, m) m series."""
         arr = np.ascontiguousarray(values, dtype=np.float64)

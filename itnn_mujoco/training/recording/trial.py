@@ -82,24 +82,18 @@ class TrialViews:
     def _queue_series(self, i: int, values: Mapping[str, Sequence[tuple[str, float]]]) -> None:
         raise NotImplementedError  # pragma: no cover - the recorder's
 
-    def _style_of(self, name: str | list[str], rgb: Any, width: float) -> list[Any]:
-        """The legend name, colour and width of a series, as components (converted once)."""
-        key = (str(name), str(rgb), width)
-        cache = self.__dict__.setdefault("_style_cache", {})
-        if key not in cache:  # one conversion for the joints' views of an iteration
-            if len(cache) > 64:
-                cache.clear()
-            cache[key] = series_style(name, rgb if isinstance(name, list) else [rgb], width)
-        return cache[key]
-
     def _style(
         self, styles: Columns, path: str, name: str | list[str], rgb: Any, width: float
     ) -> None:
-        """Queue ``path``'s style in ``styles``, static (once per path: the entities
-        logged once, such as the reference; a trial's own series carry theirs on
-        their first row)."""
+        """Queue ``path``'s legend name, colour and width in ``styles`` (once per path)."""
         if path not in self._styled and path not in self._styling:
-            styles.components(path, self._style_of(name, rgb, width))
+            key = (str(name), str(rgb), width)
+            cache = self.__dict__.setdefault("_style_cache", {})
+            if key not in cache:  # converted once for the joints' views of an iteration
+                if len(cache) > 64:
+                    cache.clear()
+                cache[key] = series_style(name, rgb if isinstance(name, list) else [rgb], width)
+            styles.components(path, cache[key])
             self._styling.append(path)
 
     def _send(self, *batches: Columns) -> None:
@@ -202,8 +196,8 @@ class TrialViews:
                 (f"trial/error/{part}/{it}", errT[j]),
                 (f"trial/torque/{part}/{it}", tauT[j]),
             ):
+                self._style(styles, path, label, color, 1.5)
                 series.scalars(path, values)
-                series.first_row(path, self._style_of(label, color, 1.5))
 
         ends = Columns({"step": np.asarray([0, K - 1], dtype=np.int64)})
         new_limits = torque_limit is not None and K > self._limit_steps
@@ -228,8 +222,8 @@ class TrialViews:
             if arr is None:
                 continue
             values = check_array(path.rsplit("/", 1)[-1], arr, (K,), where)
+            self._style(styles, f"{path}/{it}", f"{name} {label}", rgb, 1.5)
             series.scalars(f"{path}/{it}", values)
-            series.first_row(f"{path}/{it}", self._style_of(f"{name} {label}", rgb, 1.5))
         new_threshold = threshold is not None and K > self._threshold_steps
         if new_threshold:
             self._style(styles, f"{mod}/threshold", "threshold T", (255, 90, 90), 2.0)
