@@ -584,7 +584,7 @@ class IterativeNNController:
 
         Weighted least squares with weights 1/max(e, Ω_D)² is recursive least squares
         in which F(k) is divided by ρ = w_{i−1}/w_i before trial i's samples enter; the
-        trace is kept ≤ tr F(k, 0) = dγ (no wind-up). Within Ω_D, ρ = 1: plain least
+        trace is kept ≤ tr F(k, 0) = dκγ (no wind-up). Within Ω_D, ρ = 1: plain least
         squares. err: (K+1,) the trial's errors e(k).
         """
         K = err.shape[0] - 1

@@ -249,7 +249,8 @@ class IterationProbe(Probe):
     """The probe on the iteration axis: the same instant k of two probed trials.
 
     Attributes (besides :class:`Probe`'s): last_a, last_u, last_d (N, n) and
-    last_keep, has_last (N,) of the last probed trial that ran each instant.
+    last_keep (N,) of the last probed trial that ran each instant (there is one
+    where ``visits`` > 0).
     """
 
     def __init__(
@@ -260,7 +261,6 @@ class IterationProbe(Probe):
         self.last_u = np.zeros((N, n))
         self.last_d = np.zeros((N, n))
         self.last_keep = np.zeros(N, bool)
-        self.has_last = np.zeros(N, bool)
 
     def add(
         self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
@@ -274,12 +274,13 @@ class IterationProbe(Probe):
         K = u.shape[0]
         d = d[:K]
         probed = np.any(d != 0, axis=1)
+        has_last = self.visits[:K] > 0  # an earlier probed trial ran the instant
         self.visits[:K] += probed
         if K == 0:
             return
         n, lags = self.n, self.lags
         a = np.diff(z, axis=0) / tau  # (K, n)
-        ks = np.flatnonzero(probed & keep[:K] & self.has_last[:K] & self.last_keep[:K])
+        ks = np.flatnonzero(probed & keep[:K] & has_last & self.last_keep[:K])
         if ks.size:
             dd = d - self.last_d[:K]  # Δd (K, n)
             X = np.zeros((ks.size, lags * n))
@@ -299,7 +300,6 @@ class IterationProbe(Probe):
         self.last_u[:K][probed] = u[probed]
         self.last_d[:K][probed] = d[probed]
         self.last_keep[:K][probed] = keep[:K][probed]
-        self.has_last[:K] |= probed
 
     def _arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -308,7 +308,6 @@ class IterationProbe(Probe):
             "probe_last_u": self.last_u,
             "probe_last_d": self.last_d,
             "probe_last_keep": self.last_keep,
-            "probe_has_last": self.has_last,
         }
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from itnn_mujoco.core.modification import modify
 from itnn_mujoco.core.probe import IterationProbe, TimeProbe, excitation, prior_coupling
@@ -103,18 +104,22 @@ def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():
         np.testing.assert_allclose(same.f_bar, plain.f_bar, atol=1e-12)
 
 
-def test_probe_measures_the_two_link_arms_inverse_inertia():
-    """One probed trial of the two-link arm in MuJoCo: P(k) against the true M(q_d(k))⁻¹."""
+@pytest.mark.parametrize(("axis", "trials"), [("time", 1), ("iteration", 2)])
+def test_probe_measures_the_two_link_arms_inverse_inertia(axis, trials):
+    """Probed trials of the two-link arm in MuJoCo (one on the time axis, two on the
+    iteration axis: one difference): P(k) against the true M(q_d(k))⁻¹."""
     from itnn_mujoco.controllers.nn import make_controller
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.overrides import apply_overrides
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.loop import run_trial
 
-    task = apply_overrides(load_task("two_link"), ["controller.probe=0.2"])
+    sets = ["controller.probe=0.2", f"controller.probe_axis={axis}"]
+    task = apply_overrides(load_task("two_link"), sets)
     env = make_environment(task)
     ctrl = make_controller(env, task.controller)
-    rep, _, _ = run_trial(env, ctrl)
+    for _ in range(trials):
+        rep, _, _ = run_trial(env, ctrl)
     assert rep.reached == ctrl.problem.N and ctrl.measured.mean() > 0.9
     arm = env.model_access()
     worst = []
@@ -253,31 +258,6 @@ def test_probe_state_continues_bit_for_bit():
         ra, _, _ = run_trial(env, a)
         rb, _, _ = run_trial(env, b)
         assert np.array_equal(ra.u, rb.u) and np.array_equal(a.P, b.P), axis
-
-
-def test_iteration_probe_measures_the_two_link_arms_inverse_inertia():
-    """Two probed trials of the two-link arm in MuJoCo: P(k) against the true M(q_d(k))⁻¹."""
-    from itnn_mujoco.controllers.nn import make_controller
-    from itnn_mujoco.testbed.environment import make_environment
-    from itnn_mujoco.testbed.overrides import apply_overrides
-    from itnn_mujoco.testbed.task import load_task
-    from itnn_mujoco.training.loop import run_trial
-
-    sets = ["controller.probe=0.2", "controller.probe_axis=iteration"]
-    task = apply_overrides(load_task("two_link"), sets)
-    env = make_environment(task)
-    ctrl = make_controller(env, task.controller)
-    for _ in range(2):
-        rep, _, _ = run_trial(env, ctrl)
-    assert rep.reached == ctrl.problem.N and ctrl.measured.mean() > 0.9
-    arm = env.model_access()
-    worst = []
-    for k in range(30, ctrl.problem.N - 30, 10):
-        G = np.linalg.inv(arm.mass_matrix_at(ctrl.problem.x_d[k, : ctrl.problem.n]))
-        Li = np.linalg.inv(np.linalg.cholesky(ctrl.P[k]))
-        ev = np.linalg.eigvalsh(Li @ G @ Li.T)
-        worst.append(max(ev.max(), 1 / ev.min()))
-    assert np.median(worst) < 1.3 and max(worst) < 2.0, (np.median(worst), max(worst))
 
 
 def test_probe_axis_is_validated():
