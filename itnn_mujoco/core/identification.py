@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Update", "dead_zone_update", "windowed_update"]
+__all__ = ["Update", "dead_zone_update", "discount", "windowed_update"]
 
 
 class Update(NamedTuple):
@@ -118,6 +118,31 @@ def dead_zone_update(
             FnY *= shrink[:, None]  # Ŵ moves with the F that is stored: F(k, i) Ȳ
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
+
+
+def discount(F: np.ndarray, rho: np.ndarray, limit: float) -> np.ndarray:
+    """Forget the earlier data of K instants by ρ, the covariance kept ≤ the prior.
+
+    F(k) / ρ(k) is weighted least squares in which every earlier sample's weight
+    is multiplied by ρ (an information matrix ρ F⁻¹); then every eigenvalue of F
+    is capped at ``limit`` (F ≤ limit · I = F(k, 0) in the Loewner order: no
+    direction is ever less known than before any data). The cap acts per
+    direction: a direction the samples excite is forgotten by ρ until it
+    reaches the prior, one they never excite stays at the prior. (A cap on
+    tr F instead is met at once by the unexcited directions, which hold
+    almost all the trace, and scales the forgetting away.)
+
+    Args:
+        F: (K, d, d) symmetric positive definite.
+        rho: (K,) in (0, 1].
+        limit: the prior's variance, F(k, 0) = limit · I.
+
+    Returns:
+        (K, d, d) the discounted F.
+    """
+    F = np.asarray(F, float) / np.asarray(rho, float)[:, None, None]
+    lam, V = np.linalg.eigh(F)
+    return np.einsum("kij,kj,klj->kil", V, np.minimum(lam, limit), V)
 
 
 def windowed_update(

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from itnn_mujoco.core.identification import dead_zone_update, windowed_update
+from itnn_mujoco.core.identification import dead_zone_update, discount, windowed_update
 
 TAU = 0.01
 
@@ -247,3 +247,40 @@ def test_forgetting_trace_limit_prevents_windup(rng):
         W, F = res.W, res.F
         assert np.trace(F[0]) <= d * gamma * (1 + 1e-12)
         assert np.linalg.eigvalsh(F[0]).min() > 0
+
+
+@pytest.mark.parametrize("rho", [0.3, 0.7, 0.95])
+def test_discount_is_exponentially_weighted_least_squares_per_direction(rng, rho):
+    """One regressor direction, discounted by ρ before each update: its information
+    tends to ‖Ȳ‖²/(1 − ρ) (the geometric sum of the weights ρ^j); every direction the
+    samples never excite stays at the prior's variance, and the weights track the
+    newest sample's target with the EWLS weights."""
+    d, limit = 5, 50.0
+    K = 3
+    W, F = np.zeros((K, d, 1)), np.broadcast_to(limit * np.eye(d), (K, d, d)).copy()
+    Y = rng.normal(size=(K, d))
+    Yb = Y / (1 + np.linalg.norm(Y, axis=1, keepdims=True))
+    targets = rng.normal(size=300)
+    for t in targets:
+        F = discount(F, np.full(K, rho), limit)
+        dz = TAU * t * (1 + np.linalg.norm(Y, axis=1, keepdims=True))  # E = t − ŴᵀȲ
+        res = dead_zone_update(
+            W, F, Y, dz, tau=TAU, eta=0.0, mu=0.0, epsilon=1e-3, alpha=1 + d * limit
+        )
+        W, F = res.W, res.F
+    for k in range(K):
+        u = Yb[k] / np.linalg.norm(Yb[k])
+        info = 1.0 / (u @ F[k] @ u)
+        assert info == pytest.approx(np.sum(Yb[k] ** 2) / (1 - rho), rel=1e-6)
+        lam = np.linalg.eigvalsh(F[k])
+        np.testing.assert_allclose(lam[1:], limit, rtol=1e-9)  # the unexcited directions
+        # the prediction at Ȳ is the EWLS mean of the targets, weights ρ^j (the prior's
+        # pull, information 1/limit along u, is discounted away)
+        w = rho ** np.arange(len(targets))[::-1]
+        ewls = np.sum(w * targets) / np.sum(w)
+        assert float(W[k, :, 0] @ Yb[k]) == pytest.approx(ewls, rel=1e-3, abs=1e-6)
+
+
+def test_discount_by_one_changes_nothing():
+    F = np.array([[[2.0, 0.3], [0.3, 1.0]]])
+    np.testing.assert_allclose(discount(F, np.ones(1), 5.0), F, rtol=1e-13)
