@@ -30,7 +30,12 @@ import numpy as np
 from itnn_mujoco.core import kernel as _kernel
 from itnn_mujoco.core.basis import Basis, make_basis
 from itnn_mujoco.core.config import ControllerConfig
-from itnn_mujoco.core.identification import Update, dead_zone_update, windowed_update
+from itnn_mujoco.core.identification import (
+    Update,
+    dead_zone_update,
+    discount,
+    windowed_update,
+)
 from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
@@ -230,7 +235,8 @@ class IterativeNNController:
         if config.probe > 0 and problem.u_max is None:
             raise ValueError(
                 f"probe = {config.probe}: the probe sizes its excitation by the plant's "
-                "input limits, and this problem declares none (TrackingProblem.u_max)"
+                "input limits, and this problem declares none (TrackingProblem.u_max); "
+                "declare them, or set probe = 0 (the floor's scale is then cγ)"
             )
         self.probing = config.floor > 0 and config.probe > 0
         self.probe: Probe | None = None
@@ -583,20 +589,20 @@ class IterativeNNController:
         """Forget the earlier trials of instants 0 … K−1 by how much closer to x_d this one ran.
 
         Weighted least squares with weights 1/max(e, Ω_D)² is recursive least squares
-        in which F(k) is divided by ρ = w_{i−1}/w_i before trial i's samples enter; the
-        trace is kept ≤ tr F(k, 0) = dκγ (no wind-up). Within Ω_D, ρ = 1: plain least
-        squares. err: (K+1,) the trial's errors e(k).
+        in which F(k) is divided by ρ = w_{i−1}/w_i before trial i's samples enter;
+        every eigenvalue of F is kept ≤ κγ, the prior's (no wind-up, and the
+        forgetting acts on the directions the samples excite; identification.discount).
+        Within Ω_D, ρ = 1: plain least squares. err: (K+1,) the trial's errors e(k).
         """
         K = err.shape[0] - 1
         od = self.config.segments.omega_d
         level = np.maximum(np.maximum(err[:-1], err[1:]), od)  # sample k: x(k) → x(k+1)
         prev = self._level[:K]
         rho = np.where(np.isfinite(prev), np.minimum(1.0, (level / prev) ** 2), 1.0)
-        F = self.networks.F[:K]
-        F /= rho[:, None, None]
-        limit = self.networks.d * self.networks.gamma
-        tr = np.trace(F, axis1=1, axis2=2)
-        F *= np.minimum(1.0, limit / tr)[:, None, None]
+        forget = rho < 1.0  # ρ = 1 leaves F as it is, bit for bit
+        if forget.any():
+            F = self.networks.F[:K]
+            F[forget] = discount(F[forget], rho[forget], self.networks.gamma)
         self._level[:K] = level
 
     def _judged_error(self, x: np.ndarray) -> float:
