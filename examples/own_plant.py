@@ -61,8 +61,10 @@ class NoTrace:
 def main(trials: int) -> float:
     plant = MyPlant()
     problem = TrackingProblem.for_state(plant.x_d, TAU)  # z = x; for_robot(q_d, q̇_d, τ, Λ): arms
+    # this plant declares no input limits, so the probe (the default measures G with an
+    # excitation of a fraction of the limits) is off: the floor's scale is then cγ
     config = ControllerConfig(
-        gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01)
+        gamma=4.0, threshold=0.2, probe=0.0, segments=SegmentConfig(omega=0.2, omega_d=0.01)
     )
     ctrl = IterativeNNController(problem, config)  # zero weights: no model of f or G
     omega_d = config.segments.omega_d

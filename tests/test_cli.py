@@ -52,15 +52,15 @@ def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:
     "change,message",
     [
         (
-            ("gamma = 10.0", "gamma = 10.0\nc = 1.5"),
+            ("[controller]\n", "[controller]\nc = 1.5\n"),
             "controller.c = 1.5: expected a number in (0, 1)",
         ),
         (
-            ("gamma = 10.0", "gamma = 10.0\nthreshold = 0"),
+            ("[controller]\n", "[controller]\nthreshold = 0\n"),
             "controller.threshold = 0.0: expected a positive number (T > 0)",
         ),
         (
-            ("gamma = 10.0", "gamma = 10.0\nsegments = { omega = 0.1, omega_d = 0.2 }"),
+            ("[controller]\n", "[controller]\nsegments = { omega = 0.1, omega_d = 0.2 }\n"),
             "controller.segments.omega_d = 0.2: expected a number in (0, omega = 0.1)",
         ),
         (
@@ -71,7 +71,10 @@ def write(tmp_path: Path, text: str, name: str = "mine.toml") -> Path:
             ('tool_site = "tip"', 'tool_site = "tip"\ncolour = "red"'),
             "robot.colour = 'red': expected one of the keys: assets, base, fingers, joints, kind,",
         ),
-        (("gamma = 10.0", 'gamma = "big"'), "controller.gamma = 'big': expected a number"),
+        (
+            ("[controller]\n", '[controller]\ngamma = "big"\n'),
+            "controller.gamma = 'big': expected a number",
+        ),
         (
             ('model = "two_link.xml"', 'model = "no_such_arm.xml"'),
             "robot.model = 'no_such_arm.xml': expected an existing MJCF file",
@@ -470,7 +473,7 @@ def test_disturbances_are_announced(capsys, tmp_path):
 
 # -- a real process ---------------------------------------------------------------------------
 def test_subprocess_bad_input_exit_2_no_traceback(tmp_path):
-    p = write(tmp_path, TWO_LINK.replace("gamma = 10.0", "gamma = 10.0\nc = 1.5", 1))
+    p = write(tmp_path, TWO_LINK.replace("[controller]\n", "[controller]\nc = 1.5\n", 1))
     env = dict(os.environ, MUJOCO_GL="egl")
     for argv in (["train", str(p)], ["train", "two_link", "--iterations", "0"]):
         proc = subprocess.run(

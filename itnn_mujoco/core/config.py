@@ -38,7 +38,7 @@ setting                paper      tuned       departure
                                               eigenvalues lifted to ≥ ϑcγ‖φ‖
                                               (replaces the threshold rule:
                                               SPD, continuous, no SVD choice)
-``probe``              ``0``      ``0``       a > 0: the floor's metric measured:
+``probe``              ``0``      ``0.2``     a > 0: the floor's metric measured:
                                               the first visits of each instant
                                               add a random ±a ū torque and G is
                                               measured with it (Ḡ ≥ ϑ P(k),
@@ -210,7 +210,7 @@ class ControllerConfig:
         "arm); 0: the paper's threshold rule with T",
     )
     probe: float = doc(
-        0.0,
+        0.2,
         "a in [0, 0.5]: with the floor, the first `probe_trials` visits of each instant add "
         "a random ±a × torque limit to each joint's torque, and the floor's metric becomes "
         "the coupling P(k) ≈ G measured with it (Ḡ ≥ ϑ‖φ‖P; before any measurement P₀: an "

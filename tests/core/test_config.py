@@ -70,6 +70,7 @@ def test_paper_scheme_is_the_papers():
         "prior_scale",
         "error_weighting",
         "floor",
+        "probe",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
     assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance

@@ -155,7 +155,9 @@ def test_reset_allowance_extends_a_segment_whose_error_is_the_initial_errors_dec
 
     def horizon_after(allow: bool, extra: float) -> int:
         seg = SegmentConfig(omega=0.2, omega_d=0.005, reset_allowance=allow)
-        ctrl = IterativeNNController(problem, ControllerConfig(Lambda=(lam,), segments=seg))
+        ctrl = IterativeNNController(
+            problem, ControllerConfig(probe=0.0, Lambda=(lam,), segments=seg)
+        )
         ctrl.segmenter.state = ctrl.segmenter.state.__class__(horizon=50, splits=(50,))
         ctrl.start_trial()
         q = e0 * np.exp(-lam * t)[:, None] + extra * (t > 0.2)[:, None]
@@ -189,7 +191,7 @@ def _own_plant_run(trials, N=200, **cfg):
     t = np.arange(N + 1) * tau
     x_d = np.stack([0.5 * np.sin(np.pi * t / t[-1]) ** 2, 0.3 * np.sin(2 * np.pi * t / t[-1])], 1)
     config = ControllerConfig(
-        gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01), **cfg
+        probe=0.0, gamma=4.0, threshold=0.2, segments=SegmentConfig(omega=0.2, omega_d=0.01), **cfg
     )
     ctrl = IterativeNNController(TrackingProblem.for_state(x_d, tau), config)
     errors = []

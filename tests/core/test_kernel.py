@@ -29,7 +29,7 @@ def controllers(n: int, basis: BasisConfig, rng, **cfg):
     q_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-2, axis=0)
     prob = TrackingProblem.for_robot(q_d, np.gradient(q_d, axis=0), 0.01, np.full(n, 10.0))
     cfg.setdefault("floor", 0.0)  # the threshold rule unless a test asks for the floor
-    config = ControllerConfig(basis=basis, gain=(3.0,), **cfg)
+    config = ControllerConfig(basis=basis, gain=(3.0,), **{"probe": 0.0, **cfg})
     ref = IterativeNNController(prob, config, kernel=False)
     ker = IterativeNNController(prob, config, kernel=True)
     return prob, ref, ker
@@ -144,27 +144,27 @@ def test_theorem_1_bound_holds_on_the_kernel_path():
 
 def test_which_configurations_the_kernel_covers(monkeypatch):
     rng = np.random.default_rng(0)
-    threshold_rule = ControllerConfig(floor=0.0)
+    threshold_rule = ControllerConfig(probe=0.0, floor=0.0)
     assert kernel.covers(threshold_rule)
     assert kernel.covers(ControllerConfig.paper())
-    assert kernel.covers(ControllerConfig(modification=False, floor=0.0))
+    assert kernel.covers(ControllerConfig(probe=0.0, modification=False, floor=0.0))
     assert kernel.covers(ControllerConfig())  # the tuned default: the floor
     # not (yet) compiled: the blend runs the numpy path
-    assert not kernel.covers(ControllerConfig(floor=0.0, blend=1.0))
+    assert not kernel.covers(ControllerConfig(probe=0.0, floor=0.0, blend=1.0))
     assert not kernel.covers(ControllerConfig(blend=1.0))
     assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     # what happens at a trial's end only (numpy) leaves the step compiled
     assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration"))
     assert kernel.covers(ControllerConfig(error_weighting=True))
     assert kernel.covers(ControllerConfig(prior_scale=100.0))
-    aligned = ControllerConfig(floor=0.0, svd_alignment=True)
+    aligned = ControllerConfig(probe=0.0, floor=0.0, svd_alignment=True)
     assert not kernel.covers(aligned)
     prob, _, _ = controllers(2, BasisConfig(), rng)
     assert not IterativeNNController(prob, aligned).uses_kernel
     with pytest.raises(ValueError, match="does not cover"):
         IterativeNNController(prob, aligned, kernel=True)
     assert IterativeNNController(prob, threshold_rule).uses_kernel
-    assert IterativeNNController(prob, ControllerConfig()).uses_kernel
+    assert IterativeNNController(prob, ControllerConfig(probe=0.0)).uses_kernel
     monkeypatch.setenv("ITNN_KERNEL", "0")
     assert not IterativeNNController(prob, threshold_rule).uses_kernel
 
@@ -372,9 +372,11 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
     from itnn_mujoco.training.runner import make_controller, run_trial
 
     task = load_task(task_name)
-    cfg = task.controller.for_scheme("tuned")  # the tuned default: the floor
+    cfg = task.controller.for_scheme("tuned")  # the tuned default: the probe's floor
     if rule == "threshold":
-        cfg = cfg.replace(floor=0.0)
+        cfg = cfg.replace(floor=0.0, probe=0.0)
+    if rule == "floor":  # the identity floor, g₀ = cγ
+        cfg = cfg.replace(probe=0.0)
     if rule == "probe":  # the floor in the probe's measured metric, with its excitation
         cfg = cfg.replace(probe=0.2)
     env = make_environment(task)

@@ -57,6 +57,7 @@ def test_controller_with_exact_networks_gives_error_recursion(rng, tauK):
     A, b, B = linear_plant(rng, n, N)
     x_d = np.cumsum(rng.normal(size=(N + 1, n)) * 0.01, axis=0)
     cfg = ControllerConfig(
+        probe=0.0,
         threshold=1e-3,
         floor=0.0,  # the threshold rule: a random (not SPD) B, the exact networks left as they are
         gain=(tauK / TAU,),

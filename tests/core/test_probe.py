@@ -147,7 +147,7 @@ def test_a_probe_that_could_not_act_is_refused():
     problem = TrackingProblem.for_state(np.zeros((11, 2)), 0.01)  # no u_max
     with pytest.raises(ValueError, match="declares none"):
         IterativeNNController(problem, ControllerConfig(probe=0.2))
-    IterativeNNController(problem, ControllerConfig())  # the default does not probe
+    IterativeNNController(problem, ControllerConfig(probe=0.0))  # the identity floor needs none
 
 
 def _contact_plant(G, N, n, tau, amp, trials, *, friction=0.0, learning=0.0, seed=0):

@@ -39,7 +39,9 @@ def test_two_link_error_decays_below_one_percent_of_first_full_trial(two_link):
 def test_paper_scheme_is_reachable_and_learns(two_link):
     """The plain scheme learns: each segment's error falls from outside Ω to within Ω_D,
     so the horizon extends, and the sample where a trial leaves Ω moves on."""
-    cfg = two_link.controller.for_scheme("paper")
+    # the paper's Ḡ = cγ I from zero weights needs γ chosen from this arm's M⁻¹ (σ 4.4 … 15;
+    # the task file carries the library's γ, docs/algorithm.md §9)
+    cfg = two_link.controller.for_scheme("paper").replace(gamma=10.0)
     assert (cfg.init, cfg.window, cfg.position_learning) == ("zero", 0, 0.0)
     res = train(
         two_link, cfg, RunSettings(iterations=25, record=False, final_eval=False, scheme="paper")
@@ -91,10 +93,12 @@ def test_requested_torque_and_saturation_per_joint(two_link):
     per-joint saturation counts are the steps at which that joint's applied torque sits at
     its limit (counted here from the captured torques, not from the runner's counter)."""
     env = make_environment(two_link)
-    ctrl = make_controller(env, two_link.controller.for_scheme("tuned"))
+    # the identity floor at the library's γ: cγ = 0.3 far below this arm's M⁻¹ (4.4 … 15), a
+    # stiff feedback whose first trials saturate
+    ctrl = make_controller(env, two_link.controller.for_scheme("tuned").replace(probe=0.0))
     lim = np.asarray(env.torque_limits)
     saturated_trials = 0
-    for _ in range(3):  # the first trials of two_link saturate (README: "while it learns")
+    for _ in range(3):
         _, rec, cap = run_trial(env, ctrl, capture=True)
         at_limit = np.isclose(np.abs(cap.torque), lim, rtol=0, atol=1e-12)  # (K, n)
         assert rec.saturated_per_joint == tuple(int(v) for v in at_limit.sum(axis=0))
