@@ -1,10 +1,14 @@
 """Behaviour is unchanged by refactoring: 30 trials of each shipped task, both schemes.
 
 ``tests/data/golden_30_trials.json`` holds the sha256 of every checkpoint array
-and the RMS joint error of every trial, recorded before the package was laid
-out by layer (commit "Layout: package by layer"). A change of any array by one
-bit fails here. The figures are those of this machine kind (x86_64, numpy's
-OpenBLAS): another LAPACK build may legitimately differ in the last bits.
+and the RMS joint error of every trial, made by ``python scripts/record_golden.py``
+(which re-records it, in a commit of its own, when a change is meant to move the
+figures). A change of any array by one bit fails here.
+
+Bit-identity is a property of one build: another MuJoCo moves the physics (4.0.1 →
+4.2.0 changed trial 0's RMS by 0.8 %) and another LAPACK the last bits, which the
+learning amplifies. The file records the versions it was made with and the test
+runs where they are the same; elsewhere it is skipped and says which differ.
 
 The figures are those of the numpy reference path (``ITNN_KERNEL=0``): the
 compiled kernel (``core/kernel.py``, the default) agrees with it to round-off
@@ -14,45 +18,40 @@ input does (``tests/core/test_kernel.py``), so its runs are not bit-identical to
 
 from __future__ import annotations
 
-import hashlib
+import importlib.util
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from itnn_mujoco.testbed.task import load_task
-from itnn_mujoco.training import runner
-from itnn_mujoco.training.runner import RunSettings, train
-
-GOLDEN = json.loads((Path(__file__).parents[1] / "data" / "golden_30_trials.json").read_text())
+ROOT = Path(__file__).parents[2]
+GOLDEN = json.loads((ROOT / "tests" / "data" / "golden_30_trials.json").read_text())
 
 
-@pytest.mark.parametrize("case", sorted(GOLDEN))
+def _recorder():
+    spec = importlib.util.spec_from_file_location(
+        "record_golden", ROOT / "scripts" / "record_golden.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_golden_file_names_its_build():
+    assert set(GOLDEN["environment"]) == {"mujoco", "numpy", "blas"}
+    assert set(GOLDEN["cases"]) == set(_recorder().CASES)
+
+
+@pytest.mark.parametrize("case", sorted(GOLDEN["cases"]))
 def test_thirty_trials_bit_identical(case, monkeypatch):
     monkeypatch.setenv("ITNN_KERNEL", "0")  # the numpy reference path
-    task_name, scheme = case.split("/")
-    task = load_task(task_name)
-    made = {}
-    make = runner.make_controller
-
-    def spy(env, config):
-        made["ctrl"] = make(env, config)
-        return made["ctrl"]
-
-    monkeypatch.setattr(runner, "make_controller", spy)
-    result = train(
-        task,
-        task.controller.for_scheme(scheme),
-        RunSettings(iterations=30, record=False, scheme=scheme),
-    )
-    want = GOLDEN[case]
-    assert [r.rms_joint_error for r in result.records] == want["rms"]
-    assert result.summary().get("converged_iteration") == want["converged_iteration"]
-    state = made["ctrl"].state_dict()
-    got = {
-        k: hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest()
-        for k, v in state.items()
-        if isinstance(v, np.ndarray)
-    }
-    assert got == want["arrays"]
+    rec = _recorder()
+    here = rec.environment()
+    differ = {k: (v, here[k]) for k, v in GOLDEN["environment"].items() if here[k] != v}
+    if differ:
+        pytest.skip(f"golden recorded with another build (recorded, here): {differ}")
+    got = rec.run(case)
+    want = GOLDEN["cases"][case]
+    assert got["rms"] == want["rms"]
+    assert got["converged_iteration"] == want["converged_iteration"]
+    assert got["arrays"] == want["arrays"]
