@@ -558,7 +558,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
         ("paper", ControllerConfig.paper(gamma=4.0, threshold=0.2, segments=seg)),
         (
             "tuned",
-            ControllerConfig(gamma=4.0, threshold=0.2, init="neighbour", window=2, segments=seg),
+            # the synthetic plant declares no input limits: no probe, the identity floor
+            ControllerConfig(
+                gamma=4.0, threshold=0.2, init="neighbour", window=2, probe=0.0, segments=seg
+            ),
         ),
     ):
         ctrl = IterativeNNController(plant.problem(), cfg)

@@ -498,3 +498,13 @@ def test_set_reaches_into_arrays_of_tables():
 
     task = cli.apply_overrides(load_task("two_link"), ["waypoints[1].hold=0.3", "controller.c=0.4"])
     assert task.waypoints[1].hold == 0.3 and task.controller.c == 0.4
+
+
+def test_demo_learns_the_synthetic_plant(capsys):
+    """`itnn demo` (no MuJoCo, no input limits: the tuned scheme without the probe) runs both
+    schemes from zero weights; the tuned one tracks the whole horizon within Ω_D quickly."""
+    code, out, _ = run(capsys, "demo", "--iterations", "12")
+    assert code == 0
+    paper, tuned = out.strip().splitlines()[-2:]
+    assert paper.startswith("paper:") and tuned.startswith("tuned:")
+    assert "within Ω_D at trial 1;" in tuned or "within Ω_D at trial 2;" in tuned

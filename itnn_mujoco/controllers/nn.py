@@ -9,7 +9,7 @@ from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 
 __all__ = ["KNOWS", "make_controller"]
 
-KNOWS = "nothing of f, G (γ, T set in the task)"
+KNOWS = "nothing of f, G (its torque limits size the probe)"
 """What the NN controller is given of the model: its weights start at zero; the task
 file's γ (F = γ I) and threshold T are chosen by whoever wrote it. With ``probe`` on
 (off by default) the floor's metric is measured from the declared torque limits instead

@@ -33,7 +33,8 @@ setting                paper      tuned       departure
 ``error_weighting``    off        on          samples weighted by
                                               1/max(e, Ω_D)² (weighted least
                                               squares: a sample far from x_d
-                                              carries a larger modelling error)
+                                              carries a larger modelling error;
+                                              F ≤ F(k, 0) per direction)
 ``floor``              ``0``      ``1``       Ḡ = symmetric part of Ĝ with its
                                               eigenvalues lifted to ≥ ϑcγ‖φ‖
                                               (replaces the threshold rule:
@@ -183,7 +184,8 @@ class ControllerConfig:
         "samples weighted by 1/max(e, Ω_D)², e the trial's error at the sample (weighted "
         "least squares: the local networks model f near x_d, so a sample taken farther "
         "away carries a larger modelling error); applied as a per-instant forgetting "
-        "ρ = min(1, (max(e_i, Ω_D)/max(e_{i−1}, Ω_D))²) of the earlier trials, tr F ≤ tr F(k, 0)",
+        "ρ = min(1, (max(e_i, Ω_D)/max(e_{i−1}, Ω_D))²) of the earlier trials, every eigenvalue "
+        "of F kept ≤ κγ (F ≤ F(k, 0))",
     )
     position_learning: float = doc(
         0.5,
