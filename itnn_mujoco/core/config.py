@@ -151,7 +151,11 @@ class ControllerConfig:
     The defaults are the tuned scheme; :meth:`paper` is the plain scheme.
     """
 
-    gamma: float = doc(0.6, "γ: initial covariance F(k, 0) = γ I")
+    gamma: float = doc(
+        0.6,
+        "γ: initial covariance F(k, 0) = γ I (tuned: κγ I; with the probe γ is only that "
+        "prior, without it also the floor's scale cγ, which needs γ sized to the arm)",
+    )
     c: float = doc(0.5, "c in (0, 1): intensity of the SVD modification (17)")
     threshold: float = doc(0.15, "T > 0: singular-value threshold of the modification")
     eta: float = doc(0.0, "η ≥ 0: bound of the modelling error ε₁ (dead zone)")
