@@ -145,6 +145,7 @@ def figures(m: dict[str, np.ndarray]) -> dict:
         "sigma_G_hat_k0": [float(v) for v in s0],
         "modified_steps": int(np.count_nonzero(m["p"] < n)),
         "spectral_radius_I_minus_Minv_Gbar_inv": span(rho),
+        "instants_with_spectral_radius_above_1": int(np.count_nonzero(rho > 1)),
         "_series": {
             "t": m["t"],
             "s_hat": s_hat,
