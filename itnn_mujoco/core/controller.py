@@ -523,13 +523,13 @@ class IterativeNNController:
             updated, w2, delta2 = res.updated, res.w2, res.delta2
             step = self.networks.W[:K] - W_before  # (K, d, n)
             dW = np.sqrt(np.einsum("kij,kij->k", step, step))
-            if self.probing:
+            probed = np.any(self._dither[:K] != 0, axis=1)
+            if self.probing and probed.any():  # (a trial that probed nothing changes no sum)
                 z = tr["x"][: K + 1] @ self.problem.C.T
                 # samples whose torque the plant applied as requested (not saturated)
                 keep = np.all(np.abs(tr["u"][:K] - self._u_req[:K]) <= 1e-6 * self.problem.u_max, 1)
                 self.probe.add(z, tr["u"][:K], self._dither[:K], self.problem.tau, keep)
-                probed = np.any(self._dither[:K] != 0, axis=1)
-                if probed.any() and np.mean(~keep[probed]) > 0.5:
+                if np.mean(~keep[probed]) > 0.5:
                     # most probed steps saturated: the prior's feedback is too stiff for
                     # this arm (it chatters against the limits); soften it for the next trial
                     self._P0 = 2.0 * self._P0
