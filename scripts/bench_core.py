@@ -71,7 +71,7 @@ def bench_act(n: int, N: int, kind: str, rng, *, kernel: bool = False, trained: 
 
     x_d = np.cumsum(rng.normal(size=(N + 1, n)) * 1e-3, axis=0)
     q_d, qd_d = x_d, np.gradient(x_d, axis=0)
-    prob = TrackingProblem.for_robot(q_d, qd_d, 0.01, np.full(n, 10.0))
+    prob = TrackingProblem.for_robot(q_d, qd_d, 0.01, np.full(n, 10.0), u_max=np.ones(n))
     cfg = ControllerConfig(basis=BasisConfig(kind=kind, scale=(0.01, 0.1)))
     ctrl = IterativeNNController(prob, cfg, kernel=kernel)
     if trained:

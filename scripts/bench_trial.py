@@ -61,8 +61,8 @@ import numpy as np
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 q = np.zeros((11, 6))
-ctrl = IterativeNNController(TrackingProblem.for_robot(q, q, 0.01, np.full(6, 10.0)),
-                             ControllerConfig(), kernel=True)
+prob = TrackingProblem.for_robot(q, q, 0.01, np.full(6, 10.0), u_max=np.ones(6))
+ctrl = IterativeNNController(prob, ControllerConfig(), kernel=True)
 ctrl.start_trial()
 u = ctrl.act(0, np.zeros(12))
 ctrl.observe_act(0, u, np.zeros(12))
