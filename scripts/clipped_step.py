@@ -1,0 +1,79 @@
+"""Why a trial asks for more torque than the limits: the worst step, taken apart.
+
+Trains ``--iterations`` trials of a task from zero weights, then runs one more
+and finds the step whose request is the largest multiple of a limit. At that
+step it prints, from the networks the trial ran with: the request and the
+torque the last trial applied there, the eigenvalues of the probe's P(k), of
+the symmetric parts of Ĝ and Ḡ (what law (25) inverts; compare with M⁻¹ from
+``scripts/g_vs_minv.py``), and the network's prediction of the last trial's
+sample before and after the modification. docs/algorithm.md §9 uses it
+on the shipped Jaco's first unprobed trial:
+
+    python scripts/clipped_step.py --iterations 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from itnn_mujoco.controllers.nn import make_controller
+from itnn_mujoco.core.network import coupling, drift
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.overrides import apply_overrides
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.loop import run_trial
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", default="jaco_pick_place", help="task file or shipped name")
+    ap.add_argument("--iterations", type=int, default=2, help="trials before the one examined")
+    ap.add_argument("--set", action="append", default=[], help="override a task setting")
+    args = ap.parse_args(argv)
+    np.set_printoptions(precision=3, suppress=True, linewidth=140)
+    task = apply_overrides(load_task(args.task), args.set)
+    env = make_environment(task)
+    ctrl = make_controller(env, task.controller)
+    prob = ctrl.problem
+    last = None
+    for _ in range(args.iterations):
+        last, rec, _ = run_trial(env, ctrl)
+        print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
+    nets = copy.deepcopy(ctrl.networks)  # what the examined trial runs with
+    P = ctrl.P.copy() if ctrl.probing else None
+    rep, rec, _ = run_trial(env, ctrl)
+    print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
+    ratio = np.abs(rep.u_requested) / prob.u_max
+    k = int(np.argmax(ratio.max(axis=1)))
+    print(f"\nworst step k = {k} (t = {k * prob.tau:.2f} s): request / limit {ratio[k]}")
+    if last is None or ratio[k].max() <= 1:
+        return 0
+    x = rep.x[k]
+    ctrl.networks = nets
+    phi = ctrl.basis((x - prob.x_d[k]) * ctrl._inv_scale)
+    mod = ctrl.modified(k, phi)
+    G_hat, f_hat = coupling(nets.W[k], phi), drift(nets.W[k], phi)
+    z = last.x @ prob.C.T
+    a_last = (z[k + 1] - z[k]) / prob.tau
+    u_last = last.u[k]
+    sym = lambda G: np.linalg.eigvalsh(0.5 * (G + G.T))  # noqa: E731
+    print("torque applied in the last trial", u_last)
+    print("torque requested now            ", rep.u_requested[k])
+    print("eig P (the probe's metric)      ", None if P is None else np.linalg.eigvalsh(P[k]))
+    print("eig sym Ĝ                       ", sym(G_hat))
+    print("eig sym Ḡ (what (25) inverts)   ", sym(mod.G_bar))
+    print("last sample a = Δz/τ            ", a_last)
+    print("f̂ + Ĝ u_last                    ", f_hat + G_hat @ u_last)
+    print("f̄ + Ḡ u_last                    ", mod.f_bar + mod.G_bar @ u_last)
+    print("f̂, f̄                           ", f_hat, mod.f_bar)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
