@@ -10,10 +10,10 @@ from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 __all__ = ["KNOWS", "make_controller"]
 
 KNOWS = "nothing of f, G (its torque limits size the probe)"
-"""What the NN controller is given of the model: its weights start at zero; the task
-file's γ (F = γ I) and threshold T are chosen by whoever wrote it. With ``probe`` on
-(off by default) the floor's metric is measured from the declared torque limits instead
-(docs/algorithm.md §9)."""
+"""What the NN controller is given of the model: its weights start at zero, and the
+floor's metric is measured by the probe, whose excitation the declared torque limits
+size (the default; with ``probe = 0`` the floor's scale is cγ, and γ is the user's to
+choose); γ and T are the library's in the shipped tasks (docs/algorithm.md §9)."""
 
 
 def make_controller(env: Any, config: ControllerConfig) -> IterativeNNController:
