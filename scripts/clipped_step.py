@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     x = rep.x[k]
     ctrl.networks = nets
-    phi = ctrl.basis((x - prob.x_d[k]) * ctrl._inv_scale)
+    phi = ctrl.basis((x - prob.x_d[k]) / ctrl.basis.scale)
     mod = ctrl.modified(k, phi)
     G_hat, f_hat = coupling(nets.W[k], phi), drift(nets.W[k], phi)
     z = last.x @ prob.C.T
