@@ -46,6 +46,9 @@ __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 
 _NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument when not probing (unused)
 
+#: an instant is probed on at most this many × ``probe_trials`` visits (ControllerConfig)
+MAX_PROBE_VISITS = 3
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
@@ -315,8 +318,13 @@ class IterativeNNController:
             "stopped": False,
         }
         if self.probing:
-            # an instant is probed on its first visits, and until its window is measured
-            fresh = (self.probe.visits < self.config.probe_trials) | ~self.measured  # (N,)
+            # an instant is probed until probe_trials of its probed visits were applied as
+            # requested (a saturated one measured nothing) and its window is measured, but on
+            # no more than MAX_PROBE_VISITS × probe_trials visits (an instant whose torque
+            # stays at the limits cannot be probed)
+            cfg = self.config
+            want = (self.probe.applied < cfg.probe_trials) | ~self.measured
+            fresh = want & (self.probe.visits < MAX_PROBE_VISITS * cfg.probe_trials)  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
             self._u_req = np.full((N, n), np.nan)

@@ -99,6 +99,9 @@ class Probe:
         S_aD: (N, n, lags·n) Σ of Δa(k) Zᵀ (Z the instruments).
         S_DD: (N, lags·n, lags·n) Σ of X Zᵀ (X the regressors; X = Z on the time axis).
         visits: (N,) probed trials that ran instant k.
+        applied: (N,) of those, the trials whose torque at k was applied as requested
+            (not saturated): the visits whose sample could enter the sums. An
+            instant is probed until it has ``probe_trials`` of these, not visits.
     """
 
     def __init__(
@@ -109,6 +112,7 @@ class Probe:
         self.S_aD = np.zeros((N, n, r))
         self.S_DD = np.zeros((N, r, r))
         self.visits = np.zeros(N, dtype=np.int64)
+        self.applied = np.zeros(N, dtype=np.int64)
 
     def add(
         self, z: np.ndarray, u: np.ndarray, d: np.ndarray, tau: float, keep: np.ndarray
@@ -146,7 +150,7 @@ class Probe:
         need = 4 * self.lags * n
         P = np.broadcast_to(prior, (N, n, n)).copy()
         measured = np.zeros(N, bool)
-        if self.visits.sum() < need:
+        if self.applied.sum() < need:
             return P, measured
         whiten = 1.0 / np.sqrt(np.diag(prior))  # the prior's (diagonal) metric
         overall = self._estimate(self.S_aD.sum(0)[None], self.S_DD.sum(0)[None], whiten)
@@ -155,7 +159,7 @@ class Probe:
         P[:] = overall[0]
         cs_aD = np.concatenate([np.zeros((1, *self.S_aD.shape[1:])), np.cumsum(self.S_aD, 0)])
         cs_DD = np.concatenate([np.zeros((1, *self.S_DD.shape[1:])), np.cumsum(self.S_DD, 0)])
-        cs_v = np.concatenate([[0], np.cumsum(self.visits)])
+        cs_v = np.concatenate([[0], np.cumsum(self.applied)])
         lo = np.clip(np.arange(N) - h, 0, N)
         hi = np.clip(np.arange(N) + h + 1, 0, N)
         idx = np.flatnonzero(cs_v[hi] - cs_v[lo] >= need)
@@ -197,7 +201,12 @@ class Probe:
         return out if np.isfinite(out).any() else None
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        return {"probe_S_aD": self.S_aD, "probe_S_DD": self.S_DD, "probe_visits": self.visits}
+        return {
+            "probe_S_aD": self.S_aD,
+            "probe_S_DD": self.S_DD,
+            "probe_visits": self.visits,
+            "probe_applied": self.applied,
+        }
 
     def state(self) -> dict[str, np.ndarray]:
         return self._arrays()
@@ -208,6 +217,9 @@ class Probe:
                 if np.shape(state[key]) != arr.shape:
                     raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
                 arr[...] = state[key]
+        if "probe_visits" in state and "probe_applied" not in state:
+            # a checkpoint from before ``applied`` was kept: every visit counted as applied
+            self.applied[...] = self.visits
 
 
 class TimeProbe(Probe):
@@ -224,7 +236,9 @@ class TimeProbe(Probe):
         integration, is estimated alongside G instead of left as noise).
         """
         K = u.shape[0]
-        self.visits[:K] += np.any(d != 0, axis=1)
+        probed = np.any(d != 0, axis=1)
+        self.visits[:K] += probed
+        self.applied[:K] += probed & keep[:K]
         if K < 2:
             return
         n, lags = self.n, self.lags
@@ -276,6 +290,7 @@ class IterationProbe(Probe):
         probed = np.any(d != 0, axis=1)
         has_last = self.visits[:K] > 0  # an earlier probed trial ran the instant
         self.visits[:K] += probed
+        self.applied[:K] += probed & keep[:K]
         if K == 0:
             return
         n, lags = self.n, self.lags

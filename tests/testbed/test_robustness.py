@@ -223,7 +223,7 @@ def test_robustness_script_writes_the_table(tmp_path, capsys):
     spec.loader.exec_module(script)
     out = tmp_path / "robustness.md"
     argv = ["--task", "two_link", "--iterations", "3", "--eval", "1", "--only", "white,fixed"]
-    assert script.main([*argv, "--out", str(out)]) == 0
+    assert script.main([*argv, "--out", str(out), "--root", str(tmp_path / "sweeps")]) == 0
     text = out.read_text()
     assert text == capsys.readouterr().out
     assert "| disturbance | level | converged |" in text
