@@ -25,7 +25,7 @@ setting                paper      tuned       departure
 ``position_leakage``   ``0``      ``0.05``    that correction decays by
                                               (1 − ℓ) per trial (robust ILC)
 ``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
-                                              least squares, tr F bounded
+                                              least squares, F ≤ F(k, 0)
 ``prior_scale``        ``1``      ``100``     κ: F(k, 0) = κγ I, the floor
                                               keeps cγ (the prior's two roles
                                               apart: a trial's update fits
@@ -175,7 +175,7 @@ class ControllerConfig:
     forgetting: float = doc(
         1.0,
         "ρ in (0, 1]: exponential forgetting of old trials (1: the paper's least squares); "
-        "tr F is then kept ≤ tr F(k, 0)",
+        "every eigenvalue of F is then kept ≤ the prior's (F ≤ F(k, 0) per direction)",
     )
     prior_scale: float = doc(
         100.0,

@@ -647,7 +647,7 @@ class IterativeNNController:
             epsilon=cfg.epsilon,
             alpha=net.alpha,
             forgetting=cfg.forgetting,
-            trace_limit=net.d * net.gamma,
+            variance_limit=net.gamma,  # F ≤ F(k, 0) = κγ I per direction
         )
         w = cfg.window
         if w == 0:

@@ -57,14 +57,16 @@ def dead_zone_update(
     alpha: float | np.ndarray,
     active: np.ndarray | None = None,
     forgetting: float = 1.0,
-    trace_limit: float | np.ndarray | None = None,
+    variance_limit: float | None = None,
 ) -> Update:
     """One step of eqs. (6)–(10) for K instants at once (no loop over k).
 
     With ``forgetting`` ρ < 1 (a departure from the paper, off by default) the
     update is exponentially weighted least squares,
-    F(k,i) = [F − FȲȲᵀF/(ρ + ȲᵀFȲ)]/ρ, Ŵ(k,i) = Ŵ + λ F(k,i) Ȳ Eᵀ, and F is
-    scaled down whenever its trace would exceed ``trace_limit`` (no wind-up).
+    F(k,i) = [F − FȲȲᵀF/(ρ + ȲᵀFȲ)]/ρ, Ŵ(k,i) = Ŵ + λ F(k,i) Ȳ Eᵀ, and every
+    eigenvalue of F(k,i) is capped at ``variance_limit`` (no wind-up: F ≤ F(k,0)
+    in the Loewner order, as :func:`discount` does; a cap on tr F instead is met
+    at once by the directions no sample excites and scales the forgetting away).
 
     Args:
         W: (K, d, n) Ŵ(k, i−1).
@@ -78,7 +80,8 @@ def dead_zone_update(
         alpha: α = 1 + tr F(k, 0), scalar or (K,).
         active: optional (K,) bool; inactive instants are left unchanged.
         forgetting: ρ ∈ (0, 1]; 1 is the paper's least squares.
-        trace_limit: bound of tr F(k, i) when ρ < 1 (default: unbounded).
+        variance_limit: bound of every eigenvalue of F(k, i) when ρ < 1 (the prior's
+            variance; default: unbounded).
 
     Returns:
         An :class:`Update`.
@@ -111,11 +114,12 @@ def dead_zone_update(
         F_new = F - gain[:, None, None] * FY[:, :, None] * FY[:, None, :]
         F_new[lam] /= rho
         FnY = FY * gain[:, None]  # F(k, i) Ȳ = F Ȳ / (ρ + ȲᵀFȲ)
-        if trace_limit is not None:
-            tr = np.trace(F_new, axis1=1, axis2=2)
-            shrink = np.minimum(1.0, trace_limit / tr)
-            F_new *= shrink[:, None, None]
-            FnY *= shrink[:, None]  # Ŵ moves with the F that is stored: F(k, i) Ȳ
+        if variance_limit is not None and lam.any():
+            ev, V = np.linalg.eigh(F_new[lam])
+            if ev.max() > variance_limit:
+                F_new[lam] = np.einsum("kij,kj,klj->kil", V, np.minimum(ev, variance_limit), V)
+                # Ŵ moves with the F that is stored: F(k, i) Ȳ
+                FnY[lam] = np.einsum("kab,kb->ka", F_new[lam], Yb[lam])
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
 

@@ -225,9 +225,12 @@ def test_forgetting_is_exponentially_weighted_least_squares(rng):
         W, F = res.W, res.F
 
 
-def test_forgetting_trace_limit_prevents_windup(rng):
-    """The same regressor direction again and again: F would grow as ρ^−i elsewhere."""
-    d, gamma = 4, 1.0
+def test_forgetting_variance_limit_prevents_windup_per_direction(rng):
+    """The same regressor direction again and again: unbounded, F would grow as ρ^−i in
+    every other direction. With the cap, those stay at the prior's variance exactly
+    (a trace cap would shrink them), and the excited direction is EWLS: its
+    information tends to ‖Ȳ‖²/(1 − ρ) (the geometric sum of the weights ρ^j)."""
+    d, gamma, rho = 4, 4.0, 0.7
     W, F = np.zeros((1, d, 1)), gamma * np.eye(d)[None]
     Y = np.array([[1.0, 0.0, 0.0, 0.0]])
     for _ in range(200):
@@ -241,12 +244,16 @@ def test_forgetting_trace_limit_prevents_windup(rng):
             mu=0.0,
             epsilon=1e-3,
             alpha=1 + d * gamma,
-            forgetting=0.7,
-            trace_limit=d * gamma,
+            forgetting=rho,
+            variance_limit=gamma,
         )
         W, F = res.W, res.F
-        assert np.trace(F[0]) <= d * gamma * (1 + 1e-12)
-        assert np.linalg.eigvalsh(F[0]).min() > 0
+        assert np.linalg.eigvalsh(F[0]).max() <= gamma * (1 + 1e-12)
+    yb2 = (1.0 / (1.0 + 1.0)) ** 2  # Ȳ = Y / (1 + ‖Y‖)
+    assert F[0, 0, 0] == pytest.approx((1 - rho) / yb2, rel=1e-9)
+    np.testing.assert_allclose(np.diag(F[0])[1:], gamma, rtol=1e-12)
+    # the weights fit the repeated target: Ȳᵀ Ŵ = Δz̄/τ
+    assert (Y[0] / 2) @ W[0, :, 0] == pytest.approx(1.0 / 2 / TAU, rel=1e-9)
 
 
 @pytest.mark.parametrize("rho", [0.3, 0.7, 0.95])
