@@ -318,12 +318,12 @@ class IterativeNNController:
             "stopped": False,
         }
         if self.probing:
-            # an instant is probed until probe_trials of its probed visits were applied as
-            # requested (a saturated one measured nothing) and its window is measured, but on
-            # no more than MAX_PROBE_VISITS × probe_trials visits (an instant whose torque
-            # stays at the limits cannot be probed)
+            # an instant is probed on its first probe_trials visits, and until its window
+            # is measured (holds enough samples the plant applied as requested), but on no
+            # more than MAX_PROBE_VISITS × probe_trials visits (an instant whose torque
+            # stays at the limits cannot be measured)
             cfg = self.config
-            want = (self.probe.applied < cfg.probe_trials) | ~self.measured
+            want = (self.probe.visits < cfg.probe_trials) | ~self.measured
             fresh = want & (self.probe.visits < MAX_PROBE_VISITS * cfg.probe_trials)  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]

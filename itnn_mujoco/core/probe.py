@@ -100,8 +100,9 @@ class Probe:
         S_DD: (N, lags·n, lags·n) Σ of X Zᵀ (X the regressors; X = Z on the time axis).
         visits: (N,) probed trials that ran instant k.
         applied: (N,) of those, the trials whose torque at k was applied as requested
-            (not saturated): the visits whose sample could enter the sums. An
-            instant is probed until it has ``probe_trials`` of these, not visits.
+            (not saturated): the visits whose sample could enter the sums. A
+            window counts as measured by these, not by visits (a window of
+            saturated visits holds too few samples to measure G).
     """
 
     def __init__(

@@ -79,6 +79,64 @@ def test_unmeasured_instants_take_the_prior_then_the_run_wide_estimate():
     assert np.linalg.norm(P[-1] - G) / np.linalg.norm(G) < 0.1
 
 
+def test_a_window_counts_only_the_samples_the_plant_applied():
+    """Saturated samples never enter the sums, so a window is measured only once it
+    holds enough applied ones (4·lags·n), however many trials visited it: where only
+    two steps in twelve were applied, two trials leave it unmeasured (its P the estimate
+    over every sample, not one from a handful), and a third, applied throughout,
+    measures it."""
+    n, N, tau = 2, 400, 0.01
+    G = np.diag([1.0, 2.0])
+    h = 10 * n
+    probe = TimeProbe(N, n, window=h)
+    keep = np.ones(N, bool)
+    region = np.arange(150, 300)
+    keep[region[region % 12 > 1]] = False  # saturated but for 2 steps in 12
+    for trial in range(2):
+        z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5, seed=trial)
+        probe.add(z, u, d, tau, keep)
+    assert (probe.visits == 2).all()
+    inner = slice(150 + h, 300 - h)  # windows inside the saturated stretch
+    assert 0 < probe.applied[inner].sum()
+    P, measured = probe.coupling(np.eye(n))
+    assert measured[: 150 - h].all() and not measured[inner].any()
+    assert np.allclose(P[inner], P[225])  # the estimate over every sample
+    z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5, seed=2)
+    probe.add(z, u, d, tau, np.ones(N, bool))
+    P, measured = probe.coupling(np.eye(n))
+    assert measured[inner].all()
+    assert np.linalg.norm(P[225] - G) / np.linalg.norm(G) < 0.1
+
+
+def test_the_light_two_link_arm_is_learned_despite_saturated_probes():
+    """The two-link model with 1/20 of its masses and torque limits and no armature
+    (σ(M⁻¹) 112–1243, scripts/holds.py's light_two_link): its first probed trials
+    saturate on many steps, and windows that never got measured were probed on every
+    trial: it never got past the first split (219 of 350 samples in 300 trials). With
+    probing bounded to 3 × probe_trials visits it converges within 20 trials."""
+    import importlib.util
+    from pathlib import Path
+
+    from itnn_mujoco.controllers.nn import make_controller
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.overrides import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.loop import run_trial
+    from itnn_mujoco.training.result import converged_iteration
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "holds.py"
+    spec = importlib.util.spec_from_file_location("holds_script", path)
+    holds = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(holds)
+    task = apply_overrides(load_task("two_link"), [f"robot.model={holds.light_two_link_model()}"])
+    env = make_environment(task)
+    ctrl = make_controller(env, task.controller)
+    recs = [run_trial(env, ctrl)[1] for _ in range(25)]
+    assert recs[0].saturated > 0  # the prior's feedback is too stiff for this arm at first
+    conv = converged_iteration(recs, task.controller.segments.omega_d)
+    assert conv is not None and conv <= 20, conv
+
+
 def test_floor_in_a_metric_bounds_gbar_below_by_g0_p():
     """Ḡ ≥ g₀ P (Loewner) and, for P = G SPD, the eigenvalues of G Ḡ⁻¹ lie in (0, 1/g₀]."""
     rng = np.random.default_rng(5)

@@ -1,0 +1,185 @@
+"""Why a trial bursts: the first burst after convergence, taken apart.
+
+Trains a suite cell (or a task) and finds the first burst after convergence
+(a full trial whose RMS exceeds 3x the lowest of the 10 before it,
+``itnn_mujoco.training.figures.bursts``). It compares that trial with the one
+before it, step by step:
+
+* the first instant k* where the two trials' outputs z = q̇ + Λq part by more
+  than ``--part`` (rad/s), the largest difference of the applied torques before
+  k*, and the waypoint phase and the plant's contact count at k*: a jump of
+  the state after torques that agree to a small fraction of a N·m is the
+  plant's, not the controller's;
+* the plant's own sensitivity there: the trial before the burst run again
+  frozen (no learning), once as it was and ``--probes`` times with a white
+  torque disturbance of ``--noise`` × the limits, and how far z(k*) moves;
+* how the trials after the burst ran at k* (whether z(k*) returned to the
+  trial before it: a one-off kick, or the plant stayed in the other mode).
+
+docs/algorithm.md §9 uses it on the bursting Jaco variant of the suite:
+
+    python scripts/burst.py --cell jaco_variants-v5-tuned-s0 --iterations 56
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from itnn_mujoco.controllers.nn import make_controller
+from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
+from itnn_mujoco.testbed.environment import make_environment
+from itnn_mujoco.testbed.overrides import apply_overrides
+from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.figures import bursts, converged_iteration
+from itnn_mujoco.training.loop import run_trial
+
+
+def _task(args):
+    if args.cell:
+        spec = load_sweep(SPECS_DIR / f"{args.spec}.toml")
+        cells = {c.id: c for c in spec.cells}
+        if args.cell not in cells:
+            raise SystemExit(
+                f"--cell {args.cell}: not a cell of {args.spec} (e.g. {next(iter(cells))})"
+            )
+        cell = cells[args.cell]
+        task = cell.task
+        if cell.controller not in ("tuned", "paper"):
+            raise SystemExit(f"--cell {args.cell}: a {cell.controller} cell does not learn")
+        cfg = task.controller.for_scheme(cell.controller)
+    else:
+        task = load_task(args.task)
+        cfg = task.controller
+    task = apply_overrides(task, args.set)
+    return task, cfg if not args.set else task.controller
+
+
+def _phase(env, k: int) -> str:
+    for seg in env.trajectory.segments:
+        if seg.start <= k < seg.end:
+            part = "move" if k < seg.arrive else "hold"
+            return f"{seg.name} ({part}, samples {seg.start}–{seg.end})"
+    return "after the last waypoint"
+
+
+def _trial(env, ctrl, *, learn=True, disturbance=None):
+    """One trial and its per-step contact counts."""
+    ncon = np.zeros(env.trajectory.t.shape[0], dtype=int)
+
+    def sensor(k, x):
+        ncon[k] = env.data.ncon
+        return x
+
+    rep, rec, cap = run_trial(
+        env, ctrl, learn=learn, sensor=sensor, disturbance=disturbance, capture=True
+    )
+    return rep, rec, (ncon, cap.box)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cell", help="a cell of the sweep spec, e.g. jaco_variants-v5-tuned-s0")
+    ap.add_argument("--spec", default="suite", help="the shipped sweep spec of --cell")
+    ap.add_argument("--task", default="jaco_pick_place", help="without --cell: a task")
+    ap.add_argument("--iterations", type=int, default=60)
+    ap.add_argument("--set", action="append", default=[], help="override a task setting")
+    ap.add_argument("--part", type=float, default=0.01, help="rad/s: z differs by more")
+    ap.add_argument("--noise", type=float, default=1e-3, help="× the torque limits")
+    ap.add_argument("--probes", type=int, default=5)
+    ap.add_argument("--near", type=int, default=20, help="samples before k* compared")
+    ap.add_argument("--after", type=int, default=8, help="trials run after the first burst")
+    args = ap.parse_args(argv)
+    task, cfg = _task(args)
+    env = make_environment(task)
+    ctrl = make_controller(env, cfg)
+    C = ctrl.problem.C
+    recs, zs, us, ncons, boxes, snaps = [], [], [], [], [], []
+    first, stop = None, args.iterations
+    for i in range(args.iterations + args.after):
+        if i >= stop:
+            break
+        if first is None:
+            snaps.append(copy.deepcopy(ctrl))
+        rep, rec, (ncon, box) = _trial(env, ctrl)
+        recs.append(rec)
+        zs.append(rep.x @ C.T)
+        us.append(rep.u.copy())
+        ncons.append(ncon)
+        boxes.append(box)
+        if first is None:
+            snaps = snaps[-2:]  # the trial before the burst is the one run again
+            conv = converged_iteration(recs, cfg.segments.omega_d)
+            after = [j for j in bursts(recs) if conv is not None and j > conv]
+            if after:
+                first, stop = after[0], i + 1 + args.after
+    print(f"converged at {conv}")
+    if first is None:
+        print(f"no burst after convergence in {len(recs)} trials")
+        return 0
+    b = first
+    r0, r1 = recs[b - 1], recs[b]
+    print(
+        f"first burst: trial {b}, RMS {r1.rms_joint_error:.3g} rad (trial {b - 1}: "
+        f"{r0.rms_joint_error:.3g}), max {r1.max_joint_error:.3g} rad, {r1.saturated} clipped"
+    )
+    K = min(len(zs[b]), len(zs[b - 1]))
+    dz = np.abs(zs[b][:K] - zs[b - 1][:K]).max(axis=1)
+    part = np.flatnonzero(dz > args.part)
+    if part.size == 0:
+        print(f"the two trials' z never part by more than {args.part} rad/s")
+        return 0
+    ks = int(part[0])
+    du = np.abs(us[b][:ks] - us[b - 1][:ks]).max(axis=1)
+    near = slice(max(0, ks - args.near), ks)
+    print(
+        f"k* = {ks} (t = {ks * env.tau:.2f} s), {_phase(env, ks)}: |Δz(k*)| = {dz[ks]:.3g} rad/s "
+        f"(k*−1: {dz[ks - 1]:.2g}); applied torques differ by ≤ {du[near].max():.3g} N·m over "
+        f"the {args.near} samples before k* (≤ {du.max():.3g} N·m at k = {int(du.argmax())})"
+    )
+    print(
+        f"contacts at k*−1, k*: {ncons[b - 1][ks - 1]}, {ncons[b - 1][ks]} (trial {b - 1}); "
+        f"{ncons[b][ks - 1]}, {ncons[b][ks]} (trial {b})"
+    )
+    if boxes[b] is not None:
+        print(
+            f"box height at k*−1: {boxes[b - 1][ks - 1][2]:.5f} m (trial {b - 1}), "
+            f"{boxes[b][ks - 1][2]:.5f} m (trial {b})"
+        )
+    # the plant's sensitivity at k*: trial b−1 frozen, with and without a tiny disturbance
+    rng = np.random.default_rng(0)
+    lim = env.torque_limits
+    ref, _, _ = _trial(env, copy.deepcopy(snaps[0]), learn=False)
+    zref = ref.x @ C.T
+    moved = []
+    for _ in range(args.probes):
+        noise = rng.standard_normal((K, len(lim))) * args.noise * lim
+        rep, _, _ = _trial(env, copy.deepcopy(snaps[0]), learn=False, disturbance=noise.__getitem__)
+        z = rep.x @ C.T
+        m = min(len(z), len(zref))
+        d = np.abs(z[:m] - zref[:m]).max(axis=1)
+        moved.append((d[ks - 1] if ks - 1 < m else np.nan, d[ks] if ks < m else np.nan))
+    moved = np.array(moved)
+    print(
+        f"trial {b - 1} frozen, {args.probes}× with white torque noise of {args.noise:g}× the "
+        f"limits: |Δz| at k*−1 ≤ {np.nanmax(moved[:, 0]):.3g}, at k* median "
+        f"{np.nanmedian(moved[:, 1]):.3g}, max {np.nanmax(moved[:, 1]):.3g} rad/s"
+    )
+    # after the burst: did z(k*) come back?
+    for i in range(b, len(recs)):
+        if len(zs[i]) > ks:
+            back = np.abs(zs[i][ks] - zs[b - 1][ks]).max()
+            print(
+                f"  trial {i}: RMS {recs[i].rms_joint_error:.3g}, "
+                f"|z(k*) − z_{b - 1}(k*)| {back:.3g}"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
