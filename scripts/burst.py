@@ -7,9 +7,10 @@ before it, step by step:
 
 * the first instant k* where the two trials' outputs z = q̇ + Λq part by more
   than ``--part`` (rad/s), the largest difference of the applied torques before
-  k*, and the waypoint phase and the plant's contact count at k*: a jump of
-  the state after torques that agree to a small fraction of a N·m is the
-  plant's, not the controller's;
+  k*, the waypoint phase and the plant's contact count at k*, and where the box
+  sits in the hand (state the controller does not measure) and since when it
+  sits differently: a jump of the state after torques that agree to a small
+  fraction of a N·m is the plant's, not the controller's;
 * the plant's own sensitivity there: the trial before the burst run again
   frozen (no learning), once as it was and ``--probes`` times with a white
   torque disturbance of ``--noise`` × the limits, and how far z(k*) moves;
@@ -79,7 +80,8 @@ def _trial(env, ctrl, *, learn=True, disturbance=None):
     rep, rec, cap = run_trial(
         env, ctrl, learn=learn, sensor=sensor, disturbance=disturbance, capture=True
     )
-    return rep, rec, (ncon, cap.box)
+    held = None if cap.box is None else cap.box - cap.tool  # the box relative to the hand
+    return rep, rec, (ncon, held)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--part", type=float, default=0.01, help="rad/s: z differs by more")
     ap.add_argument("--noise", type=float, default=1e-3, help="× the torque limits")
     ap.add_argument("--probes", type=int, default=5)
+    ap.add_argument("--held", type=float, default=2e-4, help="m: the box in the hand moved")
     ap.add_argument("--near", type=int, default=20, help="samples before k* compared")
     ap.add_argument("--after", type=int, default=8, help="trials run after the first burst")
     args = ap.parse_args(argv)
@@ -147,9 +150,17 @@ def main(argv: list[str] | None = None) -> int:
         f"{ncons[b][ks - 1]}, {ncons[b][ks]} (trial {b})"
     )
     if boxes[b] is not None:
+        # the box's place in the hand is state the controller does not see (x is the arm's)
+        dh = np.linalg.norm(boxes[b][:ks] - boxes[b - 1][:ks], axis=1)
+        moved = np.flatnonzero(dh > args.held)
+        where = (
+            f"first by > {args.held * 1e3:g} mm at k = {moved[0]}, {_phase(env, int(moved[0]))}"
+            if moved.size
+            else f"never by > {args.held * 1e3:g} mm before k*"
+        )
         print(
-            f"box height at k*−1: {boxes[b - 1][ks - 1][2]:.5f} m (trial {b - 1}), "
-            f"{boxes[b][ks - 1][2]:.5f} m (trial {b})"
+            f"the box in the hand (box − tool site) at k*−1 differs by {dh[ks - 1] * 1e3:.3g} mm "
+            f"between the two trials ({where})"
         )
     # the plant's sensitivity at k*: trial b−1 frozen, with and without a tiny disturbance
     rng = np.random.default_rng(0)

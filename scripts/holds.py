@@ -118,6 +118,7 @@ def run_case(name: str, iterations: int, extra: list[str], trace: str | None) ->
                 p_mean=float(p.mean()) if len(p) else 0,
                 smin_min=float(rep.sigma_min.min()) if len(p) else 0,
                 trF=trF,
+                probed=int(np.any(ctrl.dither[: rec.reached] != 0, axis=1).sum()),
             )
         )
     wall = time.perf_counter() - t0

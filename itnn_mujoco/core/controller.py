@@ -408,6 +408,14 @@ class IterativeNNController:
             metric=None if self._metric is None else self._metric[k],
         )
 
+    @property
+    def dither(self) -> np.ndarray:
+        """(N, n) the probe's excitation d(k) of the trial last started (zeros where an
+        instant is not probed, and everywhere when not probing); read-only view."""
+        v = self._dither.view()
+        v.flags.writeable = False
+        return v
+
     def floor_coefficients(self) -> tuple[float, float]:
         """(a, b) of the floor's level g₀ = a + b‖φ‖ (ControllerConfig.floor; g₀ = 0: the
         threshold rule): b = ϑ in the probe's metric, else ϑcγ; a = 0. The one definition
