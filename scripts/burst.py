@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
     C = ctrl.problem.C
-    recs, zs, us, ncons, boxes, snaps = [], [], [], [], [], []
+    recs, zs, us, ncons, boxes, ups, snaps = [], [], [], [], [], [], []
     first, stop = None, args.iterations
     for i in range(args.iterations + args.after):
         if i >= stop:
@@ -115,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         us.append(rep.u.copy())
         ncons.append(ncon)
         boxes.append(box)
+        ups.append(rep.updated.copy())
         if first is None:
             snaps = snaps[-2:]  # the trial before the burst is the one run again
             conv = converged_iteration(recs, cfg.segments.omega_d)
@@ -162,6 +163,14 @@ def main(argv: list[str] | None = None) -> int:
             f"the box in the hand (box − tool site) at k*−1 differs by {dh[ks - 1] * 1e3:.3g} mm "
             f"between the two trials ({where})"
         )
+        if moved.size:
+            k0 = int(moved[0])
+            last = [u for u in ups[max(0, b - 10) : b] if len(u) > k0]
+            n_up = sum(bool(u[max(0, k0 - 5) : k0 + 6].any()) for u in last)
+            print(
+                f"the update moved the weights of instants {max(0, k0 - 5)}–{k0 + 5} after "
+                f"{n_up} of the {len(last)} trials before the burst"
+            )
     # the plant's sensitivity at k*: trial b−1 frozen, with and without a tiny disturbance
     rng = np.random.default_rng(0)
     lim = env.torque_limits
