@@ -53,12 +53,10 @@ def _task(args):
         task = cell.task
         if cell.controller not in ("tuned", "paper"):
             raise SystemExit(f"--cell {args.cell}: a {cell.controller} cell does not learn")
-        cfg = task.controller.for_scheme(cell.controller)
-    else:
-        task = load_task(args.task)
-        cfg = task.controller
-    task = apply_overrides(task, args.set)
-    return task, cfg if not args.set else task.controller
+        task = apply_overrides(task, args.set)
+        return task, task.controller.for_scheme(cell.controller)
+    task = apply_overrides(load_task(args.task), args.set)
+    return task, task.controller
 
 
 def _phase(env, k: int) -> str:
@@ -103,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     ctrl = make_controller(env, cfg)
     C = ctrl.problem.C
     recs, zs, us, ncons, boxes, ups, snaps = [], [], [], [], [], [], []
-    first, stop = None, args.iterations
+    first, stop, conv = None, args.iterations, None
     for i in range(args.iterations + args.after):
         if i >= stop:
             break
@@ -139,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"the two trials' z never part by more than {args.part} rad/s")
         return 0
     ks = int(part[0])
+    if ks == 0:
+        print("the two trials' z differ at k = 0 already (the reset is not identical)")
+        return 0
     du = np.abs(us[b][:ks] - us[b - 1][:ks]).max(axis=1)
     near = slice(max(0, ks - args.near), ks)
     print(

@@ -53,8 +53,9 @@ CASES: dict[str, tuple[str, list[str]]] = {
 }
 
 
-def light_two_link_model() -> str:
-    """The light two-link arm: a copy of the shipped model, in a temporary folder."""
+def light_two_link_model(folder: str | Path | None = None) -> str:
+    """The light two-link arm: a copy of the shipped model, in ``folder`` (default: a
+    new temporary folder)."""
     from itnn_mujoco.testbed.task import resolve_model
 
     xml = Path(resolve_model("two_link.xml", None)).read_text()
@@ -68,7 +69,8 @@ def light_two_link_model() -> str:
     ):
         assert a in xml, a
         xml = xml.replace(a, b)
-    path = Path(tempfile.mkdtemp(prefix="itnn-light-")) / "light_two_link.xml"
+    root = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="itnn-light-"))
+    path = root / "light_two_link.xml"
     path.write_text(xml)
     return str(path)
 

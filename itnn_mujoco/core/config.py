@@ -217,13 +217,18 @@ class ControllerConfig:
     )
     probe: float = doc(
         0.2,
-        "a in [0, 0.5]: with the floor, the first `probe_trials` visits of each instant add "
+        "a in [0, 0.5]: with the floor, the first `probe_trials` visits of each instant (and "
+        "further ones until its window is measured, at most 3 × `probe_trials`) add "
         "a random ±a × torque limit to each joint's torque, and the floor's metric becomes "
         "the coupling P(k) ≈ G measured with it (Ḡ ≥ ϑ‖φ‖P; before any measurement P₀: an "
         "output error of Ω commands the torque limit); 0: Ḡ ≥ ϑcγ‖φ‖ I. Needs the plant's "
         "declared input limits",
     )
-    probe_trials: int = doc(2, "trials that probe each instant (its first visits)")
+    probe_trials: int = doc(
+        2,
+        "trials that probe each instant (its first visits; more while its window is not "
+        "measured, at most 3 × probe_trials)",
+    )
     probe_axis: Literal["time", "iteration"] = doc(
         "time",
         "what the probe differences to cancel the drift f: 'time' Δa(k) = a(k) − a(k−1) "

@@ -46,7 +46,7 @@ __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 
 _NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument when not probing (unused)
 
-#: an instant is probed on at most this many × ``probe_trials`` visits (ControllerConfig)
+#: an instant is probed on at most this many × ``ControllerConfig.probe_trials`` visits
 MAX_PROBE_VISITS = 3
 
 

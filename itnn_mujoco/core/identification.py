@@ -114,12 +114,17 @@ def dead_zone_update(
         F_new = F - gain[:, None, None] * FY[:, :, None] * FY[:, None, :]
         F_new[lam] /= rho
         FnY = FY * gain[:, None]  # F(k, i) Ȳ = F Ȳ / (ρ + ȲᵀFȲ)
-        if variance_limit is not None and lam.any():
-            ev, V = np.linalg.eigh(F_new[lam])
-            if ev.max() > variance_limit:
-                F_new[lam] = np.einsum("kij,kj,klj->kil", V, np.minimum(ev, variance_limit), V)
+        if variance_limit is not None:
+            rows = np.flatnonzero(lam)
+            ev, V = np.linalg.eigh(F_new[rows])
+            over = ev[:, -1] > variance_limit  # only those rows are rebuilt
+            if over.any():
+                r = rows[over]
+                F_new[r] = np.einsum(
+                    "kij,kj,klj->kil", V[over], np.minimum(ev[over], variance_limit), V[over]
+                )
                 # Ŵ moves with the F that is stored: F(k, i) Ȳ
-                FnY[lam] = np.einsum("kab,kb->ka", F_new[lam], Yb[lam])
+                FnY[r] = np.einsum("kab,kb->ka", F_new[r], Yb[r])
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
 

@@ -100,9 +100,11 @@ class Probe:
         S_DD: (N, lags·n, lags·n) Σ of X Zᵀ (X the regressors; X = Z on the time axis).
         visits: (N,) probed trials that ran instant k.
         applied: (N,) of those, the trials whose torque at k was applied as requested
-            (not saturated): the visits whose sample could enter the sums. A
-            window counts as measured by these, not by visits (a window of
-            saturated visits holds too few samples to measure G).
+            (not saturated). A window counts as measured by these, not by visits
+            (a window of saturated visits holds too few samples to measure G).
+            An upper bound on the samples the sums hold: the time axis also
+            needs k−1 unsaturated and drops whole trials too short to weigh,
+            the iteration axis needs a previous probed trial at k.
     """
 
     def __init__(
@@ -143,9 +145,10 @@ class Probe:
     def coupling(self, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """P(k) for every instant, (N, n, n) symmetric positive definite, and (N,) measured.
 
-        An instant whose window holds fewer than 4·lags·n probed samples takes
-        the estimate from every probed sample of the run (G averaged along the
-        motion), or the prior while there are too few of those too.
+        An instant whose window holds fewer than 4·lags·n applied probed visits
+        (``applied``) takes the estimate from every probed sample of the run (G
+        averaged along the motion), or the prior while there are too few of
+        those too.
         """
         N, n, h = self.N, self.n, self.window
         need = 4 * self.lags * n

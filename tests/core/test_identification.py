@@ -248,7 +248,8 @@ def test_forgetting_variance_limit_prevents_windup_per_direction(rng):
             variance_limit=gamma,
         )
         W, F = res.W, res.F
-        assert np.linalg.eigvalsh(F[0]).max() <= gamma * (1 + 1e-12)
+        ev = np.linalg.eigvalsh(F[0])
+        assert ev.max() <= gamma * (1 + 1e-12) and ev.min() > 0
     yb2 = (1.0 / (1.0 + 1.0)) ** 2  # Ȳ = Y / (1 + ‖Y‖)
     assert F[0, 0, 0] == pytest.approx((1 - rho) / yb2, rel=1e-9)
     np.testing.assert_allclose(np.diag(F[0])[1:], gamma, rtol=1e-12)

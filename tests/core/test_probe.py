@@ -97,10 +97,11 @@ def test_a_window_counts_only_the_samples_the_plant_applied():
         probe.add(z, u, d, tau, keep)
     assert (probe.visits == 2).all()
     inner = slice(150 + h, 300 - h)  # windows inside the saturated stretch
-    assert 0 < probe.applied[inner].sum()
     P, measured = probe.coupling(np.eye(n))
     assert measured[: 150 - h].all() and not measured[inner].any()
-    assert np.allclose(P[inner], P[225])  # the estimate over every sample
+    # there, the estimate over every sample (close to G), neither the prior nor a local fit
+    assert np.allclose(P[inner], P[225])
+    assert np.linalg.norm(P[225] - G) / np.linalg.norm(G) < 0.1
     z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5, seed=2)
     probe.add(z, u, d, tau, np.ones(N, bool))
     P, measured = probe.coupling(np.eye(n))
@@ -108,7 +109,7 @@ def test_a_window_counts_only_the_samples_the_plant_applied():
     assert np.linalg.norm(P[225] - G) / np.linalg.norm(G) < 0.1
 
 
-def test_the_light_two_link_arm_is_learned_despite_saturated_probes():
+def test_the_light_two_link_arm_is_learned_despite_saturated_probes(tmp_path):
     """The two-link model with 1/20 of its masses and torque limits and no armature
     (σ(M⁻¹) 112–1243, scripts/holds.py's light_two_link): its first probed trials
     saturate on many steps, and windows that never got measured were probed on every
@@ -128,7 +129,9 @@ def test_the_light_two_link_arm_is_learned_despite_saturated_probes():
     spec = importlib.util.spec_from_file_location("holds_script", path)
     holds = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(holds)
-    task = apply_overrides(load_task("two_link"), [f"robot.model={holds.light_two_link_model()}"])
+    task = apply_overrides(
+        load_task("two_link"), [f"robot.model={holds.light_two_link_model(tmp_path)}"]
+    )
     env = make_environment(task)
     ctrl = make_controller(env, task.controller)
     recs = [run_trial(env, ctrl)[1] for _ in range(25)]
@@ -316,6 +319,23 @@ def test_probe_state_continues_bit_for_bit():
         ra, _, _ = run_trial(env, a)
         rb, _, _ = run_trial(env, b)
         assert np.array_equal(ra.u, rb.u) and np.array_equal(a.P, b.P), axis
+
+
+def test_a_checkpoint_without_applied_counts_every_visit_as_applied():
+    """State saved before ``applied`` existed: it loads with applied = visits (what the
+    old code counted), so a resumed run measures its windows as it did."""
+    n, N, tau = 2, 200, 0.01
+    G = np.diag([1.0, 2.0])
+    z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5)
+    keep = np.ones(N, bool)
+    keep[50:80] = False
+    a = TimeProbe(N, n, window=10 * n)
+    a.add(z, u, d, tau, keep)
+    old = {k: v for k, v in a.state().items() if k != "probe_applied"}
+    b = TimeProbe(N, n, window=10 * n)
+    b.load(old)
+    np.testing.assert_array_equal(b.applied, a.visits)
+    assert not np.array_equal(a.applied, a.visits)  # the new count differs there
 
 
 def test_probe_axis_is_validated():
