@@ -244,3 +244,39 @@ def test_prior_scale_widens_the_prior_but_not_the_trial_zero_coupling():
         Y = np.concatenate([np.ones((K, 1)), r1.u], axis=1)
         residual.append(np.median(np.linalg.norm(np.einsum("kdn,kd->kn", W, Y) - a, axis=1)))
     assert residual[1] < 0.1 * residual[0], residual
+
+
+def test_probing_an_instant_stops_after_3x_probe_trials_visits_if_it_never_acts():
+    """Where the plant never applies the requested torque (a joint held at its limit),
+    the probe's excitation measures nothing and the instant's window is never
+    measured. It is probed on its first probe_trials visits like every instant, then
+    on at most 3 × probe_trials in all: an unmeasurable instant is not kicked on
+    every trial (the light two-link's failure before the bound)."""
+    from itnn_mujoco.core.controller import MAX_PROBE_VISITS
+
+    plant = SyntheticPlant(n=2, N=150)
+    prob = dataclasses.replace(plant.problem(), u_max=np.full(2, 20.0))
+    cfg = ControllerConfig(
+        probe=0.2, probe_trials=2, segments=SegmentConfig(omega=0.5, omega_d=0.05)
+    )
+    ctrl = IterativeNNController(prob, cfg, kernel=False)
+    held = np.zeros(plant.N, bool)
+    held[60:110] = True  # here the plant applies half of what was asked
+    probed = np.zeros(plant.N, int)
+    for _ in range(12):
+        h = ctrl.start_trial()
+        x = plant.initial_state()
+        for k in range(h):
+            u = ctrl.act(k, x)
+            probed[k] += bool(np.any(ctrl.dither[k] != 0))
+            applied = 0.5 * u if held[k] else u
+            x = plant.step_state(k, applied)
+            if ctrl.observe(k, applied, x):
+                break
+        ctrl.end_trial()
+    inner = slice(60 + 10 * 2 + 1, 110 - 10 * 2 - 1)  # windows holding only held samples
+    assert (probed[inner] == MAX_PROBE_VISITS * cfg.probe_trials).all()
+    assert not ctrl.measured[inner].any()
+    assert (probed[:40] == cfg.probe_trials).all()  # measured after its first visits
+    with pytest.raises(ValueError):
+        ctrl.dither[0, 0] = 1.0  # a read-only view
