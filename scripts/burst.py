@@ -17,6 +17,8 @@ before it, step by step:
 * how the trials after the burst ran at k* (whether z(k*) returned to the
   trial before it: a one-off kick, or the plant stayed in the other mode).
 
+``--hold FROM:TO@TRIAL`` is an experiment: the updates of some instants undone
+from a trial on, to see whether their learning triggers the bursts.
 docs/algorithm.md §9 uses it on the bursting Jaco variant of the suite:
 
     python scripts/burst.py --cell jaco_variants-v5-tuned-s0 --iterations 56
@@ -82,6 +84,26 @@ def _trial(env, ctrl, *, learn=True, disturbance=None):
     return rep, rec, (ncon, held)
 
 
+def _hold(ctrl, text: str) -> None:
+    """Undo the updates of instants FROM…TO−1 from trial TRIAL on (``--hold``)."""
+    try:
+        span, trial = text.split("@")
+        lo, hi = (int(v) for v in span.split(":"))
+        start = int(trial)
+    except ValueError:
+        raise SystemExit(f"--hold {text}: expected FROM:TO@TRIAL, e.g. 150:200@5") from None
+    update = ctrl._update  # the networks' batched update (after the trial ends)
+
+    def held(x, u):
+        W, F = ctrl.networks.W[lo:hi].copy(), ctrl.networks.F[lo:hi].copy()
+        res = update(x, u)
+        if ctrl.iteration >= start:
+            ctrl.networks.W[lo:hi], ctrl.networks.F[lo:hi] = W, F
+        return res
+
+    ctrl._update = held
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cell", help="a cell of the sweep spec, e.g. jaco_variants-v5-tuned-s0")
@@ -95,10 +117,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--held", type=float, default=2e-4, help="m: the box in the hand moved")
     ap.add_argument("--near", type=int, default=20, help="samples before k* compared")
     ap.add_argument("--after", type=int, default=8, help="trials run after the first burst")
+    ap.add_argument(
+        "--hold",
+        metavar="FROM:TO@TRIAL",
+        help="an experiment: from trial TRIAL on, undo every update of instants FROM…TO−1 "
+        "(their networks stay as they were), e.g. 150:200@5",
+    )
     args = ap.parse_args(argv)
     task, cfg = _task(args)
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
+    if args.hold:
+        _hold(ctrl, args.hold)
     C = ctrl.problem.C
     recs, zs, us, ncons, boxes, ups, snaps = [], [], [], [], [], [], []
     first, stop, conv = None, args.iterations, None
@@ -171,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"the update moved the weights of instants {max(0, k0 - 5)}–{k0 + 5} after "
                 f"{n_up} of the {len(last)} trials before the burst"
+                + (" (undone there by --hold)" if args.hold else "")
             )
     # the plant's sensitivity at k*: trial b−1 frozen, with and without a tiny disturbance
     rng = np.random.default_rng(0)

@@ -27,3 +27,8 @@ def test_burst_script_reports_a_run_without_a_burst(capsys):
 def test_burst_script_refuses_an_unknown_cell():
     with pytest.raises(SystemExit, match="not a cell of suite"):
         _script().main(["--cell", "jaco-nonesuch-s0"])
+
+
+def test_burst_script_refuses_a_malformed_hold():
+    with pytest.raises(SystemExit, match="--hold 150-200: expected FROM:TO@TRIAL"):
+        _script().main(["--task", "two_link", "--iterations", "1", "--hold", "150-200"])
