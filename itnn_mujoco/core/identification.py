@@ -116,15 +116,11 @@ def dead_zone_update(
         FnY = FY * gain[:, None]  # F(k, i) Ȳ = F Ȳ / (ρ + ȲᵀFȲ)
         if variance_limit is not None:
             rows = np.flatnonzero(lam)
-            ev, V = np.linalg.eigh(F_new[rows])
-            over = ev[:, -1] > variance_limit  # only those rows are rebuilt
-            if over.any():
-                r = rows[over]
-                F_new[r] = np.einsum(
-                    "kij,kj,klj->kil", V[over], np.minimum(ev[over], variance_limit), V[over]
-                )
-                # Ŵ moves with the F that is stored: F(k, i) Ȳ
-                FnY[r] = np.einsum("kab,kb->ka", F_new[r], Yb[r])
+            capped, over = _cap_eigenvalues(F_new[rows], variance_limit)
+            r = rows[over]  # only the rows over the cap are replaced
+            F_new[r] = capped[over]
+            # Ŵ moves with the F that is stored: F(k, i) Ȳ
+            FnY[r] = np.einsum("kab,kb->ka", F_new[r], Yb[r])
     W_new = W + FnY[:, :, None] * E[:, None, :]
     return Update(W_new, F_new, lam, w2, delta2, E)
 
@@ -149,9 +145,14 @@ def discount(F: np.ndarray, rho: np.ndarray, limit: float) -> np.ndarray:
     Returns:
         (K, d, d) the discounted F.
     """
-    F = np.asarray(F, float) / np.asarray(rho, float)[:, None, None]
+    return _cap_eigenvalues(np.asarray(F, float) / np.asarray(rho, float)[:, None, None], limit)[0]
+
+
+def _cap_eigenvalues(F: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """F (K, d, d) symmetric with every eigenvalue capped at ``limit`` (rebuilt from its
+    eigendecomposition), and (K,) which rows had one above it."""
     lam, V = np.linalg.eigh(F)
-    return np.einsum("kij,kj,klj->kil", V, np.minimum(lam, limit), V)
+    return np.einsum("kij,kj,klj->kil", V, np.minimum(lam, limit), V), lam[:, -1] > limit
 
 
 def windowed_update(

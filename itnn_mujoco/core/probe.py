@@ -122,6 +122,15 @@ class Probe:
     ) -> None:  # pragma: no cover - each axis defines it
         raise NotImplementedError
 
+    def _count(self, d: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        """Count one trial's probed visits (and those applied as requested) of instants
+        0 … K−1, d (K, n) its excitation; returns which instants it probed, (K,)."""
+        K = d.shape[0]
+        probed = np.any(d != 0, axis=1)
+        self.visits[:K] += probed
+        self.applied[:K] += probed & keep[:K]
+        return probed
+
     def _weights(self, da: np.ndarray, D: np.ndarray) -> np.ndarray:
         """Per-sample weights 1/σ²(k) from the local residual level (weighted least squares).
 
@@ -240,9 +249,7 @@ class TimeProbe(Probe):
         integration, is estimated alongside G instead of left as noise).
         """
         K = u.shape[0]
-        probed = np.any(d != 0, axis=1)
-        self.visits[:K] += probed
-        self.applied[:K] += probed & keep[:K]
+        self._count(d[:K], keep)
         if K < 2:
             return
         n, lags = self.n, self.lags
@@ -291,10 +298,8 @@ class IterationProbe(Probe):
         """
         K = u.shape[0]
         d = d[:K]
-        probed = np.any(d != 0, axis=1)
         has_last = self.visits[:K] > 0  # an earlier probed trial ran the instant
-        self.visits[:K] += probed
-        self.applied[:K] += probed & keep[:K]
+        probed = self._count(d, keep)
         if K == 0:
             return
         n, lags = self.n, self.lags
