@@ -46,6 +46,10 @@ setting                paper      tuned       departure
                                               P ≈ G; no γ, c in the floor);
                                               off: see docs/algorithm.md §9;
                                               ``probe_axis`` time or iteration
+``probe_run_floor``    ``0``      ``1``       each window's P(k) ⪰ c P̄ (the
+                                              run-wide estimate): the probe never
+                                              counts the arm stiffer than c × its
+                                              run-wide coupling
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -229,6 +233,13 @@ class ControllerConfig:
         "trials that probe each instant (its first visits; more while its window is not "
         "measured, at most 3 × probe_trials)",
     )
+    probe_run_floor: float = doc(
+        1.0,
+        "c ≥ 0: each window's measured P(k) is lifted to ≥ c P̄ in every direction (Loewner "
+        "order), P̄ the probe's estimate over the whole run: a window never counts the arm "
+        "as stiffer than c times its run-wide coupling (under-estimating G makes the "
+        "feedback unstable, over-estimating it only softer); 0: the window alone",
+    )
     probe_axis: Literal["time", "iteration"] = doc(
         "time",
         "what the probe differences to cancel the drift f: 'time' Δa(k) = a(k) − a(k−1) "
@@ -257,6 +268,12 @@ class ControllerConfig:
         check(self.blend >= 0, "blend", self.blend, "a number ≥ 0")
         check(self.floor >= 0, "floor", self.floor, "a number ≥ 0")
         check(0 <= self.probe <= 0.5, "probe", self.probe, "a number in [0, 0.5]")
+        check(
+            0 <= self.probe_run_floor <= 1,
+            "probe_run_floor",
+            self.probe_run_floor,
+            "a number in [0, 1]",
+        )
         check(
             self.probe == 0 or self.floor > 0,
             "probe",
@@ -310,6 +327,7 @@ class ControllerConfig:
             blend=0.0,
             floor=0.0,
             probe=0.0,
+            probe_run_floor=0.0,
             segments=SegmentConfig(reset_allowance=False),
         )
         base.update(overrides)

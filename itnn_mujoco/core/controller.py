@@ -246,7 +246,9 @@ class IterativeNNController:
         self._metric: np.ndarray | None = None
         self._dither = np.zeros((N, n))
         if self.probing:
-            self.probe = make_probe(config.probe_axis, N, n, window=10 * n)
+            self.probe = make_probe(
+                config.probe_axis, N, n, window=10 * n, run_floor=config.probe_run_floor
+            )
             e_omega = config.segments.omega * np.abs(C_pos).sum(axis=1)
             self._P0 = prior_coupling(e_omega, problem.u_max, problem.tau)
             self._set_metric()

@@ -994,6 +994,7 @@ class Workspace:
 _STEP_FIELDS = frozenset(
     {
         "probe_trials",
+        "probe_run_floor",  # the probe's estimate: trial end, numpy
         "probe_axis",  # the probe's estimate: trial end, numpy
         "error_weighting",  # trial end, numpy
         "prior_scale",  # F(k, 0): the networks' arrays

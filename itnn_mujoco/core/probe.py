@@ -94,6 +94,8 @@ class Probe:
         window: half-width h of the window of samples k−h … k+h that measure P(k).
         lags: excitations d(k), d(k−1), … in the regression.
         rel_floor: eigenvalues of P kept ≥ rel_floor × its largest.
+        run_floor: c ≥ 0: a window's P(k) is kept ≥ c P̄ in the Loewner order, P̄ the
+            estimate over every probed sample of the run (:func:`lift_to`); 0: off.
 
     Attributes:
         S_aD: (N, n, lags·n) Σ of Δa(k) Zᵀ (Z the instruments).
@@ -108,9 +110,17 @@ class Probe:
     """
 
     def __init__(
-        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.05
+        self,
+        N: int,
+        n: int,
+        *,
+        window: int,
+        lags: int = 3,
+        rel_floor: float = 0.05,
+        run_floor: float = 0.0,
     ) -> None:
         self.N, self.n, self.window, self.lags, self.rel_floor = N, n, window, lags, rel_floor
+        self.run_floor = run_floor
         r = lags * n
         self.S_aD = np.zeros((N, n, r))
         self.S_DD = np.zeros((N, r, r))
@@ -156,8 +166,9 @@ class Probe:
 
         An instant whose window holds fewer than 4·lags·n applied probed visits
         (``applied``) takes the estimate from every probed sample of the run (G
-        averaged along the motion), or the prior while there are too few of
-        those too.
+        averaged along the motion, P̄), or the prior while there are too few of
+        those too. With ``run_floor`` c > 0 a measured window's P(k) is lifted to
+        ≥ c P̄ in every direction.
         """
         N, n, h = self.N, self.n, self.window
         need = 4 * self.lags * n
@@ -182,6 +193,8 @@ class Probe:
             )
             if est is not None:
                 ok = np.all(np.isfinite(est), axis=(1, 2))
+                if self.run_floor > 0 and ok.any():
+                    est[ok] = lift_to(est[ok], overall[0], self.run_floor)
                 P[idx[ok]] = est[ok]
                 measured[idx[ok]] = True
         return P, measured
@@ -279,9 +292,16 @@ class IterationProbe(Probe):
     """
 
     def __init__(
-        self, N: int, n: int, *, window: int, lags: int = 3, rel_floor: float = 0.05
+        self,
+        N: int,
+        n: int,
+        *,
+        window: int,
+        lags: int = 3,
+        rel_floor: float = 0.05,
+        run_floor: float = 0.0,
     ) -> None:
-        super().__init__(N, n, window=window, lags=lags, rel_floor=rel_floor)
+        super().__init__(N, n, window=window, lags=lags, rel_floor=rel_floor, run_floor=run_floor)
         self.last_a = np.zeros((N, n))
         self.last_u = np.zeros((N, n))
         self.last_d = np.zeros((N, n))
@@ -335,10 +355,29 @@ class IterationProbe(Probe):
         }
 
 
-def make_probe(axis: str, N: int, n: int, *, window: int) -> Probe:
-    """The probe of ``ControllerConfig.probe_axis``."""
+def lift_to(P: np.ndarray, ref: np.ndarray, c: float) -> np.ndarray:
+    """P (M, n, n) symmetric, each lifted to ≥ c · ref (ref (n, n) SPD) in the Loewner order.
+
+    In ref's metric (ref = L Lᵀ, T = L⁻¹ P L⁻ᵀ) every eigenvalue of T below c is
+    raised to c: the smallest change of P (in that metric) with P ⪰ c ref. A P
+    already ⪰ c ref is returned unchanged in value (up to rounding).
+    """
+    L = np.linalg.cholesky(ref)
+    Li = np.linalg.inv(L)
+    T = Li @ P @ Li.T
+    lam, V = np.linalg.eigh(0.5 * (T + np.swapaxes(T, 1, 2)))
+    low = lam[:, 0] < c
+    out = np.array(P, dtype=float, copy=True)
+    if low.any():
+        Tl = np.einsum("kij,kj,klj->kil", V[low], np.maximum(lam[low], c), V[low])
+        out[low] = L @ Tl @ L.T
+    return out
+
+
+def make_probe(axis: str, N: int, n: int, *, window: int, run_floor: float = 0.0) -> Probe:
+    """The probe of ``ControllerConfig.probe_axis`` (``run_floor``: ``probe_run_floor``)."""
     if axis == "time":
-        return TimeProbe(N, n, window=window)
+        return TimeProbe(N, n, window=window, run_floor=run_floor)
     if axis == "iteration":
-        return IterationProbe(N, n, window=window)
+        return IterationProbe(N, n, window=window, run_floor=run_floor)
     raise ValueError(f"probe_axis = {axis!r}: expected 'time' or 'iteration'")
