@@ -4,7 +4,10 @@ For every instant k of a task's planned trajectory with q̇_d(k) ≠ 0, the
 quadratic form v̂ᵀ M(q_d(k))⁻¹ v̂ along the motion's direction v̂ = q̇_d / |q̇_d|
 (kg⁻¹·m⁻², armature included), and the extreme singular values of M⁻¹. The
 iterative NN controller learns G ≈ τ·M⁻¹·(…): its γ and T must match the size
-of this figure, which differs by orders of magnitude from arm to arm.
+of this figure, which differs by orders of magnitude from arm to arm. The last
+column compares M⁻¹(k) with its mean over the motion M̄⁻¹ (the eigenvalues of
+M̄^-½ M⁻¹(k) M̄^-½): how far the coupling goes below and above what a run-wide
+estimate measures (``controller.probe_run_floor``).
 
     python scripts/arm_inertia.py [TASK ...]      (default: every shipped task)
 """
@@ -27,9 +30,10 @@ def along_motion(task) -> dict[str, float]:
     traj = env.trajectory
     env.reset()
     arm = env.model_access()
-    quad, smin, smax = [], [], []
+    quad, smin, smax, Minvs = [], [], [], []
     for k in range(0, traj.N + 1, 2):
         Minv = np.linalg.inv(arm.mass_matrix_at(traj.q[k]))
+        Minvs.append(Minv)
         s = np.linalg.svd(Minv, compute_uv=False)
         smin.append(s[-1])
         smax.append(s[0])
@@ -37,7 +41,15 @@ def along_motion(task) -> dict[str, float]:
         if np.linalg.norm(v) > 1e-6:
             v = v / np.linalg.norm(v)
             quad.append(float(v @ Minv @ v))
+    # M⁻¹(k) against the motion's mean M̄⁻¹ (what the probe's run-wide estimate measures):
+    # the eigenvalues of M̄^{-½} M⁻¹(k) M̄^{-½}; probe_run_floor = c lifts every window to
+    # ≥ c M̄⁻¹, so this minimum is how far below the mean the true coupling goes
+    Minvs = np.array(Minvs)
+    Li = np.linalg.inv(np.linalg.cholesky(Minvs.mean(axis=0)))
+    rel = np.linalg.eigvalsh(Li @ Minvs @ Li.T)
     return {
+        "rel_min": float(rel[:, 0].min()),
+        "rel_max": float(rel[:, -1].max()),
         "along_median": float(np.median(quad)),
         "along_max": float(np.max(quad)),
         "sigma_min": float(np.min(smin)),
@@ -51,13 +63,17 @@ def main(argv: list[str] | None = None) -> int:
     names = ap.parse_args(argv).task or list(shipped_tasks())
     rows = {n: along_motion(load_task(n)) for n in names}
     ref = rows.get("jaco_pick_place", {}).get("along_median")
-    print("| task | v̂ᵀM⁻¹v̂ median | max | σ(M⁻¹) min … max | median / Jaco's |")
-    print("|---|---|---|---|---|")
+    print(
+        "| task | v̂ᵀM⁻¹v̂ median | max | σ(M⁻¹) min … max | median / Jaco's "
+        "| λ(M̄^-½ M⁻¹ M̄^-½) min … max |"
+    )
+    print("|---|---|---|---|---|---|")
     for n, r in rows.items():
         ratio = f"{r['along_median'] / ref:.0f}×" if ref else "—"
         print(
             f"| {n} | {r['along_median']:.3g} | {r['along_max']:.3g} | "
-            f"{r['sigma_min']:.3g} … {r['sigma_max']:.3g} | {ratio} |"
+            f"{r['sigma_min']:.3g} … {r['sigma_max']:.3g} | {ratio} | "
+            f"{r['rel_min']:.2f} … {r['rel_max']:.2f} |"
         )
     return 0
 

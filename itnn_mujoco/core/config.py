@@ -412,6 +412,7 @@ _DEPARTURES = (
     "blend",
     "floor",
     "probe",
+    "probe_run_floor",
 )
 
 

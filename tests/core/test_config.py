@@ -71,6 +71,7 @@ def test_paper_scheme_is_the_papers():
         "error_weighting",
         "floor",
         "probe",
+        "probe_run_floor",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
     assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance
@@ -110,6 +111,10 @@ def test_for_scheme_keeps_the_open_values_and_drops_departures():
         ),
         ({"position_learning": -0.1}, "controller.position_learning = -0.1"),
         ({"forgetting": 0.0}, "controller.forgetting = 0.0: expected a number in (0, 1]"),
+        (
+            {"probe_run_floor": 1.5},
+            "controller.probe_run_floor = 1.5: expected a number in [0, 1]",
+        ),
     ],
 )
 def test_departure_settings_are_validated(data, message):

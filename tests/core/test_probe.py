@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from itnn_mujoco.core.modification import modify
-from itnn_mujoco.core.probe import IterationProbe, TimeProbe, excitation, prior_coupling
+from itnn_mujoco.core.probe import (
+    IterationProbe,
+    TimeProbe,
+    excitation,
+    lift_to,
+    prior_coupling,
+)
 
 
 def _spd(rng, n, lo, hi):
@@ -77,6 +83,66 @@ def test_unmeasured_instants_take_the_prior_then_the_run_wide_estimate():
     # beyond the data: the estimate from every probed sample, close to G, not the prior
     assert np.allclose(P[140:], P[-1])
     assert np.linalg.norm(P[-1] - G) / np.linalg.norm(G) < 0.1
+
+
+def test_lift_to_raises_only_the_directions_below_c_times_the_reference():
+    rng = np.random.default_rng(11)
+    # analytic: in the identity metric the eigenvalues below c become c, the rest stay
+    P = np.array([[[0.1, 0.0], [0.0, 2.0]]])
+    np.testing.assert_allclose(lift_to(P, np.eye(2), 1.0)[0], np.diag([1.0, 2.0]))
+    for _ in range(20):
+        n = int(rng.integers(2, 7))
+        ref = _spd(rng, n, 0.2, 5.0)
+        Ps = np.stack([_spd(rng, n, 0.01, 8.0) for _ in range(5)])
+        c = float(rng.uniform(0.1, 1.0))
+        out = lift_to(Ps, ref, c)
+        Li = np.linalg.inv(np.linalg.cholesky(ref))
+        for P, Q in zip(Ps, out, strict=True):
+            T, TQ = Li @ P @ Li.T, Li @ Q @ Li.T
+            # Q ⪰ c ref, Q ⪰ P, and its eigenvalues in ref's metric are max(λ(T), c)
+            assert np.linalg.eigvalsh(TQ - c * np.eye(n)).min() > -1e-9
+            assert np.linalg.eigvalsh(TQ - T).min() > -1e-9
+            np.testing.assert_allclose(
+                np.linalg.eigvalsh(TQ), np.maximum(np.linalg.eigvalsh(T), c), rtol=1e-9
+            )
+        # a P already above c ref is left as it is
+        above = ref * 2.0 * c + _spd(rng, n, 0.0, 1.0)
+        np.testing.assert_allclose(lift_to(above[None], ref, c)[0], above, rtol=1e-12)
+
+
+def test_run_floor_keeps_every_window_at_least_the_run_wide_coupling():
+    """G rises from G0 to G1 ⪰ G0 along the motion: with run_floor = 1 the windows where
+    G is below the run's average read the average (softer, never stiffer than it), the
+    windows where it is above read G as without the floor."""
+    rng = np.random.default_rng(4)
+    n, N, tau = 2, 1500, 0.01
+    G0 = _spd(rng, n, 0.5, 1.0)
+    G1 = 4.0 * G0
+
+    def G_of_k(k):
+        s = k / N
+        return (1 - s) * G0 + s * G1
+
+    z, u, d = _closed_loop(G_of_k, N, n, tau, amp=0.5)
+    estimates = {}
+    for c in (0.0, 1.0):
+        probe = TimeProbe(N, n, window=10 * n, run_floor=c)
+        probe.add(z, u, d, tau, np.ones(N, bool))
+        estimates[c], measured = probe.coupling(np.eye(n))
+    plain, lifted = estimates[0.0], estimates[1.0]
+    probe = TimeProbe(N, n, window=10 * n)
+    probe.add(z, u, d, tau, np.ones(N, bool))
+    Pbar = probe._estimate(probe.S_aD.sum(0)[None], probe.S_DD.sum(0)[None], np.ones(n))[0]
+    # the run-wide estimate sits between G0 and G1 (the average coupling ≈ 2.5 G0)
+    assert 1.5 < np.linalg.eigvalsh(np.linalg.solve(G0, Pbar)).min() < 3.5
+    Li = np.linalg.inv(np.linalg.cholesky(Pbar))
+    for k in np.flatnonzero(measured):
+        assert np.linalg.eigvalsh(Li @ (lifted[k] - Pbar) @ Li.T).min() > -1e-9, k
+    # early (G ≈ G0, well below the average): lifted to about P̄, far above G
+    assert np.linalg.norm(lifted[100] - Pbar) / np.linalg.norm(Pbar) < 0.1
+    assert np.linalg.norm(plain[100] - G_of_k(100)) / np.linalg.norm(G_of_k(100)) < 0.15
+    # late (G ≈ G1 ⪰ P̄): the window's own estimate, untouched
+    np.testing.assert_allclose(lifted[1400], plain[1400])
 
 
 def test_a_window_counts_only_the_samples_the_plant_applied():
@@ -241,6 +307,27 @@ def _contact_plant(G, N, n, tau, amp, trials, *, friction=0.0, learning=0.0, see
         a = np.diff(z, axis=0) / tau
         u_ff = u_ff - learning * np.linalg.solve(G, (a + z[:-1] / tau).T).T
     return out
+
+
+def test_run_floor_keeps_the_step_a_contraction_where_contacts_corrupt_a_window():
+    """Contacts make the time-axis windows around them under-read G (by up to ~5× here):
+    there I − G P⁻¹, the step of law (25) at the floor Ḡ = P, has spectral radius
+    above 1. Lifted to the run-wide estimate (≈ G: contacts are a few percent of the
+    samples) every window is ⪰ G/2 and every step a contraction."""
+    rng = np.random.default_rng(5)
+    n, N, tau = 3, 900, 0.01
+    G = _spd(rng, n, 0.5, 2.0)
+    (z, u, d) = _contact_plant(G, N, n, tau, 0.5, 1)[0]
+    radius = {}
+    for c in (0.0, 1.0):
+        probe = TimeProbe(N, n, window=10 * n, run_floor=c)
+        probe.add(z, u, d, tau, np.ones(N, bool))
+        P, measured = probe.coupling(np.eye(n))
+        assert measured.mean() > 0.95
+        step = np.eye(n) - G @ np.linalg.inv(P)
+        radius[c] = np.abs(np.linalg.eigvals(step)).max(axis=1)
+    assert (radius[0.0] > 1).sum() >= 3  # the corrupted windows: locally unstable
+    assert radius[1.0].max() < 0.5
 
 
 def _iteration_estimate(G, data, N, n, tau):
