@@ -47,9 +47,9 @@ setting                paper      tuned       departure
                                               off: see docs/algorithm.md §9;
                                               ``probe_axis`` time or iteration
 ``probe_run_floor``    ``0``      ``1``       each window's P(k) ⪰ c P̄ (the
-                                              run-wide estimate): the probe never
-                                              counts the arm stiffer than c × its
-                                              run-wide coupling
+                                              run-wide estimate): no window reads
+                                              a direction's coupling below c ×
+                                              the run's
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -237,7 +237,7 @@ class ControllerConfig:
         1.0,
         "c ≥ 0: each window's measured P(k) is lifted to ≥ c P̄ in every direction (Loewner "
         "order), P̄ the probe's estimate over the whole run: a window never counts the arm "
-        "as stiffer than c times its run-wide coupling (under-estimating G makes the "
+        "as less mobile than c times its run-wide coupling (under-estimating G makes the "
         "feedback unstable, over-estimating it only softer); 0: the window alone",
     )
     probe_axis: Literal["time", "iteration"] = doc(
