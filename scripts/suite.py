@@ -32,9 +32,9 @@ INTRO = (
     "reference on the same case, computed torque with the exact (contact-free) model. Each "
     "cell is one `itnn train` run (`itnn_mujoco/studies/specs/suite.toml`); the sweep's "
     "table is `runs/sweeps/<name>/table.parquet`. M⁻¹ along the motion (`python "
-    "scripts/arm_inertia.py`): Jaco 0.415, three_dof 5.7 (14×), two_link 8.4 (20×), "
-    "light_arm 703 (1700× the Jaco's) kg⁻¹m⁻²; the Franka Panda is gymnasium-robotics' model "
-    "(`tasks/panda_pick_place.toml`)."
+    "scripts/arm_inertia.py`, median; max): Jaco 0.415, three_dof 5.68 (14×), two_link 8.35 "
+    "(20×), Panda 7.0 (17×), light_arm 70.1 (169×; up to 673, 1600× the Jaco's) kg⁻¹m⁻²; "
+    "the Franka Panda is gymnasium-robotics' model (`tasks/panda_pick_place.toml`)."
 )
 
 
