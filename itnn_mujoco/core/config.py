@@ -229,7 +229,7 @@ class ControllerConfig:
         "declared input limits",
     )
     probe_trials: int = doc(
-        2,
+        1,
         "trials that probe each instant (its first visits; more while its window is not "
         "measured, at most 3 × probe_trials)",
     )

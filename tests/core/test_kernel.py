@@ -154,7 +154,7 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     assert not kernel.covers(ControllerConfig(blend=1.0))
     assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     # what happens at a trial's end only (numpy) leaves the step compiled
-    assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration"))
+    assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration", probe_trials=2))
     assert kernel.covers(ControllerConfig(error_weighting=True))
     assert kernel.covers(ControllerConfig(prior_scale=100.0))
     aligned = ControllerConfig(probe=0.0, floor=0.0, svd_alignment=True)

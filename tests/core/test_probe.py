@@ -242,6 +242,7 @@ def test_probe_measures_the_two_link_arms_inverse_inertia(axis, trials):
     from itnn_mujoco.training.loop import run_trial
 
     sets = ["controller.probe=0.2", f"controller.probe_axis={axis}"]
+    sets += [f"controller.probe_trials={trials}"]  # the iteration axis needs two
     task = apply_overrides(load_task("two_link"), sets)
     env = make_environment(task)
     ctrl = make_controller(env, task.controller)
