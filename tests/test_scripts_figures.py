@@ -66,11 +66,11 @@ def test_error_decay_reproduces_the_committed_comparison():
         for name, recs, od in mod.runs_of(ROOT / "docs/compare/jaco_pick_place/comparison.json")
     }
     tuned, paper = docs["jaco_pick_place nn_tuned"], docs["jaco_pick_place nn_paper"]
-    assert (tuned["converged_iteration"], paper["converged_iteration"]) == (1, 96)
+    assert (tuned["converged_iteration"], paper["converged_iteration"]) == (2, 96)
     assert (tuned["full_trials"], paper["full_trials"]) == (150, 61)
-    # the tuned run clips torque only in trials 1–2 (the second probed trial and the next)
-    assert (tuned["saturated_steps"], tuned["saturated_steps_first_30"]) == (34, 34)
-    assert tuned["saturated_steps_after_convergence"] == 34  # converged at trial 1
+    # the tuned run clips torque only in trial 1, before it converges
+    assert (tuned["saturated_steps"], tuned["saturated_steps_first_30"]) == (11, 11)
+    assert tuned["saturated_steps_after_convergence"] == 0
     assert paper["slope_after_convergence"] == pytest.approx(-2.13, abs=0.01)
 
 
