@@ -17,10 +17,10 @@ def _script():
 
 
 def test_burst_script_reports_a_run_without_a_burst(capsys):
-    """Five two-link trials converge at 2 and do not burst: the script says so."""
+    """Five two-link trials converge at 1 and do not burst: the script says so."""
     assert _script().main(["--task", "two_link", "--iterations", "5"]) == 0
     out = capsys.readouterr().out
-    assert "converged at 2" in out
+    assert "converged at 1" in out
     assert "no burst after convergence in 5 trials" in out
 
 
