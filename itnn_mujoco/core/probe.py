@@ -288,20 +288,11 @@ class IterationProbe(Probe):
 
     Attributes (besides :class:`Probe`'s): last_a, last_u, last_d (N, n) and
     last_keep (N,) of the last probed trial that ran each instant (there is one
-    where ``visits`` > 0).
+    where ``visits`` > 0). Arguments as :class:`Probe`'s.
     """
 
-    def __init__(
-        self,
-        N: int,
-        n: int,
-        *,
-        window: int,
-        lags: int = 3,
-        rel_floor: float = 0.05,
-        run_floor: float = 0.0,
-    ) -> None:
-        super().__init__(N, n, window=window, lags=lags, rel_floor=rel_floor, run_floor=run_floor)
+    def __init__(self, N: int, n: int, **settings: float) -> None:
+        super().__init__(N, n, **settings)
         self.last_a = np.zeros((N, n))
         self.last_u = np.zeros((N, n))
         self.last_d = np.zeros((N, n))
