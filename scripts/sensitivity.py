@@ -1,0 +1,144 @@
+"""One setting of the tuned scheme at several values, over every case of the suite.
+
+Builds a sweep from the shipped spec ``suite`` (itnn_mujoco/studies/specs/suite.toml):
+the tuned scheme only, every case once per value of ``--key``, the value set on top of
+the task's own settings (so it replaces a value the task file sets), and runs it through
+the sweep engine (local Ray, every core, or a cluster with ``--address``; cells already
+run are reused). Prints, and with ``--out`` writes, one table per value: per case the
+figures of docs/suite.md, then one line over the whole suite.
+
+    python scripts/sensitivity.py --key controller.mu --values 0 0.003 0.01 \
+        --out docs/sensitivity_mu.md
+    python scripts/sensitivity.py --key controller.prior_scale --values 1 100 --iterations 150
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import tomllib
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep
+from itnn_mujoco.studies.report import case_statistics
+from itnn_mujoco.studies.sweep import SPECS_DIR, expand
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.=+-]", "_", text)
+
+
+def spec_for(key: str, values: list[str], iterations: int | None, base: str = "suite"):
+    """The ``base`` spec's cases, tuned scheme only, once per value of ``key``."""
+    src = SPECS_DIR / f"{base}.toml"
+    data = tomllib.loads(src.read_text())
+    short = key.rsplit(".", 1)[-1]
+    data["name"] = _slug(f"sensitivity-{base}-{short}-" + "-".join(values))
+    data["description"] = f"{key} at {', '.join(values)} over the cases of {base}"
+    data["controllers"] = ["tuned"]
+    data.pop("controller_iterations", None)
+    if iterations is not None:
+        data["iterations"] = iterations
+    cases = []
+    for case in data["cases"]:
+        case.pop("controllers", None)
+        for v in values:
+            c = dict(case)
+            c["name"] = _slug(f"{case['name']}+{short}={v}")
+            c["label"] = case.get("label", case["name"])
+            c["set"] = [*case.get("set", []), f"{key}={v}"]
+            cases.append(c)
+    data["cases"] = cases
+    return expand(data, source=src)
+
+
+def _f(v, spec=".3g") -> str:
+    return "—" if v is None or (isinstance(v, float) and np.isnan(v)) else format(v, spec)
+
+
+def _micro(v) -> str:
+    return "—" if v is None or np.isnan(v) else f"{v * 1e6:.3g} µrad"
+
+
+def table_markdown(table, key: str, values: list[str], command: str) -> str:
+    stats = case_statistics(table)
+    by_value = {v: [] for v in values}
+    for s in stats:
+        by_value[s["case"].rsplit("=", 1)[-1]].append(s)
+    lines = [
+        f"`{key}` over the cases of the suite, the tuned scheme from zero weights, "
+        f"{int(table['trials'].max())} trials per cell (`{command}`). The value replaces "
+        "the task file's own; docs/suite.md defines the columns.",
+        "",
+        f"| {key} | case | converged: median, worst (never) | late RMS: median, worst "
+        "| bursts (cells) | clipped steps from the converged trial on |",
+        "|---|---|---|---|---|---|",
+    ]
+    summary = []
+    for v in values:
+        for s in by_value[v]:
+            lines.append(
+                f"| {v} | {s['label']} | {_f(s['conv_median'], '.0f')}, "
+                f"{_f(s['conv_worst'], '.0f')} ({s['never']}) | {_micro(s['late_median'])}, "
+                f"{_micro(s['late_worst'])} | {s['bursts']} ({s['bursty_cells']}) "
+                f"| {s['sat_after']} |"
+            )
+        rows = table[table["case"].str.endswith(f"={v}") & (table["status"] == "ok")]
+        conv = rows["converged_iteration"].astype(float).to_numpy()
+        late = rows["late_rms"].astype(float).to_numpy()
+        summary.append(
+            f"| {v} | {len(rows)} of {int((table['case'].str.endswith(f'={v}')).sum())} "
+            f"| {_f(np.nanmedian(conv) if (~np.isnan(conv)).any() else None, '.0f')}, "
+            f"{_f(np.nanmax(conv) if (~np.isnan(conv)).any() else None, '.0f')} "
+            f"({int(np.isnan(conv).sum())}) "
+            f"| {_micro(np.nanmedian(late) if (~np.isnan(late)).any() else None)}, "
+            f"{_micro(np.nanmax(late) if (~np.isnan(late)).any() else None)} "
+            f"| {int(np.nansum(rows['bursts'].astype(float)))} "
+            f"| {int(np.nansum(rows['saturated_after'].astype(float)))} |"
+        )
+    lines += [
+        "",
+        "Over the suite (every cell of the value):",
+        "",
+        f"| {key} | cells ok | converged: median, worst (never) | late RMS: median, worst "
+        "| bursts | clipped steps from the converged trial on |",
+        "|---|---|---|---|---|---|",
+        *summary,
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--key", required=True, help="a task setting, e.g. controller.mu")
+    ap.add_argument("--values", nargs="+", required=True, help="its values, as in --set")
+    ap.add_argument("--spec", default="suite", help="the shipped spec whose cases are used")
+    ap.add_argument("--iterations", type=int, help="trials per cell (default: the spec's)")
+    ap.add_argument("--out", help="also write the tables to this markdown file")
+    ap.add_argument("--workers", type=int, help="parallel cells (default: every core)")
+    ap.add_argument("--address", help="a Ray cluster to run on")
+    ap.add_argument("--root", default=str(DEFAULT_ROOT))
+    args = ap.parse_args(argv)
+    if len(set(args.values)) != len(args.values):
+        ap.error(f"--values {' '.join(args.values)}: each value once")
+    spec = spec_for(args.key, args.values, args.iterations, args.spec)
+    table = run_sweep(
+        spec, root=args.root, workers=args.workers, address=args.address, progress=False
+    )
+    command = f"python scripts/sensitivity.py --key {args.key} --values {' '.join(args.values)}"
+    if args.iterations is not None:
+        command += f" --iterations {args.iterations}"
+    text = table_markdown(table, args.key, args.values, command)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

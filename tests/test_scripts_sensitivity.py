@@ -1,0 +1,59 @@
+"""scripts/sensitivity.py (one setting over the suite's cases), CI-sized."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from itnn_mujoco.errors import ConfigError
+
+
+def _script():
+    path = Path(__file__).resolve().parents[1] / "scripts" / "sensitivity.py"
+    spec = importlib.util.spec_from_file_location("sensitivity_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_every_case_once_per_value_and_the_value_replaces_the_task_files():
+    """The Jaco task file sets μ' = 0.01: the sweep's μ' = 0 cells must run with 0."""
+    spec = _script().spec_for("controller.mu", ["0", "0.05"], 1)
+    by_case = {}
+    for cell in spec.cells:
+        by_case.setdefault(cell.case.rsplit("+", 1)[0], []).append(cell)
+    assert set(by_case) == {"jaco", "jaco_variants", "two_link", "three_dof", "light_arm", "panda"}
+    assert len(by_case["jaco_variants"]) == 16  # 8 variants × 2 values
+    assert {c.controller for c in spec.cells} == {"tuned"}
+    for cell in spec.cells:
+        want = 0.0 if cell.case.endswith("=0") else 0.05
+        assert cell.task.controller.mu == want, cell.id
+        assert cell.iterations == 1
+    shipped = next(c for c in by_case["jaco"] if c.case.endswith("=0"))
+    assert shipped.task.payload.mass == 0.3  # the rest of the task file is kept
+
+
+def test_an_unknown_setting_is_refused_with_its_name():
+    with pytest.raises(ConfigError, match=r"controller\.nonesuch"):
+        _script().spec_for("controller.nonesuch", ["1"], 1)
+
+
+def test_a_repeated_value_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        _script().main(["--key", "controller.mu", "--values", "0", "0"])
+    assert "each value once" in capsys.readouterr().err
+
+
+def test_a_short_run_writes_one_row_per_case_and_value(tmp_path):
+    out = tmp_path / "s.md"
+    argv = ["--key", "controller.window", "--values", "0", "2", "--spec", "suite-short"]
+    argv += ["--iterations", "2", "--workers", "1", "--root", str(tmp_path), "--out", str(out)]
+    assert _script().main(argv) == 0
+    text = out.read_text()
+    for v in ("0", "2"):
+        assert f"| {v} | two-link arm |" in text
+        assert f"| {v} | Jaco, variants |" in text
+        assert f"| {v} | 2 of 2 |" in text
+    assert "--key controller.window --values 0 2 --iterations 2" in text
