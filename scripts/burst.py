@@ -39,7 +39,7 @@ from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task
-from itnn_mujoco.training.figures import bursts, converged_iteration
+from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
 from itnn_mujoco.training.loop import run_trial
 
 
@@ -150,7 +150,11 @@ def main(argv: list[str] | None = None) -> int:
             after = [j for j in bursts(recs) if conv is not None and j > conv]
             if after:
                 first, stop = after[0], i + 1 + args.after
-    print(f"converged at {conv}")
+    late = late_error(recs).median
+    print(
+        f"converged at {conv}; late RMS (median of the last 15 full trials) "
+        + ("—" if late is None else f"{late:.3g} rad")
+    )
     if first is None:
         print(f"no burst after convergence in {len(recs)} trials")
         return 0

@@ -5,7 +5,9 @@ weights and prints: converged_iteration, late RMS (median of the last 15
 trials), bursts after convergence (a trial whose RMS exceeds 3x the lowest of
 the 10 before it), trials after convergence that are not full or leave Ω_D,
 saturated steps after convergence, and exact computed torque's RMS on the same
-case. Per-trial diagnostics (p changes, updates, tr F) go to ``--trace`` (CSV).
+case. Per-trial diagnostics (p changes, updates, tr F, probed instants, the instants whose
+own sample passes the dead zone's test and those whose prediction error alone would)
+go to ``--trace`` (CSV).
 
     python scripts/holds.py --iterations 300 --case jaco --case two_link
     python scripts/holds.py --case "jaco_moved" --set controller.blend=1.0
@@ -121,6 +123,10 @@ def run_case(name: str, iterations: int, extra: list[str], trace: str | None) ->
                 smin_min=float(rep.sigma_min.min()) if len(p) else 0,
                 trF=trF,
                 probed=int(np.any(ctrl.dither[: rec.reached] != 0, axis=1).sum()),
+                # the dead zone's test w² > δ̄² on each instant's own sample, and on its
+                # prediction error E² alone (w² = E² + Ȳᵀ F² Ȳ, eq. 9)
+                zone_open=int(np.count_nonzero(rep.w2 > rep.delta2)),
+                error_open=int(np.count_nonzero(rep.e2 > rep.delta2)),
             )
         )
     wall = time.perf_counter() - t0

@@ -138,6 +138,8 @@ class TrialReport:
         updated: (reached,) bool, instants the update moved (outside the dead zone).
         w2, delta2: (reached,) augmented error w² (9) and dead-zone width δ̄² (7)
             of each instant's (last) sample; zeros for a frozen trial.
+        e2: (reached,) the prediction error's part ‖E‖² (8) of that w²; zeros for
+            a frozen trial.
         events: segmentation events.
         u_requested: (reached, n) controls the law asked for, before the plant's
             clipping (``u`` is what was applied); filled in by the trial loop
@@ -165,6 +167,7 @@ class TrialReport:
     u_requested: np.ndarray | None = None
     dW: np.ndarray | None = None
     trace_F: np.ndarray | None = None
+    e2: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -532,13 +535,14 @@ class IterativeNNController:
             raise RuntimeError("end_trial() without start_trial()")
         K = tr["reached"] if reached is None else min(reached, tr["reached"])
         updated = np.zeros(K, bool)
-        w2 = delta2 = dW = np.zeros(K)
+        w2 = delta2 = dW = e2 = np.zeros(K)
         if learn and K > 0:
             W_before = self.networks.W[:K].copy()
             if self.config.error_weighting:
                 self._weigh_by_error(tr["err"][: K + 1])
             res = self._update(tr["x"][: K + 1], tr["u"][:K])
             updated, w2, delta2 = res.updated, res.w2, res.delta2
+            e2 = np.einsum("kn,kn->k", res.E, res.E)
             step = self.networks.W[:K] - W_before  # (K, d, n)
             dW = np.sqrt(np.einsum("kij,kij->k", step, step))
             probed = np.any(self._dither[:K] != 0, axis=1)
@@ -597,6 +601,7 @@ class IterativeNNController:
             events=events,
             dW=dW,
             trace_F=np.trace(self.networks.F[:K], axis1=1, axis2=2),
+            e2=e2,
         )
         if learn:
             self.iteration += 1

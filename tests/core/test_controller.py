@@ -280,3 +280,24 @@ def test_probing_an_instant_stops_after_3x_probe_trials_visits_if_it_never_acts(
     assert (probed[:40] == cfg.probe_trials).all()  # measured after its first visits
     with pytest.raises(ValueError):
         ctrl.dither[0, 0] = 1.0  # a read-only view
+
+
+def test_reported_e2_is_the_prediction_error_part_of_w2():
+    """From zero weights with F = γI, eq. (9) splits as w² = ‖Δz̄/τ‖² + γ²‖Ȳ‖².
+
+    ‖Ȳ‖ = ‖Y‖/(1 + ‖Y‖) = 1 − 1/s, so the uncertainty part w² − E² fixes s, and
+    E² must then be ‖Δz(k+1)‖² / (s τ)² with Δz from the trial's own states.
+    """
+    plant = SyntheticPlant(n=2, N=50)
+    gamma = 4.0
+    cfg = ControllerConfig.paper(gamma=gamma, c=0.5, threshold=0.2, segments=SEG)
+    ctrl = IterativeNNController(plant.problem(), cfg)
+    r = run_trial(plant, ctrl)
+    prob = ctrl.problem
+    dz = np.diff(r.x @ prob.C.T, axis=0)  # (K, n)
+    ybar = np.sqrt(r.w2 - r.e2) / gamma  # ‖Ȳ‖ in [0, 1)
+    assert ((ybar > 0) & (ybar < 1)).all()
+    s = 1.0 / (1.0 - ybar)
+    np.testing.assert_allclose(r.e2, (dz**2).sum(1) / (s * prob.tau) ** 2, rtol=1e-9)
+    frozen = run_trial(plant, ctrl, learn=False)
+    assert not frozen.e2.any()
