@@ -110,7 +110,9 @@ def assemble(spec: SweepSpec, root: str | Path = DEFAULT_ROOT) -> Any:
     folder = sweep_dir(spec, root)
     folder.mkdir(parents=True, exist_ok=True)
     rows = cell_rows(spec, root)
-    ordered = [rows[c.id] for c in spec.cells if c.id in rows]
+    # the label is the spec's name for the case, not a figure: a relabelled case
+    # keeps its finished rows and shows its new label
+    ordered = [dict(rows[c.id], label=c.label) for c in spec.cells if c.id in rows]
     table = _typed(pd.DataFrame(ordered))
     for name, write in (
         ("table.csv", lambda p: table.to_csv(p, index=False)),

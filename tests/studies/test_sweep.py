@@ -303,6 +303,20 @@ def test_a_changed_cell_runs_again(tmp_path):
     assert (table["trials"] == 3).all()
 
 
+def test_a_relabelled_case_keeps_its_rows_and_shows_the_new_label(tmp_path):
+    spec_file = write_spec(tmp_path, iterations=2, seeds="[0]")
+    first = run_sweep(load_sweep(spec_file), root=tmp_path, workers=1, progress=False)
+    spec_file.write_text(spec_file.read_text() + 'label = "two-link, renamed"\n')
+    spec = load_sweep(spec_file)
+    assert set(cell_rows(spec, tmp_path)) == set(first["cell"])  # nothing to run again
+    table = run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    assert (table["label"] == "two-link, renamed").all()
+    pd.testing.assert_frame_equal(
+        table.drop(columns="label"), first.drop(columns="label"), check_like=True
+    )
+    assert "| two-link, renamed | tuned |" in (tmp_path / "tiny" / "summary.md").read_text()
+
+
 def _records(**figs) -> list[IterationRecord]:
     base = dict(
         horizon=10,
