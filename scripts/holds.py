@@ -2,10 +2,11 @@
 
 For each case (a shipped task plus ``--set``-style overrides) trains from zero
 weights and prints: converged_iteration, late RMS (median of the last 15
-trials), bursts after convergence (a trial whose RMS exceeds 3x the lowest of
-the 10 before it), trials after convergence that are not full or leave Ω_D,
-saturated steps after convergence, and exact computed torque's RMS on the same
-case. Per-trial diagnostics (p changes, updates, tr F, probed instants, the instants whose
+trials), and from the converged trial on (as the suite counts, docs/suite.md):
+bursts (a full trial whose RMS exceeds 3x the lowest of the full trials among
+the 10 before it, ``itnn_mujoco.training.figures.bursts``), trials that are not
+full or leave Ω_D, and saturated steps; then exact computed torque's RMS on the
+same case. Per-trial diagnostics (p changes, updates, tr F, probed instants, the instants whose
 own sample passes the dead zone's test and those whose prediction error alone would)
 go to ``--trace`` (CSV).
 
@@ -31,8 +32,8 @@ from itnn_mujoco.controllers.registry import build
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task
+from itnn_mujoco.training.figures import bursts, converged_iteration
 from itnn_mujoco.training.loop import run_trial
-from itnn_mujoco.training.result import converged_iteration
 
 #: case name -> (task, overrides); the Jaco variants of issue 10
 CASES: dict[str, tuple[str, list[str]]] = {
@@ -75,11 +76,6 @@ def light_two_link_model(folder: str | Path | None = None) -> str:
     path = root / "light_two_link.xml"
     path.write_text(xml)
     return str(path)
-
-
-def bursts(rms: np.ndarray, start: int) -> list[int]:
-    """Trials i ≥ start whose RMS exceeds 3x the lowest RMS of the 10 trials before."""
-    return [i for i in range(max(start, 10), len(rms)) if rms[i] > 3 * rms[i - 10 : i].min()]
 
 
 def computed_torque_rms(env, config) -> tuple[float, int]:
@@ -133,13 +129,14 @@ def run_case(name: str, iterations: int, extra: list[str], trace: str | None) ->
     omega_d = cfg.segments.omega_d
     conv = converged_iteration(recs, omega_d)
     rms = np.array([r.rms_joint_error for r in recs])
-    after = recs[conv + 1 :] if conv is not None else []
+    # from the converged trial on, as the suite counts (docs/suite.md)
+    after = recs[conv:] if conv is not None else []
     ct_rms, ct_sat = computed_torque_rms(env, cfg)
     out = dict(
         case=name,
         converged=conv,
         late_rms=float(np.median(rms[-15:])),
-        bursts=len(bursts(rms, conv + 1)) if conv is not None else None,
+        bursts=sum(1 for j in bursts(recs) if j >= conv) if conv is not None else None,
         exits=sum(1 for r in after if not r.full or r.max_joint_error > omega_d),
         sat_after=sum(r.saturated for r in after),
         sat_total=sum(r.saturated for r in recs),
