@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import subprocess
 import sys
@@ -31,11 +30,9 @@ def test_render_scene_writes_a_png(tmp_path):
     assert img.std() > 5  # not a blank frame
 
 
-def test_render_scene_refuses_a_bad_task(tmp_path, capsys, monkeypatch):
+def test_render_scene_refuses_a_bad_task(tmp_path, capsys, monkeypatch, script):
     # the script sets MUJOCO_GL if unset: keep that out of this test process
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
-    spec = importlib.util.spec_from_file_location("render_scene", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = script("render_scene")
     assert module.main(["--task", "no_such_task", "--out", str(tmp_path / "x.png")]) == 2
     assert "no_such_task" in capsys.readouterr().err

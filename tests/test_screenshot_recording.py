@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import subprocess
 import sys
@@ -11,15 +10,8 @@ from pathlib import Path
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "screenshot_recording.py"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("screenshot_recording", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_driver_manifests_are_found_where_the_loader_looks(tmp_path):
-    mod = _module()
+def test_driver_manifests_are_found_where_the_loader_looks(tmp_path, script):
+    mod = script("screenshot_recording")
     icd = tmp_path / "vulkan" / "icd.d"
     icd.mkdir(parents=True)
     (icd / "lvp_icd.x86_64.json").write_text("{}")
@@ -30,8 +22,8 @@ def test_driver_manifests_are_found_where_the_loader_looks(tmp_path):
     assert str(icd / "lvp_icd.x86_64.json") in found
 
 
-def test_a_vulkan_panic_is_reported_as_the_missing_driver():
-    mod = _module()
+def test_a_vulkan_panic_is_reported_as_the_missing_driver(script):
+    mod = script("screenshot_recording")
     panic = "thread 'main' panicked at wgpu-core/src/instance.rs:\nNo suitable adapter found\n"
     msg = mod._viewer_failure(101, panic * 10)
     assert "apt-get install mesa-vulkan-drivers" in msg and "\n" not in msg

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -10,13 +9,6 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _script(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _records(errors, full=None, omega_d=1.0):
@@ -35,8 +27,8 @@ def _records(errors, full=None, omega_d=1.0):
 
 
 @pytest.mark.parametrize("power", [-1.0, -0.5, -2.0])
-def test_error_decay_slope_of_a_power_law(power):
-    mod = _script("error_decay")
+def test_error_decay_slope_of_a_power_law(power, script):
+    mod = script("error_decay")
     i = np.arange(1, 101, dtype=float)
     errors = [1.0, *(0.5 * i**power)]  # trial 0, then e ∝ i^power
     d = mod.figures("synthetic", _records(errors), omega_d=1.0)
@@ -45,8 +37,8 @@ def test_error_decay_slope_of_a_power_law(power):
     assert d["slope_all_full_trials"] == pytest.approx(power, abs=1e-9)
 
 
-def test_error_decay_counts_convergence_and_saturation():
-    mod = _script("error_decay")
+def test_error_decay_counts_convergence_and_saturation(script):
+    mod = script("error_decay")
     errors = [0.5, 2.0, 0.9, 0.8, 3.0, 0.7, 0.6, 0.5]
     recs = _records(errors)
     recs[6]["saturated"] = 4
@@ -58,9 +50,9 @@ def test_error_decay_counts_convergence_and_saturation():
     assert d["rms_after_convergence_max"] == 0.7
 
 
-def test_error_decay_reproduces_the_committed_comparison():
+def test_error_decay_reproduces_the_committed_comparison(script):
     """The README's figures from docs/compare/jaco_pick_place/comparison.json."""
-    mod = _script("error_decay")
+    mod = script("error_decay")
     docs = {
         name: mod.figures(name, recs, od)
         for name, recs, od in mod.runs_of(ROOT / "docs/compare/jaco_pick_place/comparison.json")
@@ -74,9 +66,9 @@ def test_error_decay_reproduces_the_committed_comparison():
     assert paper["slope_after_convergence"] == pytest.approx(-2.13, abs=0.01)
 
 
-def test_g_vs_minv_on_the_two_link_arm(tmp_path):
+def test_g_vs_minv_on_the_two_link_arm(tmp_path, script):
     """Smoke test, and one fact: from zero weights Ĝ = 0, so Ĝ(0) has rank 0."""
-    mod = _script("g_vs_minv")
+    mod = script("g_vs_minv")
     out, js = tmp_path / "g.png", tmp_path / "g.json"
     argv = ["--task", "two_link", "--iterations", "0", "--out", str(out), "--json", str(js)]
     assert mod.main(argv) == 0

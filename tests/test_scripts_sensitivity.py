@@ -2,25 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from itnn_mujoco.errors import ConfigError
 
 
-def _script():
-    path = Path(__file__).resolve().parents[1] / "scripts" / "sensitivity.py"
-    spec = importlib.util.spec_from_file_location("sensitivity_script", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_every_case_once_per_value_and_the_value_replaces_the_task_files():
+def test_every_case_once_per_value_and_the_value_replaces_the_task_files(script):
     """The Jaco task file sets μ' = 0.01: the sweep's μ' = 0 cells must run with 0."""
-    spec = _script().spec_for("controller.mu", ["0", "0.05"], 1)
+    spec = script("sensitivity").spec_for("controller.mu", ["0", "0.05"], 1)
     by_case = {}
     for cell in spec.cells:
         by_case.setdefault(cell.case.rsplit("+", 1)[0], []).append(cell)
@@ -35,22 +24,22 @@ def test_every_case_once_per_value_and_the_value_replaces_the_task_files():
     assert shipped.task.payload.mass == 0.3  # the rest of the task file is kept
 
 
-def test_an_unknown_setting_is_refused_with_its_name():
+def test_an_unknown_setting_is_refused_with_its_name(script):
     with pytest.raises(ConfigError, match=r"controller\.nonesuch"):
-        _script().spec_for("controller.nonesuch", ["1"], 1)
+        script("sensitivity").spec_for("controller.nonesuch", ["1"], 1)
 
 
-def test_a_repeated_value_is_refused(capsys):
+def test_a_repeated_value_is_refused(capsys, script):
     with pytest.raises(SystemExit):
-        _script().main(["--key", "controller.mu", "--values", "0", "0"])
+        script("sensitivity").main(["--key", "controller.mu", "--values", "0", "0"])
     assert "each value once" in capsys.readouterr().err
 
 
-def test_a_short_run_writes_one_row_per_case_and_value(tmp_path):
+def test_a_short_run_writes_one_row_per_case_and_value(tmp_path, script):
     out = tmp_path / "s.md"
     argv = ["--key", "controller.window", "--values", "0", "2", "--spec", "suite-short"]
     argv += ["--iterations", "2", "--workers", "1", "--root", str(tmp_path), "--out", str(out)]
-    assert _script().main(argv) == 0
+    assert script("sensitivity").main(argv) == 0
     text = out.read_text()
     for v in ("0", "2"):
         assert f"| {v} | two-link arm |" in text

@@ -175,14 +175,12 @@ def test_a_window_counts_only_the_samples_the_plant_applied():
     assert np.linalg.norm(P[225] - G) / np.linalg.norm(G) < 0.1
 
 
-def test_the_light_two_link_arm_is_learned_despite_saturated_probes(tmp_path):
+def test_the_light_two_link_arm_is_learned_despite_saturated_probes(tmp_path, script):
     """The two-link model with 1/20 of its masses and torque limits and no armature
     (σ(M⁻¹) 112–1243, scripts/holds.py's light_two_link): its first probed trials
     saturate on many steps, and windows that never got measured were probed on every
     trial: it never got past the first split (219 of 350 samples in 300 trials). With
     probing bounded to 3 × probe_trials visits it converges within 20 trials."""
-    import importlib.util
-    from pathlib import Path
 
     from itnn_mujoco.controllers.nn import make_controller
     from itnn_mujoco.testbed.environment import make_environment
@@ -191,10 +189,7 @@ def test_the_light_two_link_arm_is_learned_despite_saturated_probes(tmp_path):
     from itnn_mujoco.training.loop import run_trial
     from itnn_mujoco.training.result import converged_iteration
 
-    path = Path(__file__).resolve().parents[2] / "scripts" / "holds.py"
-    spec = importlib.util.spec_from_file_location("holds_script", path)
-    holds = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(holds)
+    holds = script("holds")
     task = apply_overrides(
         load_task("two_link"), [f"robot.model={holds.light_two_link_model(tmp_path)}"]
     )

@@ -213,17 +213,11 @@ def test_payload_mass_property_follows_set_payload_mass():
 
 
 # -- scripts/robustness.py (smoke test, CI-sized) ------------------------------------------
-def test_robustness_script_writes_the_table(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "scripts" / "robustness.py"
-    spec = importlib.util.spec_from_file_location("robustness_script", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+def test_robustness_script_writes_the_table(tmp_path, capsys, script):
+    robustness = script("robustness")
     out = tmp_path / "robustness.md"
     argv = ["--task", "two_link", "--iterations", "3", "--eval", "1", "--only", "white,fixed"]
-    assert script.main([*argv, "--out", str(out), "--root", str(tmp_path / "sweeps")]) == 0
+    assert robustness.main([*argv, "--out", str(out), "--root", str(tmp_path / "sweeps")]) == 0
     text = out.read_text()
     assert text == capsys.readouterr().out
     assert "| disturbance | level | converged |" in text

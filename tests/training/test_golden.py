@@ -18,7 +18,6 @@ input does (``tests/core/test_kernel.py``), so its runs are not bit-identical to
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -28,24 +27,15 @@ ROOT = Path(__file__).parents[2]
 GOLDEN = json.loads((ROOT / "tests" / "data" / "golden_30_trials.json").read_text())
 
 
-def _recorder():
-    spec = importlib.util.spec_from_file_location(
-        "record_golden", ROOT / "scripts" / "record_golden.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_the_golden_file_names_its_build():
+def test_the_golden_file_names_its_build(script):
     assert set(GOLDEN["environment"]) == {"mujoco", "numpy", "blas"}
-    assert set(GOLDEN["cases"]) == set(_recorder().CASES)
+    assert set(GOLDEN["cases"]) == set(script("record_golden").CASES)
 
 
 @pytest.mark.parametrize("case", sorted(GOLDEN["cases"]))
-def test_thirty_trials_bit_identical(case, monkeypatch):
+def test_thirty_trials_bit_identical(case, monkeypatch, script):
     monkeypatch.setenv("ITNN_KERNEL", "0")  # the numpy reference path
-    rec = _recorder()
+    rec = script("record_golden")
     here = rec.environment()
     differ = {k: (v, here[k]) for k, v in GOLDEN["environment"].items() if here[k] != v}
     if differ:
