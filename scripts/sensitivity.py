@@ -65,11 +65,15 @@ def _micro(v) -> str:
     return "—" if v is None or np.isnan(v) else f"{v * 1e6:.3g} µrad"
 
 
+def _figures(s: dict) -> str:
+    """The converged and late-RMS cells of a :func:`case_statistics` row."""
+    return (
+        f"{_f(s['conv_median'], '.0f')}, {_f(s['conv_worst'], '.0f')} ({s['never']}) "
+        f"| {_micro(s['late_median'])}, {_micro(s['late_worst'])}"
+    )
+
+
 def table_markdown(table, key: str, values: list[str], command: str) -> str:
-    stats = case_statistics(table)
-    by_value = {v: [] for v in values}
-    for s in stats:
-        by_value[s["case"].rsplit("=", 1)[-1]].append(s)
     lines = [
         f"`{key}` over the cases of the suite, the tuned scheme from zero weights, "
         f"{int(table['trials'].max())} trials per cell (`{command}`). The value replaces "
@@ -81,25 +85,17 @@ def table_markdown(table, key: str, values: list[str], command: str) -> str:
     ]
     summary = []
     for v in values:
-        for s in by_value[v]:
+        of_value = table[table["case"].str.endswith(f"={_slug(v)}")]
+        for s in case_statistics(of_value):
             lines.append(
-                f"| {v} | {s['label']} | {_f(s['conv_median'], '.0f')}, "
-                f"{_f(s['conv_worst'], '.0f')} ({s['never']}) | {_micro(s['late_median'])}, "
-                f"{_micro(s['late_worst'])} | {s['bursts']} ({s['bursty_cells']}) "
+                f"| {v} | {s['label']} | {_figures(s)} | {s['bursts']} ({s['bursty_cells']}) "
                 f"| {s['sat_after']} |"
             )
-        rows = table[table["case"].str.endswith(f"={v}") & (table["status"] == "ok")]
-        conv = rows["converged_iteration"].astype(float).to_numpy()
-        late = rows["late_rms"].astype(float).to_numpy()
+        # the whole suite at this value: every cell as one case
+        (s,) = case_statistics(of_value.assign(case=v))
         summary.append(
-            f"| {v} | {len(rows)} of {int((table['case'].str.endswith(f'={v}')).sum())} "
-            f"| {_f(np.nanmedian(conv) if (~np.isnan(conv)).any() else None, '.0f')}, "
-            f"{_f(np.nanmax(conv) if (~np.isnan(conv)).any() else None, '.0f')} "
-            f"({int(np.isnan(conv).sum())}) "
-            f"| {_micro(np.nanmedian(late) if (~np.isnan(late)).any() else None)}, "
-            f"{_micro(np.nanmax(late) if (~np.isnan(late)).any() else None)} "
-            f"| {int(np.nansum(rows['bursts'].astype(float)))} "
-            f"| {int(np.nansum(rows['saturated_after'].astype(float)))} |"
+            f"| {v} | {s['ok']} of {s['cells']} | {_figures(s)} | {s['bursts']} "
+            f"| {s['sat_after']} |"
         )
     lines += [
         "",
