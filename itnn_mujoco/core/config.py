@@ -22,7 +22,7 @@ setting                paper      tuned       departure
                                               position error that tracking
                                               z = q̇ + Λq at the samples
                                               leaves (the integrator's)
-``position_leakage``   ``0``      ``0.05``    that correction decays by
+``position_leakage``   ``0``      ``0.1``     that correction decays by
                                               (1 − ℓ) per trial (robust ILC)
 ``forgetting``         ``1``      ``1``       ρ < 1: exponentially weighted
                                               least squares, F ≤ F(k, 0)
@@ -163,7 +163,7 @@ class ControllerConfig:
     c: float = doc(0.5, "c in (0, 1): intensity of the SVD modification (17)")
     threshold: float = doc(0.15, "T > 0: singular-value threshold of the modification")
     eta: float = doc(0.0, "η ≥ 0: bound of the modelling error ε₁ (dead zone)")
-    mu: float = doc(0.0, "μ' ≥ 0: normalised bound of the modelling error ε₂ u (dead zone)")
+    mu: float = doc(0.01, "μ' ≥ 0: normalised bound of the modelling error ε₂ u (dead zone)")
     epsilon: float = doc(1e-3, "ε > 0 of the dead-zone width δ̄² = α(δ² + εδ)")
     gain: tuple[float, ...] = doc((0.0,), "K: one value or one per output; |τK| < 1")
     Lambda: tuple[float, ...] = doc(
@@ -201,7 +201,7 @@ class ControllerConfig:
         "(an integral correction along iterations; 0: the paper's fixed target)",
     )
     position_leakage: float = doc(
-        0.05, "ℓ in [0, 1): the target correction decays by (1 − ℓ) per trial (robustness)"
+        0.1, "ℓ in [0, 1): the target correction decays by (1 − ℓ) per trial (robustness)"
     )
     svd_alignment: bool = doc(
         False,
