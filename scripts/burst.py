@@ -35,6 +35,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
+from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.overrides import apply_overrides
@@ -45,17 +46,8 @@ from itnn_mujoco.training.loop import run_trial
 
 def _task(args):
     if args.cell:
-        spec = load_sweep(SPECS_DIR / f"{args.spec}.toml")
-        cells = {c.id: c for c in spec.cells}
-        if args.cell not in cells:
-            raise SystemExit(
-                f"--cell {args.cell}: not a cell of {args.spec} (e.g. {next(iter(cells))})"
-            )
-        cell = cells[args.cell]
-        task = cell.task
-        if cell.controller not in ("tuned", "paper"):
-            raise SystemExit(f"--cell {args.cell}: a {cell.controller} cell does not learn")
-        task = apply_overrides(task, args.set)
+        cell = load_sweep(SPECS_DIR / f"{args.spec}.toml").cell(args.cell, learning=True)
+        task = apply_overrides(cell.task, args.set)
         return task, task.controller.for_scheme(cell.controller)
     task = apply_overrides(load_task(args.task), args.set)
     return task, task.controller
@@ -124,7 +116,10 @@ def main(argv: list[str] | None = None) -> int:
         "(their networks stay as they were), e.g. 150:200@5",
     )
     args = ap.parse_args(argv)
-    task, cfg = _task(args)
+    try:
+        task, cfg = _task(args)
+    except ItnnError as exc:
+        raise SystemExit(f"burst.py --cell: {exc}") from None
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
     if args.hold:

@@ -6,10 +6,13 @@ step it prints, from the networks the trial ran with: the request and the
 torque the last trial applied there, the eigenvalues of the probe's P(k), of
 the symmetric parts of Ĝ and Ḡ (what law (25) inverts; compare with M⁻¹ from
 ``scripts/g_vs_minv.py``), and the network's prediction of the last trial's
-sample before and after the modification. docs/algorithm.md §9 uses it
-on the shipped Jaco's first unprobed trial:
+sample before and after the modification. It also lists every clipped step
+of that trial (instant, joint, request / limit). ``--cell`` takes a cell of a
+sweep spec instead of a task (a suite variant). docs/algorithm.md §9 uses it
+on the shipped Jaco's first unprobed trial and on the suite's converged trials:
 
     python scripts/clipped_step.py --iterations 2
+    python scripts/clipped_step.py --cell jaco_variants-v1-tuned-s0 --iterations 2
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.core.network import coupling, drift
+from itnn_mujoco.errors import ItnnError
+from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.overrides import apply_overrides
 from itnn_mujoco.testbed.task import load_task
@@ -33,13 +38,24 @@ from itnn_mujoco.training.loop import run_trial
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="jaco_pick_place", help="task file or shipped name")
+    ap.add_argument("--cell", help="instead of --task: a cell of --spec, e.g. jaco-tuned-s0")
+    ap.add_argument("--spec", default="suite", help="the shipped sweep spec of --cell")
     ap.add_argument("--iterations", type=int, default=2, help="trials before the one examined")
     ap.add_argument("--set", action="append", default=[], help="override a task setting")
     args = ap.parse_args(argv)
     np.set_printoptions(precision=3, suppress=True, linewidth=140)
-    task = apply_overrides(load_task(args.task), args.set)
+    try:
+        if args.cell:
+            cell = load_sweep(SPECS_DIR / f"{args.spec}.toml").cell(args.cell, learning=True)
+            task = apply_overrides(cell.task, args.set)
+            config = task.controller.for_scheme(cell.controller)
+        else:
+            task = apply_overrides(load_task(args.task), args.set)
+            config = task.controller
+    except ItnnError as exc:
+        raise SystemExit(f"clipped_step.py: {exc}") from None
     env = make_environment(task)
-    ctrl = make_controller(env, task.controller)
+    ctrl = make_controller(env, config)
     prob = ctrl.problem
     last = None
     for _ in range(args.iterations):
@@ -50,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     rep, rec, _ = run_trial(env, ctrl)
     print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
     ratio = np.abs(rep.u_requested) / prob.u_max
+    for kk, j in zip(*np.nonzero(ratio > 1), strict=True):
+        print(f"  clipped: k = {kk}, joint {j}, request / limit {ratio[kk, j]:.3f}")
     k = int(np.argmax(ratio.max(axis=1)))
     print(f"\nworst step k = {k} (t = {k * prob.tau:.2f} s): request / limit {ratio[k]}")
     if last is None or ratio[k].max() <= 1:

@@ -203,6 +203,23 @@ class SweepSpec:
     cells: tuple[Cell, ...]
     cases: tuple[dict[str, Any], ...]
 
+    def cell(self, cell_id: str, *, learning: bool = False) -> Cell:
+        """The cell named ``cell_id`` (``learning``: it must be a tuned or paper cell).
+
+        Raises:
+            ConfigError: no such cell, or a baseline's where a learning one is asked for.
+        """
+        cells = {c.id: c for c in self.cells}
+        if cell_id not in cells:
+            first = next(iter(cells), "none")
+            raise ConfigError("cell", cell_id, f"a cell of sweep {self.name!r} (e.g. {first})")
+        cell = cells[cell_id]
+        if learning and cell.controller not in ("tuned", "paper"):
+            raise ConfigError(
+                "cell", cell_id, f"a tuned or paper cell (a {cell.controller} cell does not learn)"
+            )
+        return cell
+
 
 def shipped_sweeps() -> dict[str, Path]:
     """The sweep specs that ship with the package, by name."""

@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from itnn_mujoco.cli import main
+from itnn_mujoco.errors import ConfigError
 from itnn_mujoco.studies.engine import cell_rows, run_sweep
 from itnn_mujoco.studies.sweep import cell_row, load_sweep, result_figures
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
@@ -367,6 +368,20 @@ def test_the_suite_spec_covers_what_it_claims():
         ctrls = {c.controller for c in spec.cells if c.case == case}
         assert ctrls == {"tuned", "paper", "computed_torque"}, case
     assert all(c.iterations == 300 for c in spec.cells if c.controller != "computed_torque")
+
+
+def test_a_cell_is_found_by_its_id_and_a_wrong_one_is_named():
+    spec = load_sweep("suite")
+    cell = spec.cell("jaco_variants-v2-tuned-s0", learning=True)
+    assert (cell.id, cell.case, cell.variant, cell.controller) == (
+        "jaco_variants-v2-tuned-s0", "jaco_variants", 2, "tuned",
+    )  # fmt: skip
+    assert cell.task.name.endswith("~v2")
+    with pytest.raises(ConfigError, match=r"'jaco-nonesuch-s0'.*a cell of sweep 'suite'"):
+        spec.cell("jaco-nonesuch-s0")
+    assert spec.cell("jaco-computed_torque-s0").controller == "computed_torque"
+    with pytest.raises(ConfigError, match="a computed_torque cell does not learn"):
+        spec.cell("jaco-computed_torque-s0", learning=True)
 
 
 def test_suite_short_runs_and_writes_its_page(tmp_path):
