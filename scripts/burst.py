@@ -36,21 +36,10 @@ import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
+from itnn_mujoco.studies.sweep import learning_setup
 from itnn_mujoco.testbed.environment import make_environment
-from itnn_mujoco.testbed.overrides import apply_overrides
-from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
 from itnn_mujoco.training.loop import run_trial
-
-
-def _task(args):
-    if args.cell:
-        cell = load_sweep(SPECS_DIR / f"{args.spec}.toml").cell(args.cell, learning=True)
-        task = apply_overrides(cell.task, args.set)
-        return task, task.controller.for_scheme(cell.controller)
-    task = apply_overrides(load_task(args.task), args.set)
-    return task, task.controller
 
 
 def _phase(env, k: int) -> str:
@@ -117,9 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     try:
-        task, cfg = _task(args)
+        task, cfg = learning_setup(
+            task=args.task, cell=args.cell, spec=args.spec, overrides=args.set
+        )
     except ItnnError as exc:
-        raise SystemExit(f"burst.py --cell: {exc}") from None
+        raise SystemExit(f"burst.py: {exc}") from None
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
     if args.hold:

@@ -28,10 +28,8 @@ import numpy as np
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.core.network import coupling, drift
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.studies.sweep import SPECS_DIR, load_sweep
+from itnn_mujoco.studies.sweep import learning_setup
 from itnn_mujoco.testbed.environment import make_environment
-from itnn_mujoco.testbed.overrides import apply_overrides
-from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.loop import run_trial
 
 
@@ -45,13 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     np.set_printoptions(precision=3, suppress=True, linewidth=140)
     try:
-        if args.cell:
-            cell = load_sweep(SPECS_DIR / f"{args.spec}.toml").cell(args.cell, learning=True)
-            task = apply_overrides(cell.task, args.set)
-            config = task.controller.for_scheme(cell.controller)
-        else:
-            task = apply_overrides(load_task(args.task), args.set)
-            config = task.controller
+        task, config = learning_setup(
+            task=args.task, cell=args.cell, spec=args.spec, overrides=args.set
+        )
     except ItnnError as exc:
         raise SystemExit(f"clipped_step.py: {exc}") from None
     env = make_environment(task)

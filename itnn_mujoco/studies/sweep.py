@@ -214,7 +214,7 @@ class SweepSpec:
             first = next(iter(cells), "none")
             raise ConfigError("cell", cell_id, f"a cell of sweep {self.name!r} (e.g. {first})")
         cell = cells[cell_id]
-        if learning and cell.controller not in ("tuned", "paper"):
+        if learning and cell.controller not in NN_CONTROLLERS:
             raise ConfigError(
                 "cell", cell_id, f"a tuned or paper cell (a {cell.controller} cell does not learn)"
             )
@@ -443,6 +443,27 @@ def run_controller(
         cfg = task.controller.for_scheme(controller)
         return train(task, cfg, settings, run_dir=run_dir, env=env)
     return train(task, task.controller, settings, controller=controller, run_dir=run_dir, env=env)
+
+
+def learning_setup(
+    *, task: str, cell: str | None = None, spec: str = "suite", overrides: Any = ()
+) -> tuple[Any, Any]:
+    """The task and controller settings a diagnosis script trains: ``task`` (a file or
+    shipped name), or, when given, the tuned or paper ``cell`` of the shipped sweep
+    ``spec``; ``overrides`` (``--set`` items) applied on top.
+
+    Raises:
+        ItnnError: an unknown task, cell or override, or a baseline's cell.
+    """
+    from itnn_mujoco.testbed.overrides import apply_overrides
+    from itnn_mujoco.testbed.task import load_task
+
+    if cell is None:
+        loaded = apply_overrides(load_task(task), list(overrides))
+        return loaded, loaded.controller
+    found = load_sweep(SPECS_DIR / f"{spec}.toml").cell(cell, learning=True)
+    loaded = apply_overrides(found.task, list(overrides))
+    return loaded, loaded.controller.for_scheme(found.controller)
 
 
 def _infeasible(exc: ItnnError) -> bool:
