@@ -612,11 +612,10 @@ class IterativeNNController:
         """Forget the earlier trials of instants 0 … K−1 by how much closer to x_d this one ran.
 
         Weighted least squares with weights 1/max(e, Ω_D)² is recursive least squares
-        in which every earlier sample's weight is multiplied by ρ = w_{i−1}/w_i before
-        trial i's samples enter, the prior (Ŵ = 0, F = κγ I) keeping its own
-        (identification.discount): what a farther trial taught returns toward the
-        prior unless nearer samples confirm it, and F ≤ κγ I. Within Ω_D, ρ = 1:
-        plain least squares. err: (K+1,) the trial's errors e(k).
+        in which F(k) is divided by ρ = w_{i−1}/w_i before trial i's samples enter;
+        every eigenvalue of F is kept ≤ κγ, the prior's (no wind-up, and the
+        forgetting acts on the directions the samples excite; identification.discount).
+        Within Ω_D, ρ = 1: plain least squares. err: (K+1,) the trial's errors e(k).
         """
         K = err.shape[0] - 1
         od = self.config.segments.omega_d
@@ -625,9 +624,8 @@ class IterativeNNController:
         rho = np.where(np.isfinite(prev), np.minimum(1.0, (level / prev) ** 2), 1.0)
         forget = rho < 1.0  # ρ = 1 leaves F as it is, bit for bit
         if forget.any():
-            rows = np.flatnonzero(forget)
-            net = self.networks
-            net.F[rows], net.W[rows] = discount(net.F[rows], net.W[rows], rho[rows], net.gamma)
+            F = self.networks.F[:K]
+            F[forget] = discount(F[forget], rho[forget], self.networks.gamma)
         self._level[:K] = level
 
     def _judged_error(self, x: np.ndarray) -> float:

@@ -65,7 +65,7 @@ def dead_zone_update(
     update is exponentially weighted least squares,
     F(k,i) = [F − FȲȲᵀF/(ρ + ȲᵀFȲ)]/ρ, Ŵ(k,i) = Ŵ + λ F(k,i) Ȳ Eᵀ, and every
     eigenvalue of F(k,i) is capped at ``variance_limit`` (no wind-up: F ≤ F(k,0)
-    in the Loewner order, which :func:`discount` keeps too; a cap on tr F instead is met
+    in the Loewner order, as :func:`discount` does; a cap on tr F instead is met
     at once by the directions no sample excites and scales the forgetting away).
 
     Args:
@@ -125,49 +125,27 @@ def dead_zone_update(
     return Update(W_new, F_new, lam, w2, delta2, E)
 
 
-def discount(
-    F: np.ndarray, W: np.ndarray, rho: np.ndarray, limit: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Forget the earlier samples of K instants by ρ, the prior kept at its weight.
+def discount(F: np.ndarray, rho: np.ndarray, limit: float) -> np.ndarray:
+    """Forget the earlier data of K instants by ρ, the covariance kept ≤ the prior.
 
-    Recursive least squares from the prior Ŵ(k, 0) = 0, F(k, 0) = limit · I holds
-    the information F⁻¹ = I/limit + Σⱼ ȲⱼȲⱼᵀ and F⁻¹Ŵ = Σⱼ Ȳⱼ Ēⱼᵀ (the prior
-    contributes I/limit and nothing to the second sum). Multiplying every
-    earlier sample's weight by ρ, and not the prior's, gives
-
-        F⁻¹ ← ρ F⁻¹ + (1 − ρ) I/limit,   Ŵ ← F_new ρ F⁻¹ Ŵ,
-
-    weighted least squares min Σⱼ wⱼ‖residualⱼ‖² + ‖Ŵ‖²/limit with wⱼ ← ρ wⱼ.
-    In each direction of F = V Λ Vᵀ the estimate is scaled by
-    ρ/λ / (ρ/λ + (1 − ρ)/limit): a direction the earlier samples determined
-    well (λ ≪ ρ · limit) keeps its estimate, one they determined only weakly
-    returns toward the prior's 0 as its information does, and a direction no
-    sample excited (λ = limit) keeps F = limit · I. F ≤ limit · I follows
-    (no cap). Dividing F by ρ and keeping Ŵ instead would discount the prior
-    as well and keep what the forgotten samples taught in every direction the
-    next samples do not excite (docs/algorithm.md §9, "Forgetting that
-    forgets"). An instant that started from a neighbour's Ŵ and F (``init``)
-    counts the neighbour's information as earlier samples.
+    F(k) / ρ(k) is weighted least squares in which every earlier sample's weight
+    is multiplied by ρ (an information matrix ρ F⁻¹); then every eigenvalue of F
+    is capped at ``limit`` (F ≤ limit · I = F(k, 0) in the Loewner order: no
+    direction is ever less known than before any data). The cap acts per
+    direction: a direction the samples excite is forgotten by ρ until it
+    reaches the prior, one they never excite stays at the prior. (A cap on
+    tr F instead is met at once by the unexcited directions, which hold
+    almost all the trace, and scales the forgetting away.)
 
     Args:
-        F: (K, d, d) symmetric positive definite, every eigenvalue ≤ ``limit``.
-        W: (K, d, n) the estimates.
+        F: (K, d, d) symmetric positive definite.
         rho: (K,) in (0, 1].
         limit: the prior's variance, F(k, 0) = limit · I.
 
     Returns:
-        (F, W), (K, d, d) and (K, d, n), discounted.
+        (K, d, d) the discounted F.
     """
-    F = np.asarray(F, float)
-    W = np.asarray(W, float)
-    r = np.asarray(rho, float)[:, None]
-    lam, V = np.linalg.eigh(F)  # (K, d), (K, d, d)
-    lam = np.minimum(lam, limit)  # F ≤ limit · I up to rounding
-    info = r / lam + (1.0 - r) / limit  # eigenvalues of the new F⁻¹
-    keep = (r / lam) / info  # the estimate's scale per direction
-    F_new = np.einsum("kij,kj,klj->kil", V, 1.0 / info, V)
-    W_new = np.einsum("kij,kj,klj,kln->kin", V, keep, V, W)
-    return F_new, W_new
+    return _cap_eigenvalues(np.asarray(F, float) / np.asarray(rho, float)[:, None, None], limit)[0]
 
 
 def _cap_eigenvalues(F: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:

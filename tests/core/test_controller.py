@@ -193,9 +193,8 @@ def test_error_weighting_is_plain_least_squares_within_omega_d():
 
 
 def test_error_weighting_forgets_by_the_error_ratio():
-    """A trial that ran r× closer to x_d (outside Ω_D) multiplies the earlier samples'
-    weight by 1/r² before its own enter (the prior keeping its weight, F ≤ F(k, 0)): the
-    information of the farther trial is discounted."""
+    """A trial that ran r× closer to x_d (outside Ω_D) divides F by r² before its samples
+    enter (capped at tr F(k, 0)): the information of the farther trial is discounted."""
     plant = SyntheticPlant(n=2, N=200)
     cfg = ControllerConfig(
         probe=0.0, gamma=4.0, c=0.5, threshold=0.2, segments=SEG, window=0, error_weighting=False
@@ -215,8 +214,8 @@ def test_error_weighting_forgets_by_the_error_ratio():
     rho = np.minimum(1.0, (lvl[1] / lvl[0]) ** 2)
     k = int(np.argmin(rho))
     assert rho[k] < 0.5  # the second trial ran well over √2× closer there
-    # trace of F after the update: the weighted run started it from at most F/ρ and κγ I,
-    # the plain one from F: more information left to gain in the weighted one
+    # trace of F after the update: the weighted run started it from F/ρ (capped), the plain
+    # one from F: more information left to gain in the weighted one
     d, gamma = weighted.networks.d, weighted.networks.gamma  # κγ
     start = min(np.trace(F_before[k]) / rho[k], d * gamma)
     assert np.trace(weighted.networks.F[k]) > np.trace(plain.networks.F[k])

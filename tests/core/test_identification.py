@@ -257,75 +257,38 @@ def test_forgetting_variance_limit_prevents_windup_per_direction(rng):
     assert (Y[0] / 2) @ W[0, :, 0] == pytest.approx(1.0 / 2 / TAU, rel=1e-9)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_discounted_recursion_is_batch_weighted_least_squares_with_the_prior(seed):
-    """Trials of samples, each trial's arrival multiplying every earlier sample's weight
-    by its ρ: the recursion (discount, then the dead-zone update with the dead zone
-    off) ends where the batch solution of min Σⱼ wⱼ‖Ēⱼ − ŴᵀȲⱼ‖² + ‖Ŵ‖²/limit is,
-    wⱼ the product of the ρ of every later trial: the prior keeps weight 1."""
-    rng = np.random.default_rng(seed)
-    K, d, n, limit = 2, 4, 2, 30.0
-    W = np.zeros((K, d, n))
-    F = np.broadcast_to(limit * np.eye(d), (K, d, d)).copy()
-    Ys, Es, rhos = [], [], []
-    for trial in range(6):
-        rho = rng.uniform(0.01, 1.0, size=K) if trial else np.ones(K)
-        F, W = discount(F, W, rho, limit)
-        rhos.append(rho)
-        for _ in range(3):  # three samples per trial
-            Y = rng.normal(size=(K, d))
-            s = 1 + np.linalg.norm(Y, axis=1, keepdims=True)
-            Ebar = rng.normal(size=(K, n))
-            res = dead_zone_update(
-                W,
-                F,
-                Y,
-                TAU * Ebar * s,
-                tau=TAU,
-                eta=0.0,
-                mu=0.0,
-                epsilon=1e-3,
-                alpha=1 + d * limit,
-            )
-            assert res.updated.all()
-            W, F = res.W, res.F
-            Ys.append((Y / s, trial))
-            Es.append(Ebar)
+@pytest.mark.parametrize("rho", [0.3, 0.7, 0.95])
+def test_discount_is_exponentially_weighted_least_squares_per_direction(rng, rho):
+    """One regressor direction, discounted by ρ before each update: its information
+    tends to ‖Ȳ‖²/(1 − ρ) (the geometric sum of the weights ρ^j); every direction the
+    samples never excite stays at the prior's variance, and the weights track the
+    newest sample's target with the EWLS weights."""
+    d, limit = 5, 50.0
+    K = 3
+    W, F = np.zeros((K, d, 1)), np.broadcast_to(limit * np.eye(d), (K, d, d)).copy()
+    Y = rng.normal(size=(K, d))
+    Yb = Y / (1 + np.linalg.norm(Y, axis=1, keepdims=True))
+    targets = rng.normal(size=300)
+    for t in targets:
+        F = discount(F, np.full(K, rho), limit)
+        dz = TAU * t * (1 + np.linalg.norm(Y, axis=1, keepdims=True))  # E = t − ŴᵀȲ
+        res = dead_zone_update(
+            W, F, Y, dz, tau=TAU, eta=0.0, mu=0.0, epsilon=1e-3, alpha=1 + d * limit
+        )
+        W, F = res.W, res.F
     for k in range(K):
-        info = np.eye(d) / limit
-        rhs = np.zeros((d, n))
-        for (Yb, trial), Ebar in zip(Ys, Es, strict=True):
-            wj = np.prod([r[k] for r in rhos[trial + 1 :]])
-            info += wj * np.outer(Yb[k], Yb[k])
-            rhs += wj * np.outer(Yb[k], Ebar[k])
-        np.testing.assert_allclose(F[k], np.linalg.inv(info), rtol=1e-8, atol=1e-10)
-        np.testing.assert_allclose(W[k], np.linalg.solve(info, rhs), rtol=1e-7, atol=1e-9)
-
-
-def test_discount_returns_an_estimate_its_samples_no_longer_support_to_the_prior():
-    """One direction excited by one sample: discounted by ρ, its estimate is scaled by
-    ρ/λ / (ρ/λ + (1 − ρ)/limit) (λ its variance); a direction never excited keeps the
-    prior's variance; F stays ≤ the prior."""
-    limit, lam0 = 10.0, 0.5
-    F = np.diag([lam0, limit, limit])[None]
-    W = np.array([[[2.0], [0.0], [0.0]]])
-    for rho in (0.5, 0.05, 1e-4):
-        F1, W1 = discount(F, W, np.array([rho]), limit)
-        keep = (rho / lam0) / (rho / lam0 + (1 - rho) / limit)
-        assert W1[0, 0, 0] == pytest.approx(2.0 * keep, rel=1e-12)
-        assert 1 / F1[0, 0, 0] == pytest.approx(rho / lam0 + (1 - rho) / limit, rel=1e-12)
-        np.testing.assert_allclose(np.diag(F1[0])[1:], limit, rtol=1e-12)
-        assert np.linalg.eigvalsh(F1[0]).max() <= limit * (1 + 1e-12)
-    # a weak sample (λ near the prior) is forgotten almost entirely, a strong one is kept
-    F_strong = np.diag([1e-4, limit, limit])[None]
-    assert discount(F_strong, W, np.array([0.01]), limit)[1][0, 0, 0] > 1.9
-    F_weak = np.diag([0.5 * limit, limit, limit])[None]
-    assert discount(F_weak, W, np.array([0.01]), limit)[1][0, 0, 0] < 0.05
+        u = Yb[k] / np.linalg.norm(Yb[k])
+        info = 1.0 / (u @ F[k] @ u)
+        assert info == pytest.approx(np.sum(Yb[k] ** 2) / (1 - rho), rel=1e-6)
+        lam = np.linalg.eigvalsh(F[k])
+        np.testing.assert_allclose(lam[1:], limit, rtol=1e-9)  # the unexcited directions
+        # the prediction at Ȳ is the EWLS mean of the targets, weights ρ^j (the prior's
+        # pull, information 1/limit along u, is discounted away)
+        w = rho ** np.arange(len(targets))[::-1]
+        ewls = np.sum(w * targets) / np.sum(w)
+        assert float(W[k, :, 0] @ Yb[k]) == pytest.approx(ewls, rel=1e-3, abs=1e-6)
 
 
 def test_discount_by_one_changes_nothing():
     F = np.array([[[2.0, 0.3], [0.3, 1.0]]])
-    W = np.array([[[0.7], [-1.2]]])
-    F1, W1 = discount(F, W, np.ones(1), 5.0)
-    np.testing.assert_allclose(F1, F, rtol=1e-13)
-    np.testing.assert_allclose(W1, W, rtol=1e-13)
+    np.testing.assert_allclose(discount(F, np.ones(1), 5.0), F, rtol=1e-13)
