@@ -8,11 +8,20 @@ the symmetric parts of Ĝ and Ḡ (what law (25) inverts; compare with M⁻¹ fr
 ``scripts/g_vs_minv.py``), and the network's prediction of the last trial's
 sample before and after the modification. It also lists every clipped step
 of that trial (instant, joint, request / limit). ``--cell`` takes a cell of a
-sweep spec instead of a task (a suite variant). docs/algorithm.md §9 uses it
-on the shipped Jaco's first unprobed trial and on the suite's converged trials:
+sweep spec instead of a task (a suite variant).
+
+``--contacts`` lists, for every clipped step, the contacts (body pairs) that an
+earlier trial had near that instant (within the learning window and 3 samples)
+and the examined trial has not there, with that trial's error: a contact the
+networks saw once and cannot represent. ``--drop FROM:TO@TRIAL`` is an
+experiment: trial TRIAL's samples FROM…TO−1 never enter any instant's update,
+to see whether they are what the clipped request comes from.
+docs/algorithm.md §9 uses it on the shipped Jaco's first unprobed trial and on
+the suite's converged trials:
 
     python scripts/clipped_step.py --iterations 2
-    python scripts/clipped_step.py --cell jaco_variants-v1-tuned-s0 --iterations 2
+    python scripts/clipped_step.py --cell jaco_variants-v1-tuned-s0 --iterations 2 --contacts
+    python scripts/clipped_step.py --cell jaco_variants-v1-tuned-s0 --iterations 2 --drop 83:90@0
 """
 
 from __future__ import annotations
@@ -23,14 +32,62 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import mujoco
 import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
+from itnn_mujoco.core import controller as _controller
 from itnn_mujoco.core.network import coupling, drift
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.studies.sweep import learning_setup
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.training.loop import run_trial
+
+
+def _trial(env, ctrl):
+    """One trial and, per sample k, the set of body pairs in contact."""
+    pairs: dict[int, set[tuple[str, str]]] = {}
+    model = env.model
+
+    def body(geom: int) -> str:
+        return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[geom]) or "?"
+
+    def sensor(k, x):
+        touching = env.data.contact[: env.data.ncon]
+        pairs[k] = {tuple(sorted((body(c.geom1), body(c.geom2)))) for c in touching}
+        return x
+
+    rep, rec, _ = run_trial(env, ctrl, sensor=sensor)
+    return rep, rec, pairs
+
+
+def _drop(ctrl, text: str) -> None:
+    """Keep trial TRIAL's samples FROM…TO−1 out of every update (``--drop``)."""
+    try:
+        span, trial = text.split("@")
+        lo, hi = (int(v) for v in span.split(":"))
+        when = int(trial)
+    except ValueError:
+        raise SystemExit(f"--drop {text}: expected FROM:TO@TRIAL, e.g. 83:90@0") from None
+    w = ctrl.config.window
+    windowed, single = _controller.windowed_update, _controller.dead_zone_update
+
+    def windowed_without(W, F, Y, dz, valid, **kw):
+        if ctrl.iteration == when:
+            offsets = [o for j in range(w, 0, -1) for o in (-j, j)] + [0]  # as _update
+            js = np.arange(valid.shape[0])[:, None] + np.asarray(offsets)[None, :]
+            valid = valid & ~((js >= lo) & (js < hi))
+        return windowed(W, F, Y, dz, valid, **kw)
+
+    def single_without(W, F, Y, dz, **kw):
+        if ctrl.iteration == when and kw.get("active") is None:
+            active = np.ones(W.shape[0], bool)
+            active[lo:hi] = False  # window 0: instant k learns from sample k alone
+            kw["active"] = active
+        return single(W, F, Y, dz, **kw)
+
+    _controller.windowed_update = windowed_without
+    _controller.dead_zone_update = single_without
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,6 +97,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="suite", help="the shipped sweep spec of --cell")
     ap.add_argument("--iterations", type=int, default=2, help="trials before the one examined")
     ap.add_argument("--set", action="append", default=[], help="override a task setting")
+    ap.add_argument(
+        "--contacts",
+        action="store_true",
+        help="list the contacts earlier trials had near each clipped step",
+    )
+    ap.add_argument(
+        "--drop",
+        metavar="FROM:TO@TRIAL",
+        help="an experiment: trial TRIAL's samples FROM…TO−1 enter no update, e.g. 83:90@0",
+    )
     args = ap.parse_args(argv)
     np.set_printoptions(precision=3, suppress=True, linewidth=140)
     try:
@@ -51,17 +118,34 @@ def main(argv: list[str] | None = None) -> int:
     env = make_environment(task)
     ctrl = make_controller(env, config)
     prob = ctrl.problem
+    if args.drop:
+        _drop(ctrl, args.drop)
     last = None
+    earlier = []  # (report, contacts) of the trials before the examined one
     for _ in range(args.iterations):
-        last, rec, _ = run_trial(env, ctrl)
+        last, rec, pairs = _trial(env, ctrl)
+        earlier.append((last, pairs))
         print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
     nets = copy.deepcopy(ctrl.networks)  # what the examined trial runs with
     P = ctrl.P.copy() if ctrl.probing else None
-    rep, rec, _ = run_trial(env, ctrl)
+    rep, rec, now = _trial(env, ctrl)
     print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
     ratio = np.abs(rep.u_requested) / prob.u_max
+    reach = ctrl.config.window + 3
     for kk, j in zip(*np.nonzero(ratio > 1), strict=True):
         print(f"  clipped: k = {kk}, joint {j}, request / limit {ratio[kk, j]:.3f}")
+        if not args.contacts:
+            continue
+        for t, (r, pairs) in enumerate(earlier):
+            near = range(max(0, kk - reach), kk + reach + 1)
+            new = {(k, pr) for k in near for pr in pairs.get(k, ()) if pr not in now.get(k, ())}
+            for pr in sorted({pr for _, pr in new}):
+                ks = sorted(k for k, q in new if q == pr)
+                err = r.error[ks[0]] if ks[0] < len(r.error) else float("nan")
+                print(
+                    f"    trial {t} had {pr[0]} – {pr[1]} at k = {ks[0]}…{ks[-1]}, not in this "
+                    f"trial there (trial {t}'s error at k = {ks[0]}: {err * 1e3:.3g} mrad)"
+                )
     k = int(np.argmax(ratio.max(axis=1)))
     print(f"\nworst step k = {k} (t = {k * prob.tau:.2f} s): request / limit {ratio[k]}")
     if last is None or ratio[k].max() <= 1:

@@ -26,3 +26,40 @@ def test_burst_script_refuses_a_malformed_hold(script):
 def test_clipped_step_script_refuses_a_baseline_cell(script):
     with pytest.raises(SystemExit, match=r"clipped_step\.py: .*does not learn"):
         script("clipped_step").main(["--cell", "jaco-computed_torque-s0"])
+
+
+def _rms_lines(out: str) -> list[str]:
+    return [line for line in out.splitlines() if line.startswith("trial ")]
+
+
+def test_clipped_step_drop_of_every_sample_repeats_the_first_trial(capsys, script):
+    """--drop keeps a trial's samples out of the update: with all of trial 0's dropped
+    the networks stay at zero weights (no probe, no target correction), so trial 1 is
+    trial 0 again; without --drop it is not."""
+    base = ["--task", "two_link", "--iterations", "1"]
+    base += ["--set", "controller.probe=0", "--set", "controller.position_learning=0"]
+    assert script("clipped_step").main([*base, "--drop", "0:100000@0"]) == 0
+    dropped = _rms_lines(capsys.readouterr().out)
+    assert len(dropped) == 2
+    assert dropped[0].split(":", 1)[1] == dropped[1].split(":", 1)[1]
+    assert script("clipped_step").main(base) == 0
+    learned = _rms_lines(capsys.readouterr().out)
+    assert learned[0].split(":", 1)[1] != learned[1].split(":", 1)[1]
+
+
+def test_clipped_step_refuses_a_malformed_drop(script):
+    with pytest.raises(SystemExit, match="--drop 83-90: expected FROM:TO@TRIAL"):
+        script("clipped_step").main(["--task", "two_link", "--iterations", "1", "--drop", "83-90"])
+
+
+def test_clipped_step_lists_contacts_by_body_pair(script):
+    """The contact listing names body pairs: before the reach the box rests on the table
+    (the world body), and nothing touches the hand."""
+    from itnn_mujoco.controllers.nn import make_controller
+    from itnn_mujoco.testbed.environment import make_environment
+    from itnn_mujoco.testbed.task import load_task
+
+    env = make_environment(load_task("jaco_pick_place"))
+    _, _, pairs = script("clipped_step")._trial(env, make_controller(env, env.spec.controller))
+    assert ("box/", "world") in pairs[0]
+    assert not any("finger" in a or "finger" in b for a, b in pairs[0])
