@@ -363,6 +363,37 @@ def test_scheme_paper_in_a_task_file(capsys, tmp_path):
     assert summary["scheme"] == "tuned" and summary["config"]["window"] == 2
 
 
+def test_a_probe_setting_while_the_probe_is_off_is_refused_not_ignored(capsys, tmp_path):
+    """probe_trials, probe_axis and probe_run_floor do nothing with probe = 0: naming one
+    (in --set or in the file) with another value than its off one is an error that names
+    the key and the value; probe = 0 alone, and the off values, run."""
+    off = "no probe setting while the probe is off (controller.probe = 0"
+    err = bad_input(
+        capsys, "train", "two_link", "--set", "controller.probe=0",
+        "--set", "controller.probe_trials=3",
+    )  # fmt: skip
+    assert f"--set controller.probe_trials = 3: expected {off}" in err
+    err = bad_input(
+        capsys, "train", "two_link", "--scheme", "paper", "--set", "controller.probe_run_floor=0.5"
+    )
+    assert f"--set controller.probe_run_floor = 0.5: expected {off}" in err
+    bad = write(
+        tmp_path,
+        TWO_LINK.replace("[controller]", '[controller]\nscheme = "paper"\nprobe_run_floor = 0.5'),
+    )
+    err = bad_input(capsys, "train", str(bad))
+    assert f"{bad}: controller.probe_run_floor = 0.5: expected {off}" in err
+    summary, _ = _trained(capsys, tmp_path, "two_link", "--set", "controller.probe=0")
+    assert summary["config"]["probe"] == 0.0
+    fine = write(
+        tmp_path,
+        TWO_LINK.replace("[controller]", "[controller]\nprobe = 0\nprobe_trials = 1"),
+        "fine.toml",
+    )
+    summary, _ = _trained(capsys, tmp_path, fine)
+    assert summary["config"]["probe"] == 0.0
+
+
 def test_two_different_schemes_on_the_command_line_are_refused(capsys):
     err = bad_input(
         capsys, "train", "two_link", "--scheme", "tuned", "--set", 'controller.scheme="paper"'

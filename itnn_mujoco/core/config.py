@@ -68,6 +68,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from itnn_mujoco.errors import ConfigError
 from itnn_mujoco.schema import check, check_finite, doc, from_mapping, to_mapping
 
 __all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig"]
@@ -359,6 +360,33 @@ class ControllerConfig:
             cfg = cls.paper(**given)
         return cfg
 
+    def refuse_inert_probe_settings(
+        self, given: Mapping[str, Any], *, key: str = "controller.{}", source: Any = None
+    ) -> None:
+        """Refuse a probe setting that would be silently ignored.
+
+        ``given`` holds the settings a file or the command line named explicitly
+        (field name → the value as given). While the probe is off (probe = 0) its own
+        settings do nothing; one of them given with a value other than its off one
+        (probe_trials 1, probe_axis 'time', probe_run_floor 0) is an error naming it
+        (``key`` formats its name, e.g. ``"--set controller.{}"``).
+
+        Raises:
+            ConfigError: such a setting.
+        """
+        if self.probe > 0:
+            return
+        for name, value in given.items():
+            if name in _PROBE_OFF and getattr(self, name) != _PROBE_OFF[name]:
+                raise ConfigError(
+                    key.format(name),
+                    value,
+                    "no probe setting while the probe is off (controller.probe = 0, as "
+                    "the paper scheme has it): set controller.probe in (0, 0.5] too, or "
+                    "leave this key out",
+                    source,
+                )
+
     def for_scheme(self, scheme: str) -> ControllerConfig:
         """This configuration (``"tuned"``) or its plain-paper counterpart (``"paper"``).
 
@@ -414,6 +442,9 @@ _DEPARTURES = (
     "probe",
     "probe_run_floor",
 )
+
+# the probe's own settings and the value each has when the probe is off (what paper() uses)
+_PROBE_OFF = {"probe_trials": 1, "probe_axis": "time", "probe_run_floor": 0.0}
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

@@ -73,4 +73,11 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
             else:
                 node = node.setdefault(step, {})
     src = f"{task.source} with --set {' '.join(overrides)}" if task.source else "--set"
-    return task_from_mapping(data, source=src)
+    out = task_from_mapping(data, source=src)
+    given = {}
+    for item in overrides:  # the probe keys this command line names, last one wins
+        key, value = (part.strip() for part in item.split("=", 1))
+        if key.startswith("controller."):
+            given[key.removeprefix("controller.")] = _parse_value(value)
+    out.controller.refuse_inert_probe_settings(given, key="--set controller.{}")
+    return out

@@ -601,7 +601,10 @@ def load_task(path: str | Path | None = None) -> TaskSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise _toml_error(exc, text, file) from None
-    return task_from_mapping(data, source=file)
+    task = task_from_mapping(data, source=file)
+    table = data.get("controller", {})
+    task.controller.refuse_inert_probe_settings(table, source=file)
+    return task
 
 
 _TOML_WHERE = re.compile(
