@@ -5,9 +5,10 @@
     python scripts/suite.py --address HOST:PORT     on a Ray cluster
     python scripts/suite.py --docs-only             only rewrite the page from the table
 
-Cells already finished (same task, controller, seed, trials) are not run again: after a
-change of the controller's defaults, the changed cells run again and the page is
-rewritten. Writes docs/suite.md and its figures in docs/suite/.
+Cells already finished (same task, controller, seed, trials, model file, package code,
+MuJoCo and numpy) are not run again: after a change of the controller's defaults or
+of the code, the changed cells run again and the page is rewritten. Writes
+docs/suite.md and its figures in docs/suite/.
 """
 
 from __future__ import annotations

@@ -11,7 +11,9 @@ atomically by the driver when the cell ends), and the assembled
 ``table.csv``, ``table.parquet`` and ``summary.md``.
 
 Resumable: a cell whose row file exists with the same key (a digest of its
-task, controller, seed and iterations) is not run again; a changed cell is.
+task, controller, seed and iterations, the arm's model file, this package's
+code and the MuJoCo and numpy versions: ``Cell.key``) is not run again; a
+changed cell is.
 Fault-tolerant: a cell that raises, or whose worker dies, gets a row with
 ``status = failed`` and the message; it does not stop the others (run again
 with ``retry_failed`` to retry them). Ctrl-C cancels the running cells,

@@ -57,6 +57,7 @@ the spec's error messages need the same tables the cells are built from.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -66,6 +67,8 @@ import time
 import tomllib
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from itnn_mujoco.errors import ConfigError, ItnnError, PlanningError
 from itnn_mujoco.training.figures import LATE_TRIALS, bursts, late_error
@@ -123,6 +126,24 @@ _CASE_KEYS = {
 }
 
 
+@functools.cache
+def code_digest() -> str:
+    """A digest of what a cell's figures depend on besides its settings: the source of
+    every module of this package, and the versions of MuJoCo and numpy (16 hex digits)."""
+    import mujoco
+
+    root = Path(__file__).resolve().parents[1]  # the itnn_mujoco package
+    h = hashlib.sha256(f"mujoco {mujoco.__version__} numpy {np.__version__}".encode())
+    for path in sorted(root.rglob("*")):
+        if path.is_file() and path.suffix in (".py", ".toml", ".xml"):
+            h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
 @dataclasses.dataclass(frozen=True)
 class Cell:
     """One training run of a sweep.
@@ -158,8 +179,14 @@ class Cell:
 
         The controller settings enter in full, defaults included: a change of a
         default makes every cell stale, not only those whose task names the key.
+        So does a change of the code that computes it (:func:`code_digest`): a
+        cell finished by other code, or on another MuJoCo or numpy, runs again.
         """
+        model = Path(self.task.robot.model) if self.task.robot.model else None
         doc = {
+            "code": code_digest(),
+            # the arm's model file itself (the task names only its path)
+            "model": _file_digest(model) if model is not None and model.is_file() else None,
             "task": self.task.to_mapping(),
             "settings": self.task.controller.to_mapping(),
             "controller": self.controller,

@@ -397,3 +397,31 @@ def test_suite_short_runs_and_writes_its_page(tmp_path):
     assert "| two-link arm | computed_torque |" in text and "    (test)" in text
     for name in ("distributions.png", "two_link_decay.png", "jaco_variants_decay.png"):
         assert (tmp_path / "doc" / "suite" / name).stat().st_size > 10_000
+
+
+def test_a_cell_finished_by_other_code_or_another_model_file_runs_again(tmp_path, monkeypatch):
+    """A cell's key covers what its figures depend on beyond the settings: the package's
+    code and the arm's model file. A finished cell is not reused once either changed."""
+    from itnn_mujoco.studies import sweep
+    from itnn_mujoco.testbed.task import MODELS_DIR, shipped_tasks
+
+    (tmp_path / "two_link.xml").write_text((MODELS_DIR / "two_link.xml").read_text())
+    (tmp_path / "mine.toml").write_text(shipped_tasks()["two_link"].read_text())
+    spec_file = tmp_path / "own.toml"
+    spec_file.write_text(
+        SPEC.format(iterations=2, seeds="[0]")
+        .replace('"tiny"', '"own"')
+        .replace('task = "two_link"', 'task = "mine.toml"')
+    )
+    spec = load_sweep(spec_file)
+    run_sweep(spec, root=tmp_path / "runs", workers=1, progress=False)
+    assert len(cell_rows(spec, tmp_path / "runs")) == 3  # reused as they are
+    # the arm's model file edited (a comment is enough: the bytes the run read changed)
+    xml = tmp_path / "two_link.xml"
+    xml.write_text(xml.read_text() + "\n<!-- edited -->\n")
+    assert cell_rows(load_sweep(spec_file), tmp_path / "runs") == {}
+    again = run_sweep(load_sweep(spec_file), root=tmp_path / "runs", workers=1, progress=False)
+    assert (again["status"] == "ok").all()
+    # other code: nothing finished is reused
+    monkeypatch.setattr(sweep, "code_digest", lambda: "another-build")
+    assert cell_rows(load_sweep(spec_file), tmp_path / "runs") == {}
