@@ -17,6 +17,12 @@ trial runs the whole horizon), then, interleaved ``--repeat`` times
               each repeat is logged as a new iteration (new entities, as in
               a run), committed (``recording.rrd`` published) before the clock stops.
 
+* physics   — the MuJoCo step calls inside the frozen trial alone (the time
+              spent in ``mj_step``, ``mj_step1`` and ``mj_step2`` as the
+              environment calls them, summed): against raw, what the same
+              physics costs between the controller's calls; the frozen
+              trial's remainder is the controller and the loop around them.
+
 Each is timed on the wall clock and on the process's CPU time (all its
 threads): on a shared machine other jobs inflate the first by preempting the
 process, hardly the second. Also the numpy reference path's learning trial
@@ -48,6 +54,7 @@ import mujoco
 import numpy as np
 
 from itnn_mujoco.core.controller import IterativeNNController
+from itnn_mujoco.testbed import environment as _environment
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.training.loop import run_trial
@@ -184,7 +191,35 @@ def main(argv: list[str] | None = None) -> int:
         ctrl.end_trial()
         return _since(t)
 
-    fns = (raw, frozen, learning, recorded, controller_only, update_only, learning_numpy)
+    def physics() -> tuple[float, float]:
+        spent = [0.0, 0.0]
+
+        def timed(fn):
+            def call(*a):
+                t = _clock()
+                fn(*a)
+                w, c = _since(t)
+                spent[0] += w
+                spent[1] += c
+
+            return call
+
+        class Timed:  # the environment's ``mujoco``, its step calls timed
+            mj_step = staticmethod(timed(mujoco.mj_step))
+            mj_step1 = staticmethod(timed(mujoco.mj_step1))
+            mj_step2 = staticmethod(timed(mujoco.mj_step2))
+
+            def __getattr__(self, name):
+                return getattr(mujoco, name)
+
+        _environment.mujoco = Timed()
+        try:
+            run_trial(env, ctrl, learn=False)
+        finally:
+            _environment.mujoco = mujoco
+        return spent[0], spent[1]
+
+    fns = (raw, frozen, learning, recorded, controller_only, update_only, learning_numpy, physics)
     walls = {f.__name__: float("inf") for f in fns}
     cpus = dict(walls)
     for _ in range(args.repeat):
@@ -208,6 +243,8 @@ def main(argv: list[str] | None = None) -> int:
             "controller_us_per_step": best["controller_only"] / N * 1e6,
             "update_ms": best["update_only"] * 1e3,
             "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
+            "physics_in_trial_ms": best["physics"] * 1e3,
+            "ratio_physics": best["physics"] / best["raw"],
         }
 
     res = {
@@ -243,6 +280,12 @@ def main(argv: list[str] | None = None) -> int:
         ("logging_ms_per_recorded_trial", "logging (full trial)", "ms/trial"),
     ):
         print(f"  {label:<22} {res[key]:8.1f} {unit:<8}        ({cpu[key]:.1f})")
+    print(
+        f"  physics in the trial   {res['physics_in_trial_ms']:8.1f} ms/trial  "
+        f"{res['ratio_physics']:.2f}× raw  ({cpu['physics_in_trial_ms']:.1f}  "
+        f"{cpu['ratio_physics']:.2f}×); the rest of the frozen trial "
+        f"{res['frozen_ms'] - res['physics_in_trial_ms']:.1f} ms"
+    )
     print(f"  kernel                 {'on' if ctrl.uses_kernel else 'off (numpy path)'}")
     if "kernel_first_run_s" in res:
         print(
