@@ -195,6 +195,7 @@ def from_mapping(
     *,
     source: str | Path | None = None,
     prefix: str = "",
+    base: Mapping[str, Any] | None = None,
 ) -> T:
     """Build settings class ``cls`` from ``data``, validating every key.
 
@@ -204,6 +205,8 @@ def from_mapping(
         data: Mapping of field name to value (e.g. a TOML table).
         source: File the data came from, for messages.
         prefix: Dotted path of ``data`` inside the file (e.g. ``"controller"``).
+        base: values (already converted) for the fields ``data`` does not name,
+            instead of the class defaults; the result is validated as a whole.
 
     Raises:
         ConfigError: Unknown key, wrong type, missing required key, or a value
@@ -226,7 +229,7 @@ def from_mapping(
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{pre}{name}", MISSING, _type_name(hints[name]), src)
     try:
-        return cls(**kwargs)
+        return cls(**{**(base or {}), **kwargs})
     except ConfigError as exc:
         key = exc.key if exc.key.startswith(pre) or not pre else f"{pre}{exc.key}"
         raise ConfigError(key, exc.value, exc.expected, src) from None

@@ -383,6 +383,16 @@ def test_a_probe_setting_while_the_probe_is_off_is_refused_not_ignored(capsys, t
     )
     err = bad_input(capsys, "train", str(bad))
     assert f"{bad}: controller.probe_run_floor = 0.5: expected {off}" in err
+    # a paper table is validated as the paper scheme (the probe off), not as the tuned one
+    axis = write(
+        tmp_path,
+        TWO_LINK.replace(
+            "[controller]", '[controller]\nscheme = "paper"\nprobe_axis = "iteration"'
+        ),
+        "axis.toml",
+    )
+    err = bad_input(capsys, "train", str(axis))
+    assert f"{axis}: controller.probe_axis = 'iteration': expected {off}" in err
     summary, _ = _trained(capsys, tmp_path, "two_link", "--set", "controller.probe=0")
     assert summary["config"]["probe"] == 0.0
     fine = write(

@@ -316,23 +316,7 @@ class ControllerConfig:
     @classmethod
     def paper(cls, **overrides: Any) -> ControllerConfig:
         """The paper's plain scheme: every departure off."""
-        base = dict(
-            init="zero",
-            window=0,
-            forgetting=1.0,
-            prior_scale=1.0,
-            error_weighting=False,
-            position_learning=0.0,
-            position_leakage=0.0,
-            svd_alignment=False,
-            blend=0.0,
-            floor=0.0,
-            probe=0.0,
-            probe_run_floor=0.0,
-            segments=SegmentConfig(reset_allowance=False),
-        )
-        base.update(overrides)
-        return cls(**base)
+        return cls(**{**_paper_base(), **overrides})
 
     @classmethod
     def from_mapping(
@@ -350,14 +334,17 @@ class ControllerConfig:
         data = dict(data)
         scheme = data.pop("scheme", "tuned")
         check(scheme in ("tuned", "paper"), f"{prefix}.scheme", scheme, "'tuned' or 'paper'")
-        cfg = from_mapping(cls, data, source=source, prefix=prefix)
-        if scheme == "paper":
-            given = {k: getattr(cfg, k) for k in data}
-            seg = data.get("segments")
-            if "segments" in given and not (isinstance(seg, Mapping) and "reset_allowance" in seg):
+        # validated against the scheme's own base: a paper table is checked as the paper
+        # scheme (probe off), not as the tuned defaults with its keys on top
+        base = _paper_base() if scheme == "paper" else None
+        cfg = from_mapping(cls, data, source=source, prefix=prefix, base=base)
+        seg = data.get("segments")
+        if scheme == "paper" and "segments" in data:
+            if not (isinstance(seg, Mapping) and "reset_allowance" in seg):
                 # the paper's judgement unless the table asks for the allowance
-                given["segments"] = dataclasses.replace(given["segments"], reset_allowance=False)
-            cfg = cls.paper(**given)
+                cfg = dataclasses.replace(
+                    cfg, segments=dataclasses.replace(cfg.segments, reset_allowance=False)
+                )
         return cfg
 
     def refuse_inert_probe_settings(
@@ -442,6 +429,26 @@ _DEPARTURES = (
     "probe",
     "probe_run_floor",
 )
+
+
+def _paper_base() -> dict[str, Any]:
+    """The values of every departure in the paper's plain scheme (all off)."""
+    return dict(
+        init="zero",
+        window=0,
+        forgetting=1.0,
+        prior_scale=1.0,
+        error_weighting=False,
+        position_learning=0.0,
+        position_leakage=0.0,
+        svd_alignment=False,
+        blend=0.0,
+        floor=0.0,
+        probe=0.0,
+        probe_run_floor=0.0,
+        segments=SegmentConfig(reset_allowance=False),
+    )
+
 
 # the probe's own settings and the value each has when the probe is off (what paper() uses)
 _PROBE_OFF = {"probe_trials": 1, "probe_axis": "time", "probe_run_floor": 0.0}
