@@ -36,7 +36,7 @@ import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.studies.sweep import learning_setup
+from itnn_mujoco.studies.sweep import instant_span, learning_setup
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.training.figures import bursts, converged_iteration, late_error
 from itnn_mujoco.training.loop import run_trial
@@ -67,12 +67,7 @@ def _trial(env, ctrl, *, learn=True, disturbance=None):
 
 def _hold(ctrl, text: str) -> None:
     """Undo the updates of instants FROM…TO−1 from trial TRIAL on (``--hold``)."""
-    try:
-        span, trial = text.split("@")
-        lo, hi = (int(v) for v in span.split(":"))
-        start = int(trial)
-    except ValueError:
-        raise SystemExit(f"--hold {text}: expected FROM:TO@TRIAL, e.g. 150:200@5") from None
+    lo, hi, start = instant_span(text, "--hold", "150:200@5")
     update = ctrl._update  # the networks' batched update (after the trial ends)
 
     def held(x, u):

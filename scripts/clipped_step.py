@@ -39,7 +39,7 @@ from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.core import controller as _controller
 from itnn_mujoco.core.network import coupling, drift
 from itnn_mujoco.errors import ItnnError
-from itnn_mujoco.studies.sweep import learning_setup
+from itnn_mujoco.studies.sweep import instant_span, learning_setup
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.training.loop import run_trial
 
@@ -63,18 +63,13 @@ def _trial(env, ctrl):
 
 def _drop(ctrl, text: str) -> None:
     """Keep trial TRIAL's samples FROM…TO−1 out of every update (``--drop``)."""
-    try:
-        span, trial = text.split("@")
-        lo, hi = (int(v) for v in span.split(":"))
-        when = int(trial)
-    except ValueError:
-        raise SystemExit(f"--drop {text}: expected FROM:TO@TRIAL, e.g. 83:90@0") from None
+    lo, hi, when = instant_span(text, "--drop", "83:90@0")
     w = ctrl.config.window
     windowed, single = _controller.windowed_update, _controller.dead_zone_update
 
     def windowed_without(W, F, Y, dz, valid, **kw):
         if ctrl.iteration == when:
-            offsets = [o for j in range(w, 0, -1) for o in (-j, j)] + [0]  # as _update
+            offsets = _controller.window_offsets(w)
             js = np.arange(valid.shape[0])[:, None] + np.asarray(offsets)[None, :]
             valid = valid & ~((js >= lo) & (js < hi))
         return windowed(W, F, Y, dz, valid, **kw)

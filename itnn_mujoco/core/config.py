@@ -339,12 +339,11 @@ class ControllerConfig:
         base = _paper_base() if scheme == "paper" else None
         cfg = from_mapping(cls, data, source=source, prefix=prefix, base=base)
         seg = data.get("segments")
-        if scheme == "paper" and "segments" in data:
-            if not (isinstance(seg, Mapping) and "reset_allowance" in seg):
-                # the paper's judgement unless the table asks for the allowance
-                cfg = dataclasses.replace(
-                    cfg, segments=dataclasses.replace(cfg.segments, reset_allowance=False)
-                )
+        if scheme == "paper" and isinstance(seg, Mapping) and "reset_allowance" not in seg:
+            # the paper's judgement unless the table asks for the allowance
+            cfg = dataclasses.replace(
+                cfg, segments=dataclasses.replace(cfg.segments, reset_allowance=False)
+            )
         return cfg
 
     def refuse_inert_probe_settings(
@@ -363,8 +362,9 @@ class ControllerConfig:
         """
         if self.probe > 0:
             return
+        off = ControllerConfig.paper()  # the probe's settings as the plain scheme has them
         for name, value in given.items():
-            if name in _PROBE_OFF and getattr(self, name) != _PROBE_OFF[name]:
+            if name in _PROBE_SETTINGS and getattr(self, name) != getattr(off, name):
                 raise ConfigError(
                     key.format(name),
                     value,
@@ -450,8 +450,8 @@ def _paper_base() -> dict[str, Any]:
     )
 
 
-# the probe's own settings and the value each has when the probe is off (what paper() uses)
-_PROBE_OFF = {"probe_trials": 1, "probe_axis": "time", "probe_run_floor": 0.0}
+# the probe's own settings (inert while probe = 0; their off values are paper()'s)
+_PROBE_SETTINGS = ("probe_trials", "probe_axis", "probe_run_floor")
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

@@ -50,6 +50,12 @@ _NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument when not probin
 MAX_PROBE_VISITS = 3
 
 
+def window_offsets(w: int) -> list[int]:
+    """The samples instant k learns from with ``window`` w, as offsets from k in the order
+    they enter its update: neighbours far to near, the instant's own sample last."""
+    return [o for j in range(w, 0, -1) for o in (-j, j)] + [0]
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -669,8 +675,7 @@ class IterativeNNController:
             phi = self.basis((x[:K] - prob.x_d[:K]) * self._inv_scale)  # (K, L)
             res = dead_zone_update(net.W[:K], net.F[:K], regressor(phi, u), dz, **kw)
         else:
-            # neighbours far to near, the instant's own sample last
-            offsets = [o for j in range(w, 0, -1) for o in (-j, j)] + [0]
+            offsets = window_offsets(w)
             ks = np.arange(K)
             js = ks[:, None] + np.asarray(offsets)[None, :]  # (K, S)
             valid = (js >= 0) & (js < K)

@@ -493,6 +493,21 @@ def learning_setup(
     return loaded, loaded.controller.for_scheme(found.controller)
 
 
+def instant_span(text: str, option: str, example: str) -> tuple[int, int, int]:
+    """``FROM:TO@TRIAL`` of a diagnosis script's experiment option (``burst.py --hold``,
+    ``clipped_step.py --drop``) as (FROM, TO, TRIAL).
+
+    Raises:
+        SystemExit: any other text, naming ``option`` and showing ``example``.
+    """
+    try:
+        span, trial = text.split("@")
+        lo, hi = (int(v) for v in span.split(":"))
+        return lo, hi, int(trial)
+    except ValueError:
+        raise SystemExit(f"{option} {text}: expected FROM:TO@TRIAL, e.g. {example}") from None
+
+
 def _infeasible(exc: ItnnError) -> bool:
     if isinstance(exc, PlanningError):
         return True

@@ -48,6 +48,7 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
     if not overrides:
         return task
     data = task.to_mapping()
+    given: dict[str, Any] = {}  # the controller keys this command line names, last one wins
     for item in overrides:
         if "=" not in item:
             raise ConfigError("--set", item, "KEY=VALUE, e.g. controller.c=0.4")
@@ -68,16 +69,13 @@ def apply_overrides(task: Any, overrides: list[str]) -> Any:
                 raise ConfigError(f"--set {key}", value, "a key inside a table")
             if last:
                 node[step] = _parse_value(value)
+                if steps[0] == "controller" and len(steps) == 2:
+                    given[step] = node[step]
             elif isinstance(step, int):
                 node = node[step]
             else:
                 node = node.setdefault(step, {})
     src = f"{task.source} with --set {' '.join(overrides)}" if task.source else "--set"
     out = task_from_mapping(data, source=src)
-    given = {}
-    for item in overrides:  # the probe keys this command line names, last one wins
-        key, value = (part.strip() for part in item.split("=", 1))
-        if key.startswith("controller."):
-            given[key.removeprefix("controller.")] = _parse_value(value)
     out.controller.refuse_inert_probe_settings(given, key="--set controller.{}")
     return out
