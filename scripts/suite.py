@@ -20,6 +20,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.studies.engine import DEFAULT_ROOT, run_sweep, sweep_dir
 from itnn_mujoco.studies.report import write_doc
 from itnn_mujoco.studies.sweep import load_sweep
@@ -66,15 +67,18 @@ def main(argv: list[str] | None = None) -> int:
             "the long one."
         )
     command = " ".join(["python", "scripts/suite.py", *shown])
-    write_doc(
-        spec,
-        table,
-        sweep_dir(spec, args.root),
-        args.out,
-        command=command,
-        intro=intro,
-        figures_dir=Path(args.out).with_suffix(""),
-    )
+    try:
+        write_doc(
+            spec,
+            table,
+            sweep_dir(spec, args.root),
+            args.out,
+            command=command,
+            intro=intro,
+            figures_dir=Path(args.out).with_suffix(""),
+        )
+    except ItnnError as exc:
+        raise SystemExit(f"suite.py: {exc}") from None
     print(f"wrote {args.out} ({len(table)} of {len(spec.cells)} cells)")
     return 0
 

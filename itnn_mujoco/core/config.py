@@ -50,6 +50,13 @@ setting                paper      tuned       departure
                                               run-wide estimate): no window reads
                                               a direction's coupling below c ×
                                               the run's
+``one_off_ratio``      ``0``      ``0``       with the probe, a sample whose
+                                              residual against P(k) is > c × its
+                                              neighbours' median and did not
+                                              occur in the previous
+                                              trial (a one-off contact) enters
+                                              no update (c = 6: see §9, off by
+                                              default)
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -241,6 +248,14 @@ class ControllerConfig:
         "as less mobile than c times its run-wide coupling (under-estimating G makes the "
         "feedback unstable, over-estimating it only softer); 0: the window alone",
     )
+    one_off_ratio: float = doc(
+        0.0,
+        "c ≥ 0: with the probe, a sample whose residual against the probe's coupling P(k) "
+        "is more than c times the median of its neighbours' (an event: a contact, an "
+        "impact) and that the previous trial did not have near the same instant (a "
+        "one-off) enters no update; what repeats is learned from its second occurrence "
+        "(core/one_off.py); 0: every sample",
+    )
     probe_axis: Literal["time", "iteration"] = doc(
         "time",
         "what the probe differences to cancel the drift f: 'time' Δa(k) = a(k) − a(k−1) "
@@ -274,6 +289,12 @@ class ControllerConfig:
             "probe_run_floor",
             self.probe_run_floor,
             "a number in [0, 1]",
+        )
+        check(
+            self.one_off_ratio == 0 or self.one_off_ratio >= 2,
+            "one_off_ratio",
+            self.one_off_ratio,
+            "0 (off) or a number ≥ 2 (times the local median residual)",
         )
         check(
             self.probe == 0 or self.floor > 0,
@@ -354,7 +375,8 @@ class ControllerConfig:
         ``given`` holds the settings a file or the command line named explicitly
         (field name → the value as given). While the probe is off (probe = 0) its own
         settings do nothing; one of them given with a value other than its off one
-        (probe_trials 1, probe_axis 'time', probe_run_floor 0) is an error naming it
+        (probe_trials 1, probe_axis 'time', probe_run_floor 0, one_off_ratio 0) is an
+        error naming it
         (``key`` formats its name, e.g. ``"--set controller.{}"``).
 
         Raises:
@@ -428,6 +450,7 @@ _DEPARTURES = (
     "floor",
     "probe",
     "probe_run_floor",
+    "one_off_ratio",
 )
 
 
@@ -446,12 +469,13 @@ def _paper_base() -> dict[str, Any]:
         floor=0.0,
         probe=0.0,
         probe_run_floor=0.0,
+        one_off_ratio=0.0,
         segments=SegmentConfig(reset_allowance=False),
     )
 
 
 # the probe's own settings (inert while probe = 0; their off values are paper()'s)
-_PROBE_SETTINGS = ("probe_trials", "probe_axis", "probe_run_floor")
+_PROBE_SETTINGS = ("probe_trials", "probe_axis", "probe_run_floor", "one_off_ratio")
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

@@ -39,6 +39,7 @@ from itnn_mujoco.core.identification import (
 from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
+from itnn_mujoco.core.one_off import events, one_offs
 from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 
@@ -153,6 +154,8 @@ class TrialReport:
         dW: (reached,) size of the update ‖Ŵ(k, i+1) − Ŵ(k, i)‖_F per instant;
             zeros for a frozen trial.
         trace_F: (reached,) tr F(k) after the update.
+        one_off: (reached,) bool, the samples kept out of the update as one-off events
+            (``one_off_alpha``); all False for a frozen trial or with the setting off.
     """
 
     iteration: int
@@ -174,6 +177,7 @@ class TrialReport:
     dW: np.ndarray | None = None
     trace_F: np.ndarray | None = None
     e2: np.ndarray | None = None
+    one_off: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -236,6 +240,8 @@ class IterativeNNController:
         self._trial: dict | None = None
         # the error level of each instant's last learned sample (config.error_weighting)
         self._level = np.full(N, np.nan)
+        # which samples of the last learning trial carried an event (config.one_off_ratio)
+        self._events = np.zeros(N, bool)
         covered = _kernel.covers(config) and _kernel.available()
         if kernel and not covered:
             raise ValueError("the compiled kernel does not cover this configuration")
@@ -276,6 +282,7 @@ class IterativeNNController:
             "horizon": np.array(self.segmenter.state.horizon),
             "splits": np.array(self.segmenter.state.splits, dtype=int),
             **({"error_level": self._level} if self.config.error_weighting else {}),
+            **({"events": self._events} if self.config.one_off_ratio > 0 else {}),
             **({**self.probe.state(), "probe_prior": self._P0} if self.probe is not None else {}),
         }
 
@@ -302,6 +309,8 @@ class IterativeNNController:
             self._set_metric()
         if "error_level" in state:
             self._level[:] = state["error_level"]
+        if "events" in state:
+            self._events[:] = state["events"]
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
         self.segmenter.state = SegmentState(
@@ -542,18 +551,12 @@ class IterativeNNController:
         K = tr["reached"] if reached is None else min(reached, tr["reached"])
         updated = np.zeros(K, bool)
         w2 = delta2 = dW = e2 = np.zeros(K)
+        rejected = np.zeros(K, bool)
         if learn and K > 0:
             W_before = self.networks.W[:K].copy()
-            if self.config.error_weighting:
-                self._weigh_by_error(tr["err"][: K + 1])
-            res = self._update(tr["x"][: K + 1], tr["u"][:K])
-            updated, w2, delta2 = res.updated, res.w2, res.delta2
-            e2 = np.einsum("kn,kn->k", res.E, res.E)
-            step = self.networks.W[:K] - W_before  # (K, d, n)
-            dW = np.sqrt(np.einsum("kij,kij->k", step, step))
+            z = tr["x"][: K + 1] @ self.problem.C.T
             probed = np.any(self._dither[:K] != 0, axis=1)
             if self.probing and probed.any():  # (a trial that probed nothing changes no sum)
-                z = tr["x"][: K + 1] @ self.problem.C.T
                 # samples whose torque the plant applied as requested (not saturated)
                 keep = np.all(np.abs(tr["u"][:K] - self._u_req[:K]) <= 1e-6 * self.problem.u_max, 1)
                 self.probe.add(z, tr["u"][:K], self._dither[:K], self.problem.tau, keep)
@@ -562,6 +565,17 @@ class IterativeNNController:
                     # this arm (it chatters against the limits); soften it for the next trial
                     self._P0 = 2.0 * self._P0
                 self._set_metric()
+            if self.probing and self.config.one_off_ratio > 0:
+                # judged with this trial's P: the probe is updated first (it does not
+                # depend on the networks)
+                rejected = self._one_offs(z, tr["u"][:K])
+            if self.config.error_weighting:
+                self._weigh_by_error(tr["err"][: K + 1])
+            res = self._update(tr["x"][: K + 1], tr["u"][:K], rejected)
+            updated, w2, delta2 = res.updated, res.w2, res.delta2
+            e2 = np.einsum("kn,kn->k", res.E, res.E)
+            step = self.networks.W[:K] - W_before  # (K, d, n)
+            dW = np.sqrt(np.einsum("kij,kij->k", step, step))
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         if K and self.config.segments.reset_allowance:
@@ -608,6 +622,7 @@ class IterativeNNController:
             dW=dW,
             trace_F=np.trace(self.networks.F[:K], axis1=1, axis2=2),
             e2=e2,
+            one_off=rejected,
         )
         if learn:
             self.iteration += 1
@@ -634,6 +649,21 @@ class IterativeNNController:
             F[forget] = discount(F[forget], rho[forget], self.networks.gamma)
         self._level[:K] = level
 
+    def _one_offs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The samples of this trial that carry a one-off event (``one_off_alpha``).
+
+        An event (core/one_off.events: a residual against the probe's P that the
+        noise floor does not explain) is a one-off unless the previous learning trial
+        had one within the learning window (+1 sample) of it. z: (K+1, n); u: (K, n).
+        Returns (K,) bool, the samples to keep out of the update.
+        """
+        K = u.shape[0]
+        ev = events(z, u, self.P[:K], self.problem.tau, self.config.one_off_ratio)
+        out = one_offs(ev, self._events[:K], self.config.window + 1)
+        self._events[:] = False
+        self._events[:K] = ev
+        return out
+
     def _judged_error(self, x: np.ndarray) -> float:
         """max over k ≥ 1 and joints of |e_j(k)| − |e_j(0)| e^{−λ_j kτ} (reset allowance).
 
@@ -655,8 +685,11 @@ class IterativeNNController:
         return float((e[1:] - allowed[1:]).max())
 
     # --------------------------------------------------------------- update
-    def _update(self, x: np.ndarray, u: np.ndarray) -> Update:
-        """Eqs. (6)–(10) for instants 0 … K−1 with x (K+1, m), u (K, n)."""
+    def _update(self, x: np.ndarray, u: np.ndarray, rejected: np.ndarray | None = None) -> Update:
+        """Eqs. (6)–(10) for instants 0 … K−1 with x (K+1, m), u (K, n).
+
+        ``rejected`` (K,) bool: samples that enter no instant's update (one-offs).
+        """
         cfg, net, prob = self.config, self.networks, self.problem
         K = u.shape[0]
         z = x @ prob.C.T  # (K+1, n)
@@ -673,6 +706,8 @@ class IterativeNNController:
         w = cfg.window
         if w == 0:
             phi = self.basis((x[:K] - prob.x_d[:K]) * self._inv_scale)  # (K, L)
+            if rejected is not None and rejected.any():
+                kw["active"] = ~rejected
             res = dead_zone_update(net.W[:K], net.F[:K], regressor(phi, u), dz, **kw)
         else:
             offsets = window_offsets(w)
@@ -680,6 +715,8 @@ class IterativeNNController:
             js = ks[:, None] + np.asarray(offsets)[None, :]  # (K, S)
             valid = (js >= 0) & (js < K)
             jc = np.clip(js, 0, K - 1)
+            if rejected is not None:
+                valid &= ~rejected[jc]
             # φ of sample j seen from instant k's desired state
             phi = self.basis((x[jc] - prob.x_d[ks][:, None, :]) * self._inv_scale)
             Y = regressor(phi, u[jc])  # (K, S, d)

@@ -996,6 +996,7 @@ _STEP_FIELDS = frozenset(
         "probe_trials",
         "probe_run_floor",  # the probe's estimate: trial end, numpy
         "probe_axis",  # the probe's estimate: trial end, numpy
+        "one_off_ratio",  # which samples the update uses: trial end, numpy
         "error_weighting",  # trial end, numpy
         "prior_scale",  # F(k, 0): the networks' arrays
         "gamma",

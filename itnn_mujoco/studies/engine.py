@@ -247,6 +247,9 @@ def run_sweep(
             bar.set_postfix_str(f"running {state['running']}, failed {state['failed']}")
 
     def finished(cell: Cell, row: dict[str, Any]) -> None:
+        # the key this process asked for (its code digest, taken once: a worker started
+        # later, or on another machine, must not stamp the row with another one)
+        row = {**row, "key": cell.key}
         _write_row(cells_dir / f"{cell.id}.json", row)
         if row.get("status") != "ok":
             state["failed"] += row.get("status") == "failed"

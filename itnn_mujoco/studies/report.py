@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from itnn_mujoco.errors import ItnnError
+
 __all__ = ["case_statistics", "plot_cases", "summary_markdown", "write_doc"]
 
 _COLORS = {"tuned": "tab:blue", "paper": "tab:orange", "computed_torque": "black"}
@@ -256,7 +258,17 @@ def write_doc(
     intro: str = "",
     figures_dir: str | Path | None = None,
 ) -> Path:
-    """A Markdown page (e.g. ``docs/suite.md``): how it was made, statistics, plots, cells."""
+    """A Markdown page (e.g. ``docs/suite.md``): how it was made, statistics, plots, cells.
+
+    Raises:
+        ItnnError: ``table`` holds no finished cell (the page would be empty).
+    """
+    if len(table) == 0:
+        raise ItnnError(
+            f"sweep {spec.name!r} has no finished cell of this code in {folder} "
+            "(run it, or see Cell.key: cells another code computed are not shown); "
+            f"{out} is left as it was"
+        )
     out = Path(out)
     figures_dir = Path(figures_dir) if figures_dir else out.with_suffix("")
     paths = plot_cases(table, folder, figures_dir)

@@ -127,14 +127,25 @@ _CASE_KEYS = {
 
 
 @functools.cache
+@functools.cache
 def code_digest() -> str:
     """A digest of what a cell's figures depend on besides its settings: the source of
-    every module of this package, and the versions of MuJoCo and numpy (16 hex digits)."""
+    every module of this package, and the versions of MuJoCo and numpy (16 hex digits).
+
+    Taken once per process, when first asked: the code this process runs. A file edited
+    while a sweep runs does not change the keys of the cells that sweep writes (its
+    finished cells stay its own); the next process sees the edit. The sweep specs
+    (``studies/specs``) are left out: they list cells, and a cell's own settings are in
+    its key already.
+    """
     import mujoco
 
     root = Path(__file__).resolve().parents[1]  # the itnn_mujoco package
+    specs = SPECS_DIR.resolve()
     h = hashlib.sha256(f"mujoco {mujoco.__version__} numpy {np.__version__}".encode())
     for path in sorted(root.rglob("*")):
+        if path.is_relative_to(specs):
+            continue
         if path.is_file() and path.suffix in (".py", ".toml", ".xml"):
             h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]

@@ -54,6 +54,7 @@ PAPER = dict(
     prior_scale=1.0,  # F(k, 0) = γI, the γ of the trial-0 coupling
     error_weighting=False,
     svd_alignment=False,
+    one_off_ratio=0.0,  # every sample is learned from
 )
 
 
