@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         _hold(ctrl, args.hold)
     C = ctrl.problem.C
     recs, zs, us, ncons, boxes, ups, snaps = [], [], [], [], [], [], []
+    offs = []  # per trial, the samples kept out of the update as one-offs (one_off_ratio)
     first, stop, conv = None, args.iterations, None
     for i in range(args.iterations + args.after):
         if i >= stop:
@@ -125,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         ncons.append(ncon)
         boxes.append(box)
         ups.append(rep.updated.copy())
+        offs.append(np.flatnonzero(rep.one_off) if rep.one_off is not None else np.zeros(0, int))
         if first is None:
             snaps = snaps[-2:]  # the trial before the burst is the one run again
             conv = converged_iteration(recs, cfg.segments.omega_d)
@@ -188,6 +190,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"{n_up} of the {len(last)} trials before the burst"
                 + (" (undone there by --hold)" if args.hold else "")
             )
+    if cfg.one_off_ratio > 0:
+        kept_out = [f"trial {j}: k = {', '.join(map(str, offs[j]))}" for j in range(conv, b + 1)]
+        kept_out = [t for j, t in zip(range(conv, b + 1), kept_out, strict=True) if offs[j].size]
+        print(
+            "samples kept out of the update as one-offs, from the converged trial to the "
+            "burst: " + ("; ".join(kept_out) or "none")
+        )
     # the plant's sensitivity at k*: trial b−1 frozen, with and without a tiny disturbance
     rng = np.random.default_rng(0)
     lim = env.torque_limits

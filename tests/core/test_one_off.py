@@ -136,3 +136,15 @@ def test_one_off_ratio_is_validated():
         ConfigError, match=re.escape("one_off_ratio = 1.5: expected 0 (off) or a number")
     ):
         ControllerConfig(one_off_ratio=1.5)
+
+
+def test_one_off_ratio_while_the_probe_is_off_is_refused_not_ignored():
+    """It judges residuals against the probe's P: with probe = 0 it would do nothing."""
+    from itnn_mujoco.errors import ConfigError
+
+    cfg = ControllerConfig(probe=0.0, one_off_ratio=6.0)
+    with pytest.raises(
+        ConfigError, match=re.escape("controller.one_off_ratio = 6.0: expected no probe setting")
+    ):
+        cfg.refuse_inert_probe_settings({"one_off_ratio": 6.0})
+    ControllerConfig(probe=0.0).refuse_inert_probe_settings({"probe": 0.0})  # the probe off alone

@@ -425,3 +425,38 @@ def test_a_cell_finished_by_other_code_or_another_model_file_runs_again(tmp_path
     # other code: nothing finished is reused
     monkeypatch.setattr(sweep, "code_digest", lambda: "another-build")
     assert cell_rows(load_sweep(spec_file), tmp_path / "runs") == {}
+
+
+def test_a_sweep_keeps_its_cells_when_the_code_changes_while_it_runs(tmp_path, monkeypatch):
+    """The code digest is this process's (taken once): a cell that finishes after the
+    package's files changed is still stamped with the key the sweep asked for, and the
+    sweep's table holds it. A new process (here: the digest cleared) sees the change."""
+    from itnn_mujoco.studies import engine, sweep
+
+    spec = load_sweep(write_spec(tmp_path, iterations=2, seeds="[0]"))
+    first = sweep.code_digest()
+    real = engine.run_cell
+
+    def edited_meanwhile(cell, folder):
+        row = real(cell, folder)
+        # what a worker started after an edit would stamp
+        return {**row, "key": "a digest of other code"}
+
+    monkeypatch.setattr(engine, "run_cell", edited_meanwhile)
+    table = run_sweep(spec, root=tmp_path, workers=1, progress=False)
+    assert len(table) == 3 and sweep.code_digest() == first
+    assert len(cell_rows(spec, tmp_path)) == 3
+    monkeypatch.setattr(sweep, "code_digest", lambda: "the code after the edit")
+    assert cell_rows(load_sweep(spec.source), tmp_path) == {}
+
+
+def test_a_page_of_no_finished_cell_is_refused_and_the_old_page_kept(tmp_path):
+    from itnn_mujoco.errors import ItnnError
+    from itnn_mujoco.studies.report import write_doc
+
+    spec = load_sweep(write_spec(tmp_path, iterations=2, seeds="[0]"))
+    page = tmp_path / "suite.md"
+    page.write_text("the last page\n")
+    with pytest.raises(ItnnError, match="sweep 'tiny' has no finished cell of this code"):
+        write_doc(spec, pd.DataFrame(), tmp_path / "tiny", page, command="(test)")
+    assert page.read_text() == "the last page\n"
