@@ -155,7 +155,7 @@ class TrialReport:
             zeros for a frozen trial.
         trace_F: (reached,) tr F(k) after the update.
         one_off: (reached,) bool, the samples kept out of the update as one-off events
-            (``one_off_alpha``); all False for a frozen trial or with the setting off.
+            (``one_off_ratio``); all False for a frozen trial or with the setting off.
     """
 
     iteration: int
@@ -650,7 +650,7 @@ class IterativeNNController:
         self._level[:K] = level
 
     def _one_offs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The samples of this trial that carry a one-off event (``one_off_alpha``).
+        """The samples of this trial that carry a one-off event (``one_off_ratio``).
 
         An event (core/one_off.events: a residual against the probe's P that the
         noise floor does not explain) is a one-off unless the previous learning trial

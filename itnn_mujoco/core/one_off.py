@@ -1,4 +1,4 @@
-"""One-off events: samples the networks must not learn from (``one_off_alpha``).
+"""One-off events: samples the networks must not learn from (``one_off_ratio``).
 
 The networks learn along the iteration axis what repeats at each instant. A
 force that acts in one trial and not the next (a finger tip touching the table
