@@ -70,9 +70,9 @@ def _hold(ctrl, text: str) -> None:
     lo, hi, start = instant_span(text, "--hold", "150:200@5")
     update = ctrl._update  # the networks' batched update (after the trial ends)
 
-    def held(x, u):
+    def held(x, u, *rest):
         W, F = ctrl.networks.W[lo:hi].copy(), ctrl.networks.F[lo:hi].copy()
-        res = update(x, u)
+        res = update(x, u, *rest)
         if ctrl.iteration >= start:
             ctrl.networks.W[lo:hi], ctrl.networks.F[lo:hi] = W, F
         return res

@@ -84,3 +84,12 @@ def test_a_finger_tap_of_the_probed_trial_leaves_no_clipped_step_when_it_is_a_on
     assert script("clipped_step").main([*base, "--set", "controller.one_off_ratio=6"]) == 0
     out = capsys.readouterr().out
     assert "trial 2: RMS" in out and not _clipped(out)
+
+
+def test_burst_hold_wraps_the_controllers_update_as_it_is_called(capsys, script):
+    """--hold replaces the controller's batched update with one that undoes it for some
+    instants; it must take the update's arguments as end_trial passes them (the
+    samples kept out as one-offs among them), or every --hold run fails."""
+    args = ["--task", "two_link", "--iterations", "3", "--hold", "0:100000@1"]
+    assert script("burst").main(args) == 0
+    assert "converged at" in capsys.readouterr().out

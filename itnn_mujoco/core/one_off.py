@@ -5,23 +5,22 @@ force that acts in one trial and not the next (a finger tip touching the table
 from a far-off state, a box left on the table by a late lift-off) is a
 disturbance no local network can represent; fitted, it lands where the data
 cannot tell it apart from the dynamics, in Ĝ, and a later trial inverts it
-(docs/algorithm.md §9, "One-off events").
+(docs/algorithm.md §9, "`one_off_ratio`").
 
 The probe's coupling P(k) ≈ G gives each sample a residual with the drift
 differenced away and the commanded torque explained (core/probe.py):
 
     r(j) = Δa(j+1) − P(j+1) Δu(j+1),   a(k) = (z(k+1) − z(k)) / τ   (between samples j, j+1)
 
-Each joint's residual is standardised by its local robust scale (the median of
-|r_j| over ±``SMOOTH`` samples, / 0.6745: the standard deviation of Gaussian
-noise), and the pair of samples j, j+1 is flagged when
-
-    Σ_j (r_j / σ̂_j)² > χ²_n⁻¹(1 − α),
-
-a test that a Gaussian noise floor fails with probability α per sample. A
-flagged sample is an *event*; it is a *one-off* (and enters no update) unless
-the previous learning trial had an event within ``reach`` samples of it: what
-repeats is learned from its second occurrence on, what does not repeat never.
+The pair of samples j, j+1 is flagged when ‖r(j)‖ exceeds c times the median of
+‖r‖ over the ±``SMOOTH`` samples around it. c = 6 is the smallest value at which a
+Gaussian residual of even one joint is flagged at most once in 10⁴ samples
+(|N(0, 1)| > 6 × 0.674). A flagged sample is an *event*; it is a *one-off* (and
+enters no update) unless the previous learning trial had an event within
+``reach`` samples of it: what repeats is learned from its second occurrence on,
+what does not repeat never. A contact that lasts has a step in r only at its
+ends, and one that is a one-off only against another trial (a box left on the
+table where later trials lift it) none: this test does not see those.
 
 Shapes: K samples, n joints.
 """
@@ -33,10 +32,8 @@ from scipy.ndimage import maximum_filter1d, median_filter
 
 __all__ = ["SMOOTH", "events", "one_offs"]
 
-#: half-width (samples) of the window over which each joint's residual scale is taken
+#: half-width (samples) of the window over which the residual's median is taken
 SMOOTH = 10
-
-_MAD_TO_SIGMA = 0.6745  # median |N(0, 1)|
 
 
 def events(z: np.ndarray, u: np.ndarray, P: np.ndarray, tau: float, ratio: float) -> np.ndarray:
