@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         ncons.append(ncon)
         boxes.append(box)
         ups.append(rep.updated.copy())
-        offs.append(np.flatnonzero(rep.one_off) if rep.one_off is not None else np.zeros(0, int))
+        offs.append(np.flatnonzero(rep.one_off))
         if first is None:
             snaps = snaps[-2:]  # the trial before the burst is the one run again
             conv = converged_iteration(recs, cfg.segments.omega_d)
@@ -191,8 +191,11 @@ def main(argv: list[str] | None = None) -> int:
                 + (" (undone there by --hold)" if args.hold else "")
             )
     if cfg.one_off_ratio > 0:
-        kept_out = [f"trial {j}: k = {', '.join(map(str, offs[j]))}" for j in range(conv, b + 1)]
-        kept_out = [t for j, t in zip(range(conv, b + 1), kept_out, strict=True) if offs[j].size]
+        kept_out = [
+            f"trial {j}: k = {', '.join(map(str, offs[j]))}"
+            for j in range(conv, b + 1)
+            if offs[j].size
+        ]
         print(
             "samples kept out of the update as one-offs, from the converged trial to the "
             "burst: " + ("; ".join(kept_out) or "none")

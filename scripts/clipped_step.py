@@ -36,7 +36,6 @@ import mujoco
 import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
-from itnn_mujoco.core import controller as _controller
 from itnn_mujoco.core.network import coupling, drift
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.studies.sweep import instant_span, learning_setup
@@ -62,27 +61,18 @@ def _trial(env, ctrl):
 
 
 def _drop(ctrl, text: str) -> None:
-    """Keep trial TRIAL's samples FROM…TO−1 out of every update (``--drop``)."""
+    """Keep trial TRIAL's samples FROM…TO−1 out of every update (``--drop``): the
+    controller's own mask of samples that enter no update (as one-offs do)."""
     lo, hi, when = instant_span(text, "--drop", "83:90@0")
-    w = ctrl.config.window
-    windowed, single = _controller.windowed_update, _controller.dead_zone_update
+    update = ctrl._update  # the networks' batched update (after the trial ends)
 
-    def windowed_without(W, F, Y, dz, valid, **kw):
+    def without(x, u, rejected=None):
         if ctrl.iteration == when:
-            offsets = _controller.window_offsets(w)
-            js = np.arange(valid.shape[0])[:, None] + np.asarray(offsets)[None, :]
-            valid = valid & ~((js >= lo) & (js < hi))
-        return windowed(W, F, Y, dz, valid, **kw)
+            rejected = np.zeros(u.shape[0], bool) if rejected is None else rejected.copy()
+            rejected[lo:hi] = True
+        return update(x, u, rejected)
 
-    def single_without(W, F, Y, dz, **kw):
-        if ctrl.iteration == when and kw.get("active") is None:
-            active = np.ones(W.shape[0], bool)
-            active[lo:hi] = False  # window 0: instant k learns from sample k alone
-            kw["active"] = active
-        return single(W, F, Y, dz, **kw)
-
-    _controller.windowed_update = windowed_without
-    _controller.dead_zone_update = single_without
+    ctrl._update = without
 
 
 def main(argv: list[str] | None = None) -> int:

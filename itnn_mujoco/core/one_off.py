@@ -30,10 +30,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter1d, median_filter
 
-__all__ = ["SMOOTH", "events", "one_offs"]
+from itnn_mujoco.core.probe import SMOOTH  # the local residual level's half-width
 
-#: half-width (samples) of the window over which the residual's median is taken
-SMOOTH = 10
+__all__ = ["events", "one_offs"]
 
 
 def events(z: np.ndarray, u: np.ndarray, P: np.ndarray, tau: float, ratio: float) -> np.ndarray:

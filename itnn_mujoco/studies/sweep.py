@@ -127,7 +127,6 @@ _CASE_KEYS = {
 
 
 @functools.cache
-@functools.cache
 def code_digest() -> str:
     """A digest of what a cell's figures depend on besides its settings: the source of
     every module of this package, and the versions of MuJoCo and numpy (16 hex digits).
