@@ -83,7 +83,7 @@ def _hold(ctrl, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cell", help="a cell of the sweep spec, e.g. jaco_variants-v5-tuned-s0")
-    ap.add_argument("--spec", default="suite", help="the shipped sweep spec of --cell")
+    ap.add_argument("--spec", default="suite", help="sweep spec of --cell: a file or shipped name")
     ap.add_argument("--task", default="jaco_pick_place", help="without --cell: a task")
     ap.add_argument("--iterations", type=int, default=60)
     ap.add_argument("--set", action="append", default=[], help="override a task setting")

@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="jaco_pick_place", help="task file or shipped name")
     ap.add_argument("--cell", help="instead of --task: a cell of --spec, e.g. jaco-tuned-s0")
-    ap.add_argument("--spec", default="suite", help="the shipped sweep spec of --cell")
+    ap.add_argument("--spec", default="suite", help="sweep spec of --cell: a file or shipped name")
     ap.add_argument("--iterations", type=int, default=2, help="trials before the one examined")
     ap.add_argument("--set", action="append", default=[], help="override a task setting")
     ap.add_argument(

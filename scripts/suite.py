@@ -4,6 +4,8 @@
     python scripts/suite.py --iterations 100        a medium version (its own sweep folder)
     python scripts/suite.py --address HOST:PORT     on a Ray cluster
     python scripts/suite.py --docs-only             only rewrite the page from the table
+    python scripts/suite.py --spec suite-heldout --out docs/suite_heldout.md
+                                                    the held-out variants (another seed)
 
 Cells already finished (same task, controller, seed, trials, model file, package code,
 MuJoCo and numpy) are not run again: after a change of the controller's defaults or
@@ -39,6 +41,15 @@ INTRO = (
     "the Franka Panda is gymnasium-robotics' model (`tasks/panda_pick_place.toml`)."
 )
 
+HELDOUT = (
+    "Eight more Jaco pick-and-place variants, drawn from the suite's ranges (pick and place in "
+    "20 × 25 cm rectangles, box 0.1–0.6 kg, moves 1.0–1.3× faster) with seed 2 instead of the "
+    "suite's 1 (`itnn_mujoco/studies/specs/suite-heldout.toml`). No default was chosen or "
+    "checked on them: they show whether the suite's figures (docs/suite.md) hold on motions "
+    "nothing was tuned on. Tuned scheme (the defaults) and computed torque with the exact "
+    "(contact-free) model as the reference."
+)
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -59,7 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     else:
         table = run_sweep(spec, root=args.root, workers=args.workers, address=args.address)
     shown = [a for a in argv if a != "--docs-only"]
-    intro = INTRO
+    # what the page is about: the shipped suite's and held-out spec's own paragraphs;
+    # another spec has its description (the page's title)
+    intro = {"suite": INTRO, "suite-heldout": HELDOUT}.get(args.spec, "")
     if args.iterations is not None:
         intro += (
             f" This page is a shorter version: {args.iterations} trials per learning cell "

@@ -486,8 +486,9 @@ def learning_setup(
     *, task: str, cell: str | None = None, spec: str = "suite", overrides: Any = ()
 ) -> tuple[Any, Any]:
     """The task and controller settings a diagnosis script trains: ``task`` (a file or
-    shipped name), or, when given, the tuned or paper ``cell`` of the shipped sweep
-    ``spec``; ``overrides`` (``--set`` items) applied on top.
+    shipped name), or, when given, the tuned or paper ``cell`` of the sweep ``spec``
+    (a spec file or a shipped spec's name, as ``itnn sweep`` takes it); ``overrides``
+    (``--set`` items) applied on top.
 
     Raises:
         ItnnError: an unknown task, cell or override, or a baseline's cell.
@@ -498,7 +499,7 @@ def learning_setup(
     if cell is None:
         loaded = apply_overrides(load_task(task), list(overrides))
         return loaded, loaded.controller
-    found = load_sweep(SPECS_DIR / f"{spec}.toml").cell(cell, learning=True)
+    found = load_sweep(spec).cell(cell, learning=True)
     loaded = apply_overrides(found.task, list(overrides))
     return loaded, loaded.controller.for_scheme(found.controller)
 

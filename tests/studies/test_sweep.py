@@ -20,7 +20,7 @@ import pytest
 from itnn_mujoco.cli import main
 from itnn_mujoco.errors import ConfigError
 from itnn_mujoco.studies.engine import cell_rows, run_sweep
-from itnn_mujoco.studies.sweep import cell_row, load_sweep, result_figures
+from itnn_mujoco.studies.sweep import cell_row, learning_setup, load_sweep, result_figures
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
 
 REPO = Path(__file__).resolve().parents[2]
@@ -370,6 +370,20 @@ def test_the_suite_spec_covers_what_it_claims():
     assert all(c.iterations == 300 for c in spec.cells if c.controller != "computed_torque")
 
 
+def test_the_held_out_variants_are_new_draws_from_the_suites_ranges():
+    suite, held = load_sweep("suite"), load_sweep("suite-heldout")
+    tuned = lambda spec, case: [  # noqa: E731
+        c for c in spec.cells if c.case == case and c.controller == "tuned"
+    ]
+    seen, new = tuned(suite, "jaco_variants"), tuned(held, "jaco_heldout")
+    assert len(new) == 8 and all(c.iterations == 300 for c in new)
+    for key, (lo, hi) in (("mass", (0.1, 0.6)), ("speed", (1.0, 1.3))):  # the suite's ranges
+        assert all(lo <= c.params[key] <= hi for c in seen + new), key
+    # no held-out motion is one of the suite's
+    assert not {c.params["mass"] for c in new} & {c.params["mass"] for c in seen}
+    assert {c.controller for c in held.cells} == {"tuned", "computed_torque"}
+
+
 def test_a_cell_is_found_by_its_id_and_a_wrong_one_is_named():
     spec = load_sweep("suite")
     cell = spec.cell("jaco_variants-v2-tuned-s0", learning=True)
@@ -382,6 +396,19 @@ def test_a_cell_is_found_by_its_id_and_a_wrong_one_is_named():
     assert spec.cell("jaco-computed_torque-s0").controller == "computed_torque"
     with pytest.raises(ConfigError, match="a computed_torque cell does not learn"):
         spec.cell("jaco-computed_torque-s0", learning=True)
+
+
+def test_a_diagnosis_script_finds_a_cell_of_a_spec_file_as_of_a_shipped_spec(tmp_path):
+    spec_file = write_spec(tmp_path, seeds="[3]")
+    task, cfg = learning_setup(task="unused", cell="two_link-paper-s3", spec=str(spec_file))
+    assert task.name == "two_link" and cfg == task.controller.for_scheme("paper")
+    assert cfg.floor == 0 and cfg.probe == 0  # the plain scheme: no departure
+    task, cfg = learning_setup(
+        task="unused", cell="jaco_variants-v2-tuned-s0", overrides=["controller.gamma=0.5"]
+    )
+    assert task.name.endswith("~v2") and cfg.gamma == 0.5
+    with pytest.raises(ConfigError, match=r"'nonesuch'.*an existing sweep spec"):
+        learning_setup(task="unused", cell="two_link-paper-s3", spec="nonesuch")
 
 
 def test_suite_short_runs_and_writes_its_page(tmp_path):
