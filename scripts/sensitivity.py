@@ -73,9 +73,10 @@ def _figures(s: dict) -> str:
     )
 
 
-def table_markdown(table, key: str, values: list[str], command: str) -> str:
+def table_markdown(table, key: str, values: list[str], command: str, base: str = "suite") -> str:
+    what = "the suite" if base == "suite" else f"the spec `{base}`"
     lines = [
-        f"`{key}` over the cases of the suite, the tuned scheme from zero weights, "
+        f"`{key}` over the cases of {what}, the tuned scheme from zero weights, "
         f"{int(table['trials'].max())} trials per cell (`{command}`). The value replaces "
         "the task file's own; docs/suite.md defines the columns.",
         "",
@@ -99,7 +100,7 @@ def table_markdown(table, key: str, values: list[str], command: str) -> str:
         )
     lines += [
         "",
-        "Over the suite (every cell of the value):",
+        f"Over {what} (every cell of the value):",
         "",
         f"| {key} | cells ok | converged: median, worst (never) | late RMS: median, worst "
         "| bursts | clipped steps from the converged trial on |",
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--key", required=True, help="a task setting, e.g. controller.mu")
     ap.add_argument("--values", nargs="+", required=True, help="its values, as in --set")
-    ap.add_argument("--spec", default="suite", help="the shipped spec whose cases are used")
+    ap.add_argument("--spec", default="suite", help="spec of the cases: file or shipped name")
     ap.add_argument("--iterations", type=int, help="trials per cell (default: the spec's)")
     ap.add_argument("--out", help="also write the tables to this markdown file")
     ap.add_argument("--workers", type=int, help="parallel cells (default: every core)")
@@ -129,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     command = f"python scripts/sensitivity.py --key {args.key} --values {' '.join(args.values)}"
     if args.iterations is not None:
         command += f" --iterations {args.iterations}"
-    text = table_markdown(table, args.key, args.values, command)
+    if args.spec != "suite":
+        command += f" --spec {args.spec}"
+    text = table_markdown(table, args.key, args.values, command, args.spec)
     print(text)
     if args.out:
         Path(args.out).write_text(text)
