@@ -57,6 +57,11 @@ setting                paper      tuned       departure
                                               trial (a one-off contact) enters
                                               no update (c = 6: see §9, off by
                                               default)
+``settle``             ``0``      ``10``      once M trials within Ω_D lower
+                                              the error by < 10 %, the
+                                              networks stop updating; a
+                                              trial that leaves Ω_D or
+                                              triples the error reopens them
 ``blend``              ``0``      ``0``       the threshold rule made
                                               continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
@@ -256,6 +261,19 @@ class ControllerConfig:
         "one-off) enters no update; what repeats is learned from its second occurrence "
         "(core/one_off.py); 0: every sample",
     )
+    settle: int = doc(
+        10,
+        "M ≥ 0 trials: once every trial of the last 2M is full and within Ω_D and the "
+        "lowest trial error of the last M is not below settle_gain × the lowest of the M "
+        "before, the networks stop updating (the learning no longer lowers the error; "
+        "core/settle.py); they update again after a trial that stops early, leaves Ω_D or "
+        "whose error is 3× the settled one; 0: always update (the paper)",
+    )
+    settle_gain: float = doc(
+        0.9,
+        "in (0, 1): with settle = M, learning has settled when M trials improve the lowest "
+        "error by less than the factor (1 − settle_gain)",
+    )
     probe_axis: Literal["time", "iteration"] = doc(
         "time",
         "what the probe differences to cancel the drift f: 'time' Δa(k) = a(k) − a(k−1) "
@@ -290,6 +308,8 @@ class ControllerConfig:
             self.probe_run_floor,
             "a number in [0, 1]",
         )
+        check(self.settle >= 0, "settle", self.settle, "an integer ≥ 0 (trials; 0: off)")
+        check(0 < self.settle_gain < 1, "settle_gain", self.settle_gain, "a number in (0, 1)")
         check(
             self.one_off_ratio == 0 or self.one_off_ratio >= 2,
             "one_off_ratio",
@@ -451,6 +471,7 @@ _DEPARTURES = (
     "probe",
     "probe_run_floor",
     "one_off_ratio",
+    "settle",
 )
 
 
@@ -470,6 +491,7 @@ def _paper_base() -> dict[str, Any]:
         probe=0.0,
         probe_run_floor=0.0,
         one_off_ratio=0.0,
+        settle=0,
         segments=SegmentConfig(reset_allowance=False),
     )
 

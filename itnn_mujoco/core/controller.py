@@ -42,6 +42,7 @@ from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
 from itnn_mujoco.core.one_off import events, one_offs
 from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
+from itnn_mujoco.core.settle import Settle
 
 __all__ = ["IterativeNNController", "TrackingProblem", "TrialReport"]
 
@@ -242,6 +243,8 @@ class IterativeNNController:
         self._level = np.full(N, np.nan)
         # which samples of the last learning trial carried an event (config.one_off_ratio)
         self._events = np.zeros(N, bool)
+        # the networks stop updating once the learning no longer lowers the error
+        self.settle = Settle(config.settle, config.settle_gain) if config.settle > 0 else None
         covered = _kernel.covers(config) and _kernel.available()
         if kernel and not covered:
             raise ValueError("the compiled kernel does not cover this configuration")
@@ -283,6 +286,7 @@ class IterativeNNController:
             "splits": np.array(self.segmenter.state.splits, dtype=int),
             **({"error_level": self._level} if self.config.error_weighting else {}),
             **({"events": self._events} if self.config.one_off_ratio > 0 else {}),
+            **(self.settle.state() if self.settle is not None else {}),
             **({**self.probe.state(), "probe_prior": self._P0} if self.probe is not None else {}),
         }
 
@@ -311,6 +315,8 @@ class IterativeNNController:
             self._level[:] = state["error_level"]
         if "events" in state:
             self._events[:] = state["events"]
+        if self.settle is not None and "settle_history" in state:
+            self.settle.load(state)
         self._z_d[:] = self._z_d0 + self.z_offset
         self.iteration = int(state["iteration"])
         self.segmenter.state = SegmentState(
@@ -552,7 +558,20 @@ class IterativeNNController:
         updated = np.zeros(K, bool)
         w2 = delta2 = dW = e2 = np.zeros(K)
         rejected = np.zeros(K, bool)
-        if learn and K > 0:
+        err = tr["err"][: K + 1]
+        max_err = float(err[1:].max()) if K else 0.0
+        if K and self.config.segments.reset_allowance:
+            max_err = self._judged_error(tr["x"][: K + 1])
+        seg = self.config.segments
+        tracks = K == self.problem.N and (not seg.enabled or max_err <= seg.omega_d)
+        settle_change = None
+        if learn and self.settle is not None:
+            # judged with this trial: a trial that reopens the learning is learned from,
+            # the one that settles it is not
+            level = float(np.sqrt(np.mean(err[1:] ** 2))) if K else 0.0
+            settle_change = self.settle.end_trial(tracks, level)
+        settled = self.settle is not None and self.settle.settled
+        if learn and K > 0 and not settled:
             W_before = self.networks.W[:K].copy()
             z = tr["x"][: K + 1] @ self.problem.C.T
             probed = np.any(self._dither[:K] != 0, axis=1)
@@ -576,10 +595,6 @@ class IterativeNNController:
             e2 = np.einsum("kn,kn->k", res.E, res.E)
             step = self.networks.W[:K] - W_before  # (K, d, n)
             dW = np.sqrt(np.einsum("kij,kij->k", step, step))
-        err = tr["err"][: K + 1]
-        max_err = float(err[1:].max()) if K else 0.0
-        if K and self.config.segments.reset_allowance:
-            max_err = self._judged_error(tr["x"][: K + 1])
         events: list[Event] = []
         if learn:
             # the error of this trial, e(k, i), for the next trial's K term; samples
@@ -587,8 +602,6 @@ class IterativeNNController:
             self.e_prev[:] = 0.0
             self.e_prev[: K + 1] = self._z_d[: K + 1] - tr["x"][: K + 1] @ self.problem.C.T
             beta = self.config.position_learning
-            seg = self.config.segments
-            tracks = K == self.problem.N and (not seg.enabled or max_err <= seg.omega_d)
             if beta > 0 and tracks:
                 # z = q̇ + Λq tracked at the samples leaves a repeatable position error
                 # (the integrator's, between samples); once a whole trial is within Ω_D,
@@ -598,6 +611,9 @@ class IterativeNNController:
                 self.z_offset[1 : K + 1] = (1.0 - leak) * self.z_offset[1 : K + 1] + beta * e_pos
                 self._z_d[:] = self._z_d0 + self.z_offset
             events = self.segmenter.end_trial(self.iteration, K, max_err)
+            if settle_change is not None:
+                level = self.settle.level if settle_change == "settled" else max_err
+                events = [*events, Event(settle_change, self.iteration, K, tr["h"], level)]
             if self.config.init == "neighbour":
                 for ev in events:
                     if ev.kind == "extend":

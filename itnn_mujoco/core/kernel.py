@@ -997,6 +997,8 @@ _STEP_FIELDS = frozenset(
         "probe_run_floor",  # the probe's estimate: trial end, numpy
         "probe_axis",  # the probe's estimate: trial end, numpy
         "one_off_ratio",  # which samples the update uses: trial end, numpy
+        "settle",  # whether the networks update: trial end, numpy
+        "settle_gain",
         "error_weighting",  # trial end, numpy
         "prior_scale",  # F(k, 0): the networks' arrays
         "gamma",

@@ -30,15 +30,19 @@ class Event(NamedTuple):
     """A segmentation event at the end of a trial.
 
     Attributes:
-        kind: ``"split"``, ``"extend"`` or ``"converged"``.
+        kind: ``"split"``, ``"extend"`` or ``"converged"``; or, from the settle rule
+            (core/settle.py, not segmentation's), ``"settled"`` (the networks stop
+            updating) or ``"reopened"`` (they update again).
         iteration: the trial that caused it.
         at: the instant: the exit sample k* for a split, the old horizon for
-            an extension, N for converged.
+            an extension, N for converged, the samples reached for settled and
+            reopened.
         horizon: the horizon of the next trial.
-        error: the error that triggered it (rad, max over joints).
+        error: the error that triggered it (rad, max over joints; for settled the
+            settled level, the lowest RMS error of its last window).
     """
 
-    kind: Literal["split", "extend", "converged"]
+    kind: Literal["split", "extend", "converged", "settled", "reopened"]
     iteration: int
     at: int
     horizon: int
@@ -54,6 +58,16 @@ class Event(NamedTuple):
             return (
                 f"trial {self.iteration}: [0, {self.at}) within Ω_D "
                 f"(max {self.error:.4g}); extending to {self.horizon}"
+            )
+        if self.kind == "settled":
+            return (
+                f"trial {self.iteration}: learning settled at RMS {self.error:.4g} "
+                "(no longer lowers the error); the networks stop updating"
+            )
+        if self.kind == "reopened":
+            return (
+                f"trial {self.iteration}: error {self.error:.4g} past the settled level or "
+                "Ω_D; the networks update again"
             )
         return f"trial {self.iteration}: full horizon within Ω_D (max {self.error:.4g})"
 

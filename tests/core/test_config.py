@@ -55,6 +55,7 @@ PAPER = dict(
     error_weighting=False,
     svd_alignment=False,
     one_off_ratio=0.0,  # every sample is learned from
+    settle=0,  # the networks update after every trial
 )
 
 
@@ -73,6 +74,7 @@ def test_paper_scheme_is_the_papers():
         "floor",
         "probe",
         "probe_run_floor",
+        "settle",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
     assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance
