@@ -57,7 +57,8 @@ def test_the_rule_continues_from_its_state():
         a.end_trial(True, e)
     b = Settle(10, 0.9)
     b.load({k: np.array(v) for k, v in a.state().items()})
-    assert [a.end_trial(True, e) for e in errors[15:]] == [b.end_trial(True, e) for e in errors[15:]]
+    rest = errors[15:]
+    assert [a.end_trial(True, e) for e in rest] == [b.end_trial(True, e) for e in rest]
     with pytest.raises(ValueError, match="settle_history: shape"):
         Settle(4, 0.9).load(a.state())
 
