@@ -35,26 +35,23 @@ def _trial(G, N, *, push=None, seed=0, amp=1.0):
     return z, u
 
 
-G3 = np.array([[1.2, 0.2, 0.0], [0.2, 0.8, 0.1], [0.0, 0.1, 0.5]])
-
-
-def test_the_probes_model_explains_the_dither_and_the_drift():
+def test_the_probes_model_explains_the_dither_and_the_drift(first_order):
     """With P = G the residual is the torque noise alone: a random ±1 dither (a hundred
     times the noise) and the drift leave no event; a P 30 % off does not make one either
     (the error is spread over every sample, not above its neighbours)."""
     N = 400
-    z, u = _trial(G3, N)
-    P = np.broadcast_to(G3, (N, 3, 3))
+    z, u = _trial(first_order.G, N)
+    P = np.broadcast_to(first_order.G, (N, 3, 3))
     assert not events(z, u, P, TAU, 6.0).any()
     assert not events(z, u, 1.3 * P, TAU, 6.0).any()
 
 
-def test_a_tap_is_an_event_at_the_samples_either_side_of_it():
+def test_a_tap_is_an_event_at_the_samples_either_side_of_it(first_order):
     """A force for one period between samples m and m+1, 20× the dither's effect: the
     samples m−1, m, m+1 (the differences into and out of a(m)) and no others."""
     N, m = 400, 150
-    z, u = _trial(G3, N, push={m: np.array([20.0, -10.0, 5.0])})
-    P = np.broadcast_to(G3, (N, 3, 3))
+    z, u = _trial(first_order.G, N, push={m: np.array([20.0, -10.0, 5.0])})
+    P = np.broadcast_to(first_order.G, (N, 3, 3))
     assert np.flatnonzero(events(z, u, P, TAU, 6.0)).tolist() == [m - 1, m, m + 1]
 
 
@@ -84,47 +81,40 @@ def _controller(N, one_off_ratio):
     return IterativeNNController(problem, ControllerConfig(one_off_ratio=one_off_ratio))
 
 
-def _run(ctrl, push):
-    """One trial of z(k+1) = z(k) + τ (f + G u + J(k)) (first-order plant, z = x)."""
-    N = ctrl.problem.N
-    t = np.arange(N) * TAU
-    f = np.stack([0.5 * np.sin(2.0 * t + j) for j in range(3)], axis=1)
-    ctrl.start_trial()
-    x = np.zeros(3)
-    for k in range(N):
-        u = np.clip(ctrl.act(k, x), -5.0, 5.0)
-        x = x + TAU * (f[k] + G3 @ u + push.get(k, 0.0))
-        ctrl.observe(k, u, x)
-    return ctrl.end_trial()
+def _run(first_order, ctrl, push):
+    """One trial of the first-order plant with ``push`` {k: J}, a tap between k and k+1."""
+    return first_order.trial(ctrl, lambda k: push.get(k, 0.0))
 
 
 @pytest.mark.parametrize("repeats", [False, True])
-def test_a_one_off_tap_is_never_learned_and_a_repeating_one_from_its_second_time(repeats):
+def test_a_one_off_tap_is_never_learned_and_a_repeating_one_from_its_second_time(
+    repeats, first_order
+):
     """The controller keeps trial 0's tap out of the update (it has no earlier trial
     that had it); a tap that comes back at the same instant in trial 1 is learned from
     there on. With the setting off every sample is learned from."""
     N, m = 120, 60
     tap = {m: np.array([30.0, -20.0, 10.0])}
     ctrl = _controller(N, 6.0)
-    first = _run(ctrl, tap)
+    first = _run(first_order, ctrl, tap)
     assert set(np.flatnonzero(first.one_off)) >= {m - 1, m, m + 1}
-    second = _run(ctrl, tap if repeats else {})
+    second = _run(first_order, ctrl, tap if repeats else {})
     near = second.one_off[m - 3 : m + 4]
     assert not near.any()  # repeating: learned now; gone: nothing there to reject
     off = _controller(N, 0.0)
-    assert not _run(off, tap).one_off.any()
+    assert not _run(first_order, off, tap).one_off.any()
 
 
-def test_the_events_of_the_last_trial_are_part_of_the_checkpoint():
+def test_the_events_of_the_last_trial_are_part_of_the_checkpoint(first_order):
     """Resumed from its state, a controller judges the next trial's events as the
     original does (a tap seen once is accepted the second time)."""
     N, m = 120, 60
     tap = {m: np.array([30.0, -20.0, 10.0])}
     a = _controller(N, 6.0)
-    _run(a, tap)
+    _run(first_order, a, tap)
     b = _controller(N, 6.0)
     b.load_state_dict({k: np.array(v) for k, v in a.state_dict().items()})
-    ra, rb = _run(a, tap), _run(b, tap)
+    ra, rb = _run(first_order, a, tap), _run(first_order, b, tap)
     assert np.array_equal(ra.one_off, rb.one_off)
     assert np.array_equal(a.networks.W, b.networks.W)
 

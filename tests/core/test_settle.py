@@ -74,9 +74,6 @@ def test_settle_is_validated():
         ControllerConfig(settle=-1)
 
 
-G3 = np.array([[1.2, 0.2, 0.0], [0.2, 0.8, 0.1], [0.0, 0.1, 0.5]])
-
-
 def _controller(N, settle):
     x_d = np.zeros((N + 1, 3))
     x_d[:, 0] = 0.05 * np.sin(np.linspace(0, 3, N + 1))
@@ -84,22 +81,12 @@ def _controller(N, settle):
     return IterativeNNController(problem, ControllerConfig(settle=settle, position_learning=0.0))
 
 
-def _run(ctrl, push=None):
-    """One trial of z(k+1) = z(k) + τ (f + G u + J(k)) (first-order plant, z = x)."""
-    N = ctrl.problem.N
-    t = np.arange(N) * TAU
-    f = np.stack([0.5 * np.sin(2.0 * t + j) for j in range(3)], axis=1)
-    ctrl.start_trial()
-    x = np.zeros(3)
-    for k in range(N):
-        u = np.clip(ctrl.act(k, x), -50.0, 50.0)
-        x = x + TAU * (f[k] + G3 @ u + (push if push is not None and k >= N // 2 else 0.0))
-        if ctrl.observe(k, u, x):
-            break
-    return ctrl.end_trial()
+def _pushed(N, J):
+    """A constant push J on the second half of the trial (a changed plant)."""
+    return lambda k: J if k >= N // 2 else 0.0
 
 
-def test_settled_networks_do_not_move_and_a_changed_plant_reopens_them():
+def test_settled_networks_do_not_move_and_a_changed_plant_reopens_them(first_order):
     """On a repeating plant the networks settle, after which no instant is updated and
     the weights stay as they were; a constant push on the second half (a changed
     plant, its error far past the settled level) reopens the learning, and that
@@ -107,36 +94,36 @@ def test_settled_networks_do_not_move_and_a_changed_plant_reopens_them():
     ctrl = _controller(80, settle=3)
     kinds = []
     for _ in range(60):
-        rep = _run(ctrl)
+        rep = first_order.trial(ctrl)
         kinds += [ev.kind for ev in rep.events]
         if "settled" in kinds:
             break
     assert "settled" in kinds
     W = ctrl.networks.W.copy()
     for _ in range(3):
-        rep = _run(ctrl)
+        rep = first_order.trial(ctrl)
         assert not rep.updated.any()
     assert np.array_equal(ctrl.networks.W, W)
-    rep = _run(ctrl, push=np.array([2.0, -1.0, 0.5]))
+    rep = first_order.trial(ctrl, _pushed(80, np.array([2.0, -1.0, 0.5])))
     assert [ev.kind for ev in rep.events if ev.kind in ("settled", "reopened")] == ["reopened"]
     assert rep.updated.any() and not np.array_equal(ctrl.networks.W, W)
 
 
-def test_with_settle_off_the_updates_never_stop():
+def test_with_settle_off_the_updates_never_stop(first_order):
     ctrl = _controller(80, settle=0)
-    reps = [_run(ctrl) for _ in range(30)]
+    reps = [first_order.trial(ctrl) for _ in range(30)]
     assert all(not any(ev.kind == "settled" for ev in r.events) for r in reps)
     assert ctrl.settle is None and "settle_history" not in ctrl.state_dict()
 
 
-def test_the_settle_state_is_part_of_the_checkpoint():
+def test_the_settle_state_is_part_of_the_checkpoint(first_order):
     a = _controller(80, settle=3)
     for _ in range(8):
-        _run(a)
+        first_order.trial(a)
     b = _controller(80, settle=3)
     b.load_state_dict({k: np.array(v) for k, v in a.state_dict().items()})
     for _ in range(6):
-        ra, rb = _run(a), _run(b)
+        ra, rb = first_order.trial(a), first_order.trial(b)
         assert [e.kind for e in ra.events] == [e.kind for e in rb.events]
         assert np.array_equal(ra.updated, rb.updated)
     assert np.array_equal(a.networks.W, b.networks.W)
