@@ -6,6 +6,8 @@
     python scripts/suite.py --docs-only             only rewrite the page from the table
     python scripts/suite.py --spec suite-heldout --out docs/suite_heldout.md
                                                     the held-out variants (another seed)
+    python scripts/suite.py --spec suite-heldout-3 --out docs/suite_heldout_3.md
+                                                    the second held-out set (Jaco, Panda)
 
 Cells already finished (same task, controller, seed, trials, model file, package code,
 MuJoCo and numpy) are not run again: after a change of the controller's defaults or
@@ -50,6 +52,17 @@ HELDOUT = (
     "(contact-free) model as the reference."
 )
 
+HELDOUT3 = (
+    "The second held-out set: six Jaco variants drawn from the suite's ranges with seed 3, "
+    "and six variants of the Franka Panda task (pick and place in 20 × 25 cm rectangles "
+    "around its positions (0.5, ±0.15), box 0.1–0.4 kg, moves 1.0–1.3× faster), which the "
+    "suite has only as its shipped task (`itnn_mujoco/studies/specs/suite-heldout-3.toml`). "
+    "The spec was committed before it was first run, with the defaults of commit 4b00b8c "
+    "already fixed; the first held-out set (docs/suite_heldout.md) is the case `settle` was "
+    "built for, so this is the check nothing was chosen on. Tuned scheme (the defaults) and "
+    "computed torque with the exact (contact-free) model as the reference."
+)
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -72,7 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     shown = [a for a in argv if a != "--docs-only"]
     # what the page is about: the shipped suite's and held-out spec's own paragraphs;
     # another spec has its description (the page's title)
-    intro = {"suite": INTRO, "suite-heldout": HELDOUT}.get(args.spec, "")
+    intro = {"suite": INTRO, "suite-heldout": HELDOUT, "suite-heldout-3": HELDOUT3}.get(
+        args.spec, ""
+    )
     if args.iterations is not None:
         intro += (
             f" This page is a shorter version: {args.iterations} trials per learning cell "

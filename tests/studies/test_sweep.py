@@ -384,6 +384,25 @@ def test_the_held_out_variants_are_new_draws_from_the_suites_ranges():
     assert {c.controller for c in held.cells} == {"tuned", "computed_torque"}
 
 
+def test_the_second_held_out_set_is_new_to_both_and_has_a_second_arm():
+    suite, first, second = (load_sweep(n) for n in ("suite", "suite-heldout", "suite-heldout-3"))
+    tuned = lambda spec, case: [  # noqa: E731
+        c for c in spec.cells if c.case == case and c.controller == "tuned"
+    ]
+    jaco, panda = tuned(second, "jaco_heldout3"), tuned(second, "panda_heldout3")
+    assert len(jaco) == 6 and len(panda) == 6
+    assert all(c.iterations == 300 for c in jaco + panda)
+    assert {c.task.robot.kind for c in panda} == {"mjcf"}  # the Panda, not the Jaco
+    for c in jaco + panda:
+        assert 1.0 <= c.params["speed"] <= 1.3
+    assert all(0.1 <= c.params["mass"] <= 0.6 for c in jaco)
+    assert all(0.1 <= c.params["mass"] <= 0.4 for c in panda)
+    # no Jaco motion of this set is one of the suite's or of the first held-out set's
+    seen = tuned(suite, "jaco_variants") + tuned(first, "jaco_heldout")
+    assert not {c.params["mass"] for c in jaco} & {c.params["mass"] for c in seen}
+    assert {c.controller for c in second.cells} == {"tuned", "computed_torque"}
+
+
 def test_a_cell_is_found_by_its_id_and_a_wrong_one_is_named():
     spec = load_sweep("suite")
     cell = spec.cell("jaco_variants-v2-tuned-s0", learning=True)
