@@ -127,6 +127,12 @@ def main(argv: list[str] | None = None) -> int:
     table = run_sweep(
         spec, root=args.root, workers=args.workers, address=args.address, progress=False
     )
+    if not (table["status"] == "ok").any():
+        first = table.iloc[0]
+        raise SystemExit(
+            f"sensitivity.py: no cell of sweep {spec.name!r} finished ({len(table)} failed; "
+            f"{first['cell']}: {first['message']}); nothing written"
+        )
     command = f"python scripts/sensitivity.py --key {args.key} --values {' '.join(args.values)}"
     if args.iterations is not None:
         command += f" --iterations {args.iterations}"

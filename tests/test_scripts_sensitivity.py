@@ -46,3 +46,30 @@ def test_a_short_run_writes_one_row_per_case_and_value(tmp_path, script):
         assert f"| {v} | Jaco, variants |" in text
         assert f"| {v} | 2 of 2 |" in text
     assert "--key controller.window --values 0 2 --iterations 2" in text
+
+
+def test_a_sweep_whose_every_cell_failed_is_named_and_writes_nothing(tmp_path, monkeypatch, script):
+    """A sweep run with a package that does not import (e.g. edited while it ran) has
+    every cell failed: one line naming the sweep and the first cell's error, no page."""
+    import pandas as pd
+
+    mod = script("sensitivity")
+    failed = pd.DataFrame(
+        {
+            "cell": ["two_link+window=0-tuned-s0", "two_link+window=2-tuned-s0"],
+            "case": ["two_link+window=0", "two_link+window=2"],
+            "status": ["failed", "failed"],
+            "message": ["AttributeError: no attribute 'x'"] * 2,
+            "trials": pd.array([None, None], dtype="Int64"),
+        }
+    )
+    monkeypatch.setattr(mod, "run_sweep", lambda *a, **kw: failed)
+    out = tmp_path / "s.md"
+    argv = ["--key", "controller.window", "--values", "0", "2", "--spec", "suite-short"]
+    with pytest.raises(
+        SystemExit,
+        match=r"no cell of sweep .* finished \(2 failed; "
+        r"two_link\+window=0-tuned-s0: AttributeError",
+    ):
+        mod.main([*argv, "--iterations", "2", "--root", str(tmp_path), "--out", str(out)])
+    assert not out.exists()
