@@ -9,6 +9,13 @@ column compares M⁻¹(k) with its mean over the motion M̄⁻¹ (the eigenvalue
 M̄^-½ M⁻¹(k) M̄^-½): how far the coupling goes below and above what a run-wide
 estimate measures (``controller.probe_run_floor``).
 
+The column "trial-0 loop gain" is the largest eigenvalue, over the motion, of
+G P₀⁻¹/g₀ with G = M⁻¹: the one-step loop e ← (I − G Ḡ⁻¹) e that law (25)
+closes at an instant whose network holds no data (Ḡ = g₀P₀, the task's prior
+coupling and floor level at x = x_d, read from the controller the task
+builds). Above 2 the first trial's loop is unstable and its requests jump
+between the torque limits (docs/algorithm.md §9, "Trial 0 on a light arm").
+
     python scripts/arm_inertia.py [TASK ...]      (default: every shipped task)
 """
 
@@ -21,6 +28,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.testbed.environment import make_environment
 from itnn_mujoco.testbed.task import load_task, shipped_tasks
 
@@ -45,6 +53,13 @@ def along_motion(task) -> dict[str, float]:
     # the eigenvalues of M̄^{-½} M⁻¹(k) M̄^{-½}; probe_run_floor = c lifts every window to
     # ≥ c M̄⁻¹, so this minimum is how far below the mean the true coupling goes
     Minvs = np.array(Minvs)
+    # the first trial's one-step loop gain: eigenvalues of M⁻¹ (g₀P₀)⁻¹ (P₀ SPD: real)
+    ctrl = make_controller(env, task.controller)
+    gain = np.nan
+    if ctrl.probing:
+        m = ctrl.problem.m
+        Gbar = ctrl.floor_level(ctrl.basis(np.zeros(m))) * ctrl._P0
+        gain = float(np.max(np.linalg.eigvals(Minvs @ np.linalg.inv(Gbar)).real))
     Li = np.linalg.inv(np.linalg.cholesky(Minvs.mean(axis=0)))
     rel = np.linalg.eigvalsh(Li @ Minvs @ Li.T)
     return {
@@ -54,6 +69,7 @@ def along_motion(task) -> dict[str, float]:
         "along_max": float(np.max(quad)),
         "sigma_min": float(np.min(smin)),
         "sigma_max": float(np.max(smax)),
+        "loop_gain": gain,
     }
 
 
@@ -65,15 +81,15 @@ def main(argv: list[str] | None = None) -> int:
     ref = rows.get("jaco_pick_place", {}).get("along_median")
     print(
         "| task | v̂ᵀM⁻¹v̂ median | max | σ(M⁻¹) min … max | median / Jaco's "
-        "| λ(M̄^-½ M⁻¹ M̄^-½) min … max |"
+        "| λ(M̄^-½ M⁻¹ M̄^-½) min … max | trial-0 loop gain |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for n, r in rows.items():
         ratio = f"{r['along_median'] / ref:.0f}×" if ref else "—"
         print(
             f"| {n} | {r['along_median']:.3g} | {r['along_max']:.3g} | "
             f"{r['sigma_min']:.3g} … {r['sigma_max']:.3g} | {ratio} | "
-            f"{r['rel_min']:.2f} … {r['rel_max']:.2f} |"
+            f"{r['rel_min']:.2f} … {r['rel_max']:.2f} | {r['loop_gain']:.3g} |"
         )
     return 0
 

@@ -10,6 +10,11 @@ sample before and after the modification. It also lists every clipped step
 of that trial (instant, joint, request / limit). ``--cell`` takes a cell of a
 sweep spec instead of a task (a suite variant).
 
+``--per-joint`` prints, instead of the list, each joint's clipped steps and how
+many of them follow a request beyond the opposite limit (the Panda's trial 0:
+``python scripts/clipped_step.py --task panda_pick_place --iterations 0
+--per-joint``, docs/algorithm.md §9, "Trial 0 on a light arm").
+
 ``--contacts`` lists, for every clipped step, the contacts (body pairs) that an
 earlier trial had near that instant (within the learning window and 3 samples)
 and the examined trial has not there, with that trial's error: a contact the
@@ -92,6 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FROM:TO@TRIAL",
         help="an experiment: trial TRIAL's samples FROM…TO−1 enter no update, e.g. 83:90@0",
     )
+    ap.add_argument(
+        "--per-joint",
+        action="store_true",
+        help="per joint, the clipped steps and how many of them jump from beyond one limit "
+        "to beyond the other (a chattering loop), instead of the list of steps",
+    )
     args = ap.parse_args(argv)
     np.set_printoptions(precision=3, suppress=True, linewidth=140)
     try:
@@ -117,7 +128,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
     ratio = np.abs(rep.u_requested) / prob.u_max
     reach = ctrl.config.window + 3
-    for kk, j in zip(*np.nonzero(ratio > 1), strict=True):
+    if args.per_joint:
+        over = ratio > 1
+        req = rep.u_requested
+        # beyond the opposite limit one step before: a one-step loop with gain above 2
+        flips = over[1:] & over[:-1] & (np.sign(req[1:]) != np.sign(req[:-1]))
+        for j in range(prob.n):
+            print(
+                f"  joint {j}: {int(over[:, j].sum())} of {len(ratio)} steps clipped, "
+                f"{int(flips[:, j].sum())} beyond the opposite limit at the step before"
+            )
+    for kk, j in zip(*np.nonzero((ratio > 1) & (not args.per_joint)), strict=True):
         print(f"  clipped: k = {kk}, joint {j}, request / limit {ratio[kk, j]:.3f}")
         if not args.contacts:
             continue

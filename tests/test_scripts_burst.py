@@ -93,3 +93,26 @@ def test_burst_hold_wraps_the_controllers_update_as_it_is_called(capsys, script)
     args = ["--task", "two_link", "--iterations", "3", "--hold", "0:100000@1"]
     assert script("burst").main(args) == 0
     assert "converged at" in capsys.readouterr().out
+
+
+def test_clipped_step_per_joint_finds_the_light_arms_chattering_wrist(capsys, script):
+    """Trial 0 of the light arm runs on the prior P₀ alone, and its one-step loop is
+    unstable: the wrist (the smallest limit) jumps between its limits. --per-joint
+    counts, per joint, the clipped steps and those beyond the opposite limit a step
+    before; the two-link arm, whose trial 0 is a contraction, has none."""
+    assert (
+        script("clipped_step").main(["--task", "light_arm", "--iterations", "0", "--per-joint"])
+        == 0
+    )
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("  joint ")]
+    assert len(lines) == 4  # one per joint, no per-step listing
+    counts = [[int(w) for w in ln.replace(":", " ").split() if w.isdigit()] for ln in lines]
+    # "joint j: C of N steps clipped, A beyond ...": A ≤ C ≤ N
+    assert all(a <= c <= n for _, c, n, a in counts)
+    _, clipped, steps, alternating = counts[3]  # the wrist
+    assert clipped > steps // 2 and alternating > 0.9 * clipped
+    assert (
+        script("clipped_step").main(["--task", "two_link", "--iterations", "0", "--per-joint"]) == 0
+    )
+    two = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("  joint ")]
+    assert len(two) == 2 and all(" 0 of " in ln and " 0 beyond" in ln for ln in two)
