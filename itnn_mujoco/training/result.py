@@ -262,10 +262,15 @@ class TrainingResult:
         )
         full = np.array([r.full for r in self.records])
         rms, mx = self.array("rms_joint_error"), self.array("max_joint_error")
-        ax.semilogy(it, mx, color="tab:orange", lw=1, label="max |q_d − q| (all trials)")
-        ax.semilogy(
-            it[full],
-            rms[full],
+        ax.set_yscale("log")
+        # a log axis shows only positive errors (a trial cut at k = 0 has none; a run
+        # may have no full-horizon trial): what is not positive is left out, not warned on
+        shown = mx > 0
+        ax.plot(it[shown], mx[shown], color="tab:orange", lw=1, label="max |q_d − q| (all trials)")
+        good = full & (rms > 0)
+        ax.plot(
+            it[good],
+            rms[good],
             "o-",
             ms=2.5,
             color="tab:blue",
