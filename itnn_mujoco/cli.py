@@ -156,6 +156,30 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     return arrays, meta, task, cfg
 
 
+def _torque_demand(env: Any) -> str:
+    """'' or one line: the planned motion asks for more than the torque limits.
+
+    The testbed's check (the controller is never told): the contact-free inverse
+    dynamics of the planned trajectory against each joint's limit. Above 1 no
+    controller can track the motion within the limits.
+    """
+    import numpy as np
+
+    demand = np.abs(env.model_access().planned_torque()) / env.torque_limits  # (N+1, n)
+    k, j = np.unravel_index(int(np.argmax(demand)), demand.shape)
+    if demand[k, j] <= 1.0:
+        return ""
+    name = env.trajectory.joint_names[j]
+    over = np.flatnonzero(demand.max(axis=1) > 1.0)
+    return (
+        f"the planned motion asks for {demand[k, j]:.2f}× the torque limit of {name} at "
+        f"t = {k * env.tau:.2f} s, and more than a limit at {over.size} of its {demand.shape[0]} "
+        "samples (contact-free inverse dynamics of the arm's model, payload not included): no "
+        "controller can track it there; slow it (robot.max_velocity, robot.max_acceleration) "
+        "or check the model's torque limits and gravity"
+    )
+
+
 def _fault_logger(quiet: bool) -> Any:
     """``on_trial`` callback: one line on stderr for each trial cut by a fault."""
 
@@ -378,6 +402,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"itnn train: task {task.name} ({task.source}), {what}, {trials} -> {run_dir}")
     if task.disturbances.active:
         print(f"  disturbances: {task.disturbances.describe()}")
+    over = _torque_demand(env)
+    if over:
+        print(f"itnn train: warning: {over}", file=sys.stderr)
 
     def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C
         raise KeyboardInterrupt

@@ -549,3 +549,17 @@ def test_demo_learns_the_synthetic_plant(capsys):
     paper, tuned = out.strip().splitlines()[-2:]
     assert paper.startswith("paper:") and tuned.startswith("tuned:")
     assert "within Ω_D at trial 1;" in tuned or "within Ω_D at trial 2;" in tuned
+
+
+def test_train_warns_when_the_planned_motion_needs_more_than_the_torque_limits(tmp_path, capsys):
+    """The two-link's moves made 20× more aggressive (200 rad/s²) ask the motors for
+    more than their limits (contact-free inverse dynamics): one warning line on stderr,
+    naming the joint, and the run goes on; the shipped task asks for less and gets none."""
+    fast = ["--set", "robot.max_acceleration=[200]", "--set", "robot.max_velocity=[10]"]
+    base = ["train", "two_link", "--iterations", "1", "--no-record", "--quiet"]
+    code, _, err = run(capsys, *base, "--runs", tmp_path / "fast", *fast)
+    assert code == 0
+    (line,) = [ln for ln in err.splitlines() if ln.startswith("itnn train: warning:")]
+    assert "× the torque limit of" in line and "robot.max_velocity" in line
+    code, _, err = run(capsys, *base, "--runs", tmp_path / "shipped")
+    assert code == 0 and "warning" not in err

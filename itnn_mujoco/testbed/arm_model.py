@@ -93,6 +93,20 @@ class ArmModel:
         mujoco.mj_inverse(self.contact_free, d)
         return d.qfrc_inverse[self._dof].copy()
 
+    def planned_torque(self) -> np.ndarray:
+        """u_d (N+1, n), N·m: the contact-free inverse dynamics of the planned motion
+        (q_d, q̇_d, q̈_d), every other degree of freedom (fingers, box) at the reset state.
+
+        A free payload is not carried by the contact-free copy, so this is a lower bound
+        on what the motion asks of the motors while it holds one. Resets the environment.
+        """
+        env = self._env
+        env.reset()
+        traj = env.trajectory
+        return np.array(
+            [self.inverse_dynamics(traj.q[k], traj.qd[k], traj.qdd[k]) for k in range(traj.N + 1)]
+        )
+
     def set_body_mass(self, body: int, mass: float, inertia: np.ndarray) -> None:
         """Follow a payload change of the simulated model (mass kg, inertia kg·m²)."""
         cf = self.contact_free
