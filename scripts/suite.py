@@ -64,6 +64,16 @@ HELDOUT3 = (
 )
 
 
+HELDOUT_ARMS = (
+    "The two-link, 3-DOF and light 4-DOF arms on motions in no task file: four variants of "
+    "each shipped task with every waypoint shifted by one draw (±6 cm, the planar two-link "
+    "in its plane only, the light arm ±4 cm) and moves 1.0–1.3× faster, seed 3 "
+    "(`itnn_mujoco/studies/specs/suite-heldout-arms.toml`). The spec was committed before "
+    "its first run, with the defaults of commit 4b00b8c fixed. Tuned scheme (the defaults) "
+    "and computed torque with the exact (contact-free) model as the reference."
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default="suite", help="sweep spec (default: the shipped suite)")
@@ -85,9 +95,12 @@ def main(argv: list[str] | None = None) -> int:
     shown = [a for a in argv if a != "--docs-only"]
     # what the page is about: the shipped suite's and held-out spec's own paragraphs;
     # another spec has its description (the page's title)
-    intro = {"suite": INTRO, "suite-heldout": HELDOUT, "suite-heldout-3": HELDOUT3}.get(
-        args.spec, ""
-    )
+    intro = {
+        "suite": INTRO,
+        "suite-heldout": HELDOUT,
+        "suite-heldout-3": HELDOUT3,
+        "suite-heldout-arms": HELDOUT_ARMS,
+    }.get(args.spec, "")
     if args.iterations is not None:
         intro += (
             f" This page is a shorter version: {args.iterations} trials per learning cell "
