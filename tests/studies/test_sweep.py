@@ -403,6 +403,25 @@ def test_the_second_held_out_set_is_new_to_both_and_has_a_second_arm():
     assert {c.controller for c in second.cells} == {"tuned", "computed_torque"}
 
 
+def test_the_other_arms_held_out_motions_are_shifted_draws_of_their_tasks():
+    spec = load_sweep("suite-heldout-arms")
+    tuned = [c for c in spec.cells if c.controller == "tuned"]
+    by_case = {}
+    for c in tuned:
+        by_case.setdefault(c.case, []).append(c)
+    assert set(by_case) == {"two_link_heldout", "three_dof_heldout", "light_arm_heldout"}
+    bound = {"two_link_heldout": 0.06, "three_dof_heldout": 0.06, "light_arm_heldout": 0.04}
+    for case, cells in by_case.items():
+        assert len(cells) == 4 and all(c.iterations == 300 for c in cells)
+        for c in cells:
+            shift = np.array([c.params[k] for k in ("shift_x", "shift_y", "shift_z")])
+            assert np.all(np.abs(shift) <= bound[case]) and np.any(shift != 0), c.id
+            assert 1.0 <= c.params["speed"] <= 1.3
+    # the planar arm moves in its plane
+    assert all(c.params["shift_y"] == 0.0 for c in by_case["two_link_heldout"])
+    assert {c.controller for c in spec.cells} == {"tuned", "computed_torque"}
+
+
 def test_a_cell_is_found_by_its_id_and_a_wrong_one_is_named():
     spec = load_sweep("suite")
     cell = spec.cell("jaco_variants-v2-tuned-s0", learning=True)
