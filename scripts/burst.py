@@ -135,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
                 first, stop = after[0], i + 1 + args.after
     late = late_error(recs).median
     print(
-        f"converged at {conv}; late RMS (median of the last 15 full trials) "
-        + ("—" if late is None else f"{late:.3g} rad")
+        f"converged at {conv}; late RMS (median of the last 15 full trials of the "
+        f"{len(recs)} run) " + ("—" if late is None else f"{late:.3g} rad")
     )
     if first is None:
         print(f"no burst after convergence in {len(recs)} trials")
