@@ -128,8 +128,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
     ratio = np.abs(rep.u_requested) / prob.u_max
     reach = ctrl.config.window + 3
+    over = ratio > 1
     if args.per_joint:
-        over = ratio > 1
         req = rep.u_requested
         # beyond the opposite limit one step before: a one-step loop with gain above 2
         flips = over[1:] & over[:-1] & (np.sign(req[1:]) != np.sign(req[:-1]))
@@ -138,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"  joint {j}: {int(over[:, j].sum())} of {len(ratio)} steps clipped, "
                 f"{int(flips[:, j].sum())} beyond the opposite limit at the step before"
             )
-    for kk, j in zip(*np.nonzero((ratio > 1) & (not args.per_joint)), strict=True):
+    listed = () if args.per_joint else zip(*np.nonzero(over), strict=True)
+    for kk, j in listed:
         print(f"  clipped: k = {kk}, joint {j}, request / limit {ratio[kk, j]:.3f}")
         if not args.contacts:
             continue
