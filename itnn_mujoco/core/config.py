@@ -57,6 +57,11 @@ setting                paper      tuned       departure
                                               trial (a one-off contact) enters
                                               no update (c = 6: see §9, off by
                                               default)
+``retraction``         ``0``      ``6``       with the probe, an instant whose
+                                              probed visit had an event (c × the
+                                              local median residual) near it
+                                              drops its probed samples at its
+                                              first unprobed visit (§9)
 ``settle``             ``0``      ``10``      once M trials within Ω_D lower
                                               the error by < 10 %, the
                                               networks stop updating; a
@@ -261,6 +266,14 @@ class ControllerConfig:
         "one-off) enters no update; what repeats is learned from its second occurrence "
         "(core/one_off.py); 0: every sample",
     )
+    retraction: float = doc(
+        6.0,
+        "c ≥ 0: with the probe, an instant whose probed visit has an event (a residual "
+        "against the probe's P(k) above c times its neighbours' median: a contact, an "
+        "impact) within the learning window + 1 samples keeps a second estimate without "
+        "its probed samples, and takes it at its first unprobed visit (core/retraction.py); "
+        "0: the probed samples stay",
+    )
     settle: int = doc(
         10,
         "M ≥ 0 trials: once every trial of the last 2M is full and within Ω_D and the "
@@ -310,6 +323,12 @@ class ControllerConfig:
         )
         check(self.settle >= 0, "settle", self.settle, "an integer ≥ 0 (trials; 0: off)")
         check(0 < self.settle_gain < 1, "settle_gain", self.settle_gain, "a number in (0, 1)")
+        check(
+            self.retraction == 0 or self.retraction >= 2,
+            "retraction",
+            self.retraction,
+            "0 (off) or a number ≥ 2 (times the local median residual)",
+        )
         check(
             self.one_off_ratio == 0 or self.one_off_ratio >= 2,
             "one_off_ratio",
@@ -395,7 +414,8 @@ class ControllerConfig:
         ``given`` holds the settings a file or the command line named explicitly
         (field name → the value as given). While the probe is off (probe = 0) its own
         settings do nothing; one of them given with a value other than its off one
-        (probe_trials 1, probe_axis 'time', probe_run_floor 0, one_off_ratio 0) is an
+        (probe_trials 1, probe_axis 'time', probe_run_floor 0, one_off_ratio 0,
+        retraction 0) is an
         error naming it
         (``key`` formats its name, e.g. ``"--set controller.{}"``).
 
@@ -471,6 +491,7 @@ _DEPARTURES = (
     "probe",
     "probe_run_floor",
     "one_off_ratio",
+    "retraction",
     "settle",
 )
 
@@ -491,13 +512,20 @@ def _paper_base() -> dict[str, Any]:
         probe=0.0,
         probe_run_floor=0.0,
         one_off_ratio=0.0,
+        retraction=0.0,
         settle=0,
         segments=SegmentConfig(reset_allowance=False),
     )
 
 
 # the probe's own settings (inert while probe = 0; their off values are paper()'s)
-_PROBE_SETTINGS = ("probe_trials", "probe_axis", "probe_run_floor", "one_off_ratio")
+_PROBE_SETTINGS = (
+    "probe_trials",
+    "probe_axis",
+    "probe_run_floor",
+    "one_off_ratio",
+    "retraction",
+)
 
 
 def _broadcast(values: tuple[float, ...], n: int, key: str) -> np.ndarray:

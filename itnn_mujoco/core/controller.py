@@ -40,7 +40,9 @@ from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
 from itnn_mujoco.core.one_off import events, one_offs
+from itnn_mujoco.core.one_off import events as residual_events
 from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
+from itnn_mujoco.core.retraction import Retraction, tainted
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 from itnn_mujoco.core.settle import Settle
 
@@ -157,6 +159,8 @@ class TrialReport:
         trace_F: (reached,) tr F(k) after the update.
         one_off: (reached,) bool, the samples kept out of the update as one-off events
             (``one_off_ratio``); all False for a frozen trial or with the setting off.
+        retracted: (reached,) bool, the instants whose estimate this trial's end
+            replaced by the one without their probed samples (``retraction``).
     """
 
     iteration: int
@@ -179,6 +183,7 @@ class TrialReport:
     trace_F: np.ndarray | None = None
     e2: np.ndarray | None = None
     one_off: np.ndarray | None = None
+    retracted: np.ndarray | None = None
 
     @property
     def n_updated(self) -> int:
@@ -270,6 +275,10 @@ class IterativeNNController:
             e_omega = config.segments.omega * np.abs(C_pos).sum(axis=1)
             self._P0 = prior_coupling(e_omega, problem.u_max, problem.tau)
             self._set_metric()
+        # the tainted instants' estimates without their probed samples (config.retraction)
+        self.retraction: Retraction | None = None
+        if self.probing and config.retraction > 0:
+            self.retraction = Retraction(self.networks.d, n)
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -286,6 +295,7 @@ class IterativeNNController:
             "splits": np.array(self.segmenter.state.splits, dtype=int),
             **({"error_level": self._level} if self.config.error_weighting else {}),
             **({"events": self._events} if self.config.one_off_ratio > 0 else {}),
+            **(self.retraction.state() if self.retraction is not None else {}),
             **(self.settle.state() if self.settle is not None else {}),
             **({**self.probe.state(), "probe_prior": self._P0} if self.probe is not None else {}),
         }
@@ -304,8 +314,14 @@ class IterativeNNController:
         for key, arr in targets:  # check everything before changing anything
             if np.shape(state[key]) != arr.shape:
                 raise ValueError(f"{key}: shape {np.shape(state[key])}, expected {arr.shape}")
+        pending = None
+        if self.retraction is not None:
+            pending = Retraction(self.networks.d, self.problem.n)
+            pending.load(state)  # (checked before anything changes, too)
         for key, arr in targets:
             arr[...] = state[key]
+        if pending is not None:
+            self.retraction = pending
         if self.probe is not None:
             self.probe.load(state)
             if "probe_prior" in state:
@@ -558,6 +574,7 @@ class IterativeNNController:
         updated = np.zeros(K, bool)
         w2 = delta2 = dW = e2 = np.zeros(K)
         rejected = np.zeros(K, bool)
+        retracted = np.zeros(K, bool)
         err = tr["err"][: K + 1]
         max_err = float(err[1:].max()) if K else 0.0
         if K and self.config.segments.reset_allowance:
@@ -588,9 +605,20 @@ class IterativeNNController:
                 # judged with this trial's P: the probe is updated first (it does not
                 # depend on the networks)
                 rejected = self._one_offs(z, tr["u"][:K])
+            if self.retraction is not None and probed.any():
+                # judged with this trial's P, like the one-offs; the second estimate
+                # starts from the instants' estimates before this visit's samples
+                ev = residual_events(
+                    z, tr["u"][:K], self.P[:K], self.problem.tau, self.config.retraction
+                )
+                rows = np.nonzero(tainted(ev, probed, self.config.window + 1))[0]
+                self.retraction.add(rows, self.networks.W[rows], self.networks.F[rows])
+            rho = None
             if self.config.error_weighting:
-                self._weigh_by_error(tr["err"][: K + 1])
+                rho = self._weigh_by_error(tr["err"][: K + 1])
             res = self._update(tr["x"][: K + 1], tr["u"][:K], rejected)
+            if self.retraction is not None and len(self.retraction):
+                retracted = self._retract(tr["x"][: K + 1], tr["u"][:K], rejected, probed, rho)
             updated, w2, delta2 = res.updated, res.w2, res.delta2
             e2 = np.einsum("kn,kn->k", res.E, res.E)
             step = self.networks.W[:K] - W_before  # (K, d, n)
@@ -639,13 +667,14 @@ class IterativeNNController:
             trace_F=np.trace(self.networks.F[:K], axis1=1, axis2=2),
             e2=e2,
             one_off=rejected,
+            retracted=retracted,
         )
         if learn:
             self.iteration += 1
         self._trial = None
         return report
 
-    def _weigh_by_error(self, err: np.ndarray) -> None:
+    def _weigh_by_error(self, err: np.ndarray) -> np.ndarray:
         """Forget the earlier trials of instants 0 … K−1 by how much closer to x_d this one ran.
 
         Weighted least squares with weights 1/max(e, Ω_D)² is recursive least squares
@@ -653,6 +682,7 @@ class IterativeNNController:
         every eigenvalue of F is kept ≤ κγ, the prior's (no wind-up, and the
         forgetting acts on the directions the samples excite; identification.discount).
         Within Ω_D, ρ = 1: plain least squares. err: (K+1,) the trial's errors e(k).
+        Returns ρ (K,).
         """
         K = err.shape[0] - 1
         od = self.config.segments.omega_d
@@ -664,6 +694,40 @@ class IterativeNNController:
             F = self.networks.F[:K]
             F[forget] = discount(F[forget], rho[forget], self.networks.gamma)
         self._level[:K] = level
+        return rho
+
+    def _retract(
+        self,
+        x: np.ndarray,
+        u: np.ndarray,
+        rejected: np.ndarray | None,
+        probed: np.ndarray,
+        rho: np.ndarray | None,
+    ) -> np.ndarray:
+        """The second estimates (``retraction``) of the pending instants this trial
+        reached: discounted by the same ρ and updated with the trial's samples but
+        the probed ones; an instant this trial visited unprobed takes its second
+        estimate. x: (K+1, m); u, probed: (K,); rho: (K,) or None (no discount).
+        Returns (K,) bool, the instants whose estimate was replaced."""
+        K = u.shape[0]
+        ret, net = self.retraction, self.networks
+        sel = ret.within(K)
+        ks = ret.rows[sel]
+        W, F = ret.W[sel], ret.F[sel]
+        if rho is not None:
+            forget = rho[ks] < 1.0
+            if forget.any():
+                F[forget] = discount(F[forget], rho[ks][forget], net.gamma)
+        out = probed if rejected is None else (rejected | probed)
+        res = self._fit(x, u, out, ks, W, F)
+        ret.W[sel], ret.F[sel] = res.W, res.F
+        keep = np.ones(len(ret), bool)
+        keep[np.nonzero(sel)[0][~probed[ks]]] = False
+        rows, W2, F2 = ret.take(keep)
+        net.W[rows], net.F[rows] = W2, F2
+        retracted = np.zeros(K, bool)
+        retracted[rows] = True
+        return retracted
 
     def _one_offs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The samples of this trial that carry a one-off event (``one_off_ratio``).
@@ -706,6 +770,26 @@ class IterativeNNController:
 
         ``rejected`` (K,) bool: samples that enter no instant's update (one-offs).
         """
+        net = self.networks
+        K = u.shape[0]
+        res = self._fit(x, u, rejected, np.arange(K), net.W[:K], net.F[:K])
+        net.W[:K] = res.W
+        net.F[:K] = res.F
+        net.trained[:K] |= res.updated
+        return res
+
+    def _fit(
+        self,
+        x: np.ndarray,
+        u: np.ndarray,
+        rejected: np.ndarray | None,
+        ks: np.ndarray,
+        W: np.ndarray,
+        F: np.ndarray,
+    ) -> Update:
+        """The update (6)–(10) of the instants ``ks`` (r,) ⊆ 0 … K−1 from estimates
+        W (r, d, n), F (r, d, d), with a trial's x (K+1, m), u (K, n); ``rejected``
+        (K,) bool or None: samples that enter no update. Changes nothing."""
         cfg, net, prob = self.config, self.networks, self.problem
         K = u.shape[0]
         z = x @ prob.C.T  # (K+1, n)
@@ -721,23 +805,17 @@ class IterativeNNController:
         )
         w = cfg.window
         if w == 0:
-            phi = self.basis((x[:K] - prob.x_d[:K]) * self._inv_scale)  # (K, L)
+            phi = self.basis((x[ks] - prob.x_d[ks]) * self._inv_scale)  # (r, L)
             if rejected is not None and rejected.any():
-                kw["active"] = ~rejected
-            res = dead_zone_update(net.W[:K], net.F[:K], regressor(phi, u), dz, **kw)
-        else:
-            offsets = window_offsets(w)
-            ks = np.arange(K)
-            js = ks[:, None] + np.asarray(offsets)[None, :]  # (K, S)
-            valid = (js >= 0) & (js < K)
-            jc = np.clip(js, 0, K - 1)
-            if rejected is not None:
-                valid &= ~rejected[jc]
-            # φ of sample j seen from instant k's desired state
-            phi = self.basis((x[jc] - prob.x_d[ks][:, None, :]) * self._inv_scale)
-            Y = regressor(phi, u[jc])  # (K, S, d)
-            res = windowed_update(net.W[:K], net.F[:K], Y, dz[jc], valid, **kw)
-        net.W[:K] = res.W
-        net.F[:K] = res.F
-        net.trained[:K] |= res.updated
-        return res
+                kw["active"] = ~rejected[ks]
+            return dead_zone_update(W, F, regressor(phi, u[ks]), dz[ks], **kw)
+        offsets = window_offsets(w)
+        js = ks[:, None] + np.asarray(offsets)[None, :]  # (r, S)
+        valid = (js >= 0) & (js < K)
+        jc = np.clip(js, 0, K - 1)
+        if rejected is not None:
+            valid &= ~rejected[jc]
+        # φ of sample j seen from instant k's desired state
+        phi = self.basis((x[jc] - prob.x_d[ks][:, None, :]) * self._inv_scale)
+        Y = regressor(phi, u[jc])  # (r, S, d)
+        return windowed_update(W, F, Y, dz[jc], valid, **kw)

@@ -997,6 +997,7 @@ _STEP_FIELDS = frozenset(
         "probe_run_floor",  # the probe's estimate: trial end, numpy
         "probe_axis",  # the probe's estimate: trial end, numpy
         "one_off_ratio",  # which samples the update uses: trial end, numpy
+        "retraction",  # which estimate the networks hold: trial end, numpy
         "settle",  # whether the networks update: trial end, numpy
         "settle_gain",
         "error_weighting",  # trial end, numpy

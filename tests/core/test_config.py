@@ -55,6 +55,7 @@ PAPER = dict(
     error_weighting=False,
     svd_alignment=False,
     one_off_ratio=0.0,  # every sample is learned from
+    retraction=0.0,  # the probe is off, and no sample is taken back out
     settle=0,  # the networks update after every trial
 )
 

@@ -1,0 +1,114 @@
+"""Retraction: a probed visit's samples near an event taken back out (``retraction``).
+
+The probe's visit of an instant (its first, from weights that know nothing of
+it) runs far from x_d (the Jaco's trial 0: 35–123 mrad) and adds a random ±a ū
+torque. It is the one visit that excites every direction of Ĝ, and so the
+only one whose samples decide Ĝ in the directions later visits leave
+unexcited. Where that far-off visit touched something no later visit touches
+(a finger tip on the table, a box left on it by a late lift-off), the
+least squares fit the contact's force partly into those directions of Ĝ;
+``error_weighting`` forgets the visit only in the directions new samples
+excite, so the fit stays, and the next trial inverts it (docs/algorithm.md
+§9, "Where the last clipped steps come from").
+
+This keeps, beside the estimate (Ŵ, F) of each such instant, the estimate
+without its probed samples: the same prior, the same discounts and the same
+updates, with every probed sample kept out. At the instant's first unprobed
+visit, once that visit's samples are in, the second replaces the first. An
+instant is *tainted*, and gets the second estimate, when its probed visit has
+an event (core/one_off.events: a residual against the probe's P above c times
+its local median) within the learning window + 1 samples: only there can a
+probed sample carry a force the networks cannot represent. Elsewhere the
+probed samples stay, and with them the excitation they give Ĝ (an arm whose
+Ĝ needs them, the light arm, keeps them; docs/algorithm.md §9).
+
+The events are judged on the probed visit's own time series, with the P
+that visit measured: this needs no other trial and no model. A contact that
+lasts has a step in the residual at its ends only; the window around each end
+covers a contact's first and last few samples, and the instants between two
+ends whose window holds neither keep their probed samples.
+
+Shapes: N instants, d = (n+1)L regressor entries, n outputs; r pending rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d
+
+__all__ = ["Retraction", "tainted"]
+
+
+def tainted(flagged: np.ndarray, probed: np.ndarray, reach: int) -> np.ndarray:
+    """The probed instants with an event within ``reach`` samples.
+
+    Args:
+        flagged: (K,) bool, the trial's events (core/one_off.events).
+        probed: (K,) bool, the instants the probe excited in this trial.
+        reach: samples (≥ 0) an event's force can reach an instant's update
+            (the learning window + 1).
+
+    Returns:
+        (K,) bool.
+    """
+    flagged = np.asarray(flagged, bool)
+    if not flagged.any():
+        return np.zeros_like(flagged)
+    near = maximum_filter1d(flagged.astype(np.uint8), size=2 * reach + 1, mode="constant") > 0
+    return near & np.asarray(probed, bool)
+
+
+class Retraction:
+    """The pending instants' estimates without their probed samples.
+
+    ``rows`` (r,) are the tainted instants not yet replaced, in increasing order;
+    ``W`` (r, d, n) and ``F`` (r, d, d) their estimates without probed samples.
+    """
+
+    def __init__(self, d: int, n: int) -> None:
+        self.rows = np.zeros(0, dtype=int)
+        self.W = np.zeros((0, d, n))
+        self.F = np.zeros((0, d, d))
+
+    def __len__(self) -> int:
+        return int(self.rows.size)
+
+    def add(self, rows: np.ndarray, W: np.ndarray, F: np.ndarray) -> None:
+        """Start a second estimate for ``rows`` (not already pending) from (W, F), the
+        instants' estimates before the probed visit's samples enter."""
+        rows = np.asarray(rows, dtype=int)
+        new = ~np.isin(rows, self.rows)
+        if not new.any():
+            return
+        rows, W, F = rows[new], np.asarray(W)[new], np.asarray(F)[new]
+        order = np.argsort(np.concatenate([self.rows, rows]), kind="stable")
+        self.rows = np.concatenate([self.rows, rows])[order]
+        self.W = np.concatenate([self.W, W])[order]
+        self.F = np.concatenate([self.F, F])[order]
+
+    def within(self, K: int) -> np.ndarray:
+        """(r,) bool: the pending rows among instants 0 … K−1."""
+        return self.rows < K
+
+    def take(self, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Remove the pending rows where ``keep`` (r,) is False; return those rows and
+        their (W, F)."""
+        out = ~np.asarray(keep, bool)
+        taken = self.rows[out], self.W[out], self.F[out]
+        self.rows, self.W, self.F = self.rows[~out], self.W[~out], self.F[~out]
+        return taken
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"retraction_rows": self.rows, "retraction_W": self.W, "retraction_F": self.F}
+
+    def load(self, state: dict) -> None:
+        rows = np.asarray(state.get("retraction_rows", np.zeros(0)), dtype=int).reshape(-1)
+        d, n = self.W.shape[1:]
+        W = np.asarray(state.get("retraction_W", np.zeros((0, d, n))), dtype=float)
+        F = np.asarray(state.get("retraction_F", np.zeros((0, d, d))), dtype=float)
+        if W.shape != (rows.size, d, n) or F.shape != (rows.size, d, d):
+            raise ValueError(
+                f"retraction: {rows.size} rows with W {W.shape} and F {F.shape}, expected "
+                f"({rows.size}, {d}, {n}) and ({rows.size}, {d}, {d})"
+            )
+        self.rows, self.W, self.F = rows, W.copy(), F.copy()
