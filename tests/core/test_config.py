@@ -75,6 +75,7 @@ def test_paper_scheme_is_the_papers():
         "floor",
         "probe",
         "probe_run_floor",
+        "retraction",
         "settle",
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
