@@ -472,3 +472,22 @@ def test_run_recording_and_resume_backfill(tmp_path: Path, model: mujoco.MjModel
     rows = read_rows(path)
     assert rows["/metrics/rms_joint_error"] == 6
     assert trials_in(rows) == [0, 3, 5]
+
+
+def test_a_retraction_is_an_event_naming_its_instants(
+    tmp_path: Path, model: mujoco.MjModel
+) -> None:
+    """A trial whose end replaced estimates (controller.retraction) logs one event at
+    its first instant that names every run of instants; a trial without logs none."""
+    from itnn_mujoco.training.recording import open_run_recording
+    from itnn_mujoco.training.recording.run import _retraction_text
+
+    assert _retraction_text(np.array([5, 6, 7, 12])).startswith("4 instants (5–7, 12) took")
+    path = tmp_path / "recording.rrd"
+    env, task, config = fake_run_objects(model)
+    with open_run_recording(path, env=env, task=task, threshold=config.threshold) as run:
+        for i in range(3):
+            record, report, cap = fake_result(model, i, capture=False)
+            report.retracted = np.isin(np.arange(K - 1), [5, 6, 7, 12]) if i == 1 else None
+            run.log_trial_result(record, report, cap)
+    assert read_rows(path)["/events/retraction"] == 1

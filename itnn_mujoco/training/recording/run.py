@@ -210,6 +210,10 @@ class RunRecording:
                 continue  # repeated by every trial after convergence: once is enough
             rec.log_event(i, int(ev.at), str(ev.kind), ev.describe())
         self._converged = converged
+        retracted = getattr(report, "retracted", None)
+        if retracted is not None and np.any(retracted):
+            ks = np.flatnonzero(retracted)
+            rec.log_event(i, int(ks[0]), "retraction", _retraction_text(ks))
         if getattr(record, "fault", ""):
             rec.log_event(i, int(record.reached), "fault", str(record.fault))
         if capture is not None:
@@ -224,6 +228,16 @@ class RunRecording:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _retraction_text(ks: np.ndarray) -> str:
+    """``ks`` (increasing instants) as the text of a retraction event: runs a–b."""
+    runs = np.split(ks, np.flatnonzero(np.diff(ks) > 1) + 1)
+    spans = ", ".join(f"{r[0]}" if r.size == 1 else f"{r[0]}–{r[-1]}" for r in runs)
+    return (
+        f"{ks.size} instants ({spans}) took the estimate without their probed samples "
+        "(the probed visit had an event near them: controller.retraction)"
+    )
 
 
 def _short_joint_names(names: Sequence[str]) -> tuple[str, ...]:

@@ -1,0 +1,157 @@
+"""Retraction (core/retraction.py, ``ControllerConfig.retraction``)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
+from itnn_mujoco.core.network import coupling
+from itnn_mujoco.core.retraction import Retraction, tainted
+from itnn_mujoco.errors import ConfigError
+
+TAU = 0.01
+N, M = 120, 60  # horizon; the instant of trial 0's tap
+TAP = np.array([30.0, -20.0, 10.0])
+
+
+def test_tainted_is_every_probed_instant_within_reach_of_an_event():
+    flagged = np.zeros(30, bool)
+    flagged[[10, 11]] = True  # a tap: the samples either side of it
+    flagged[0] = True  # at the trial's start: the reach is cut there
+    probed = np.ones(30, bool)
+    probed[13] = False  # visited unprobed: its samples carry no dither to retract
+    assert np.flatnonzero(tainted(flagged, probed, 2)).tolist() == [0, 1, 2, 8, 9, 10, 11, 12]
+    assert np.flatnonzero(tainted(flagged, probed, 0)).tolist() == [0, 10, 11]
+    assert not tainted(np.zeros(30, bool), probed, 5).any()
+
+
+def test_pending_rows_stay_sorted_are_added_once_and_are_taken_out():
+    r = Retraction(d=4, n=2)
+    W = np.arange(3 * 4 * 2, dtype=float).reshape(3, 4, 2)
+    F = np.stack([np.eye(4) * (i + 1) for i in range(3)])
+    r.add(np.array([7, 2, 5]), W, F)
+    assert r.rows.tolist() == [2, 5, 7]
+    assert np.array_equal(r.W[0], W[1]) and np.array_equal(r.F[2], F[0])
+    r.add(np.array([5, 9]), W[:2] + 100, F[:2])  # 5 is pending: its estimate stays
+    assert r.rows.tolist() == [2, 5, 7, 9]
+    assert np.array_equal(r.W[1], W[2]) and np.array_equal(r.W[3], W[1] + 100)
+    assert r.within(7).tolist() == [True, True, False, False]
+    rows, W2, _ = r.take(np.array([True, False, True, False]))
+    assert rows.tolist() == [5, 9] and np.array_equal(W2[0], W[2])
+    assert r.rows.tolist() == [2, 7]
+
+
+def test_a_checkpoint_with_pending_rows_of_the_wrong_shape_is_refused():
+    r = Retraction(d=4, n=2)
+    bad = {"retraction_rows": np.array([3]), "retraction_W": np.zeros((1, 4, 3))}
+    bad["retraction_F"] = np.zeros((1, 4, 4))
+    with pytest.raises(ValueError, match=re.escape("retraction: 1 rows with W (1, 4, 3)")):
+        r.load(bad)
+    assert len(r) == 0  # nothing changed
+
+
+def _controller(retraction):
+    x_d = np.zeros((N + 1, 3))
+    problem = TrackingProblem(x_d, np.eye(3), TAU, (0, 1, 2), u_max=np.full(3, 5.0))
+    return IterativeNNController(problem, ControllerConfig(retraction=retraction))
+
+
+def _drift(n):
+    t = np.arange(N) * TAU
+    return np.stack([0.5 * np.sin(2.0 * t + j) for j in range(n)], axis=1)
+
+
+def _prescribed(ctrl, G, u):
+    """A trial that applies the torques ``u`` (N, n) whatever the controller asks: the
+    same samples for every controller."""
+    f = _drift(G.shape[0])
+    ctrl.start_trial()
+    x = np.zeros(G.shape[0])
+    for k in range(N):
+        ctrl.act(k, x)
+        x = x + TAU * (f[k] + G @ u[k])
+        ctrl.observe(k, u[k], x)
+    return ctrl.end_trial()
+
+
+def _after_tap(first_order, retraction, size):
+    """Trial 0 (the probed visit) with a tap of ``size`` × TAP at M, then one trial of
+    prescribed torques; the controller and trial 1's report."""
+    ctrl = _controller(retraction)
+    first = first_order.trial(ctrl, lambda k: size * TAP if k == M else 0.0)
+    rng = np.random.default_rng(3)
+    u = 0.3 * np.sin(np.arange(N)[:, None] * TAU * 3.0 + np.arange(3)) + 0.01 * rng.standard_normal(
+        (N, 3)
+    )
+    second = _prescribed(ctrl, first_order.G, u)
+    return ctrl, first, second
+
+
+def test_a_tap_in_the_probed_visit_leaves_no_trace_after_the_next_visit(first_order):
+    """Trial 0 probes every instant and is tapped at M; trial 1 applies the same torques
+    whatever the tap was. With the retraction the instants around the tap end trial 1
+    with an estimate that does not depend on the tap's size at all (trial 0's samples
+    there are gone); without it they do, and the rest of the horizon is the same either
+    way."""
+    a, first, second = _after_tap(first_order, 6.0, 1.0)
+    b, _, second_b = _after_tap(first_order, 6.0, 3.0)
+    assert not first.retracted.any()  # the probed visit itself replaces nothing
+    reach = a.config.window + 1
+    near = np.arange(M - 1 - reach, M + 2 + reach)  # what a tap at M can taint
+    rows = np.flatnonzero(second.retracted)
+    assert {M - 1, M, M + 1} <= set(rows) <= set(near)
+    # (the larger tap throws trial 0 about more and has events of its own later on)
+    assert np.array_equal(rows, np.intersect1d(np.flatnonzero(second_b.retracted), near))
+    assert len(a.retraction) == 0  # every pending instant was visited unprobed
+    np.testing.assert_allclose(b.networks.W[rows], a.networks.W[rows], rtol=0, atol=1e-12)
+    off_a, _, _ = _after_tap(first_order, 0.0, 1.0)
+    off_b, _, _ = _after_tap(first_order, 0.0, 3.0)
+    gap = np.abs(off_b.networks.W[M] - off_a.networks.W[M]).max()
+    assert gap > 1e-3  # without it trial 0's tap is still in the estimate
+    far = np.setdiff1d(np.arange(N), np.arange(M - 10, M + 11))
+    np.testing.assert_array_equal(a.networks.W[far], off_a.networks.W[far])
+
+
+def test_the_tap_bent_coupling_is_what_is_taken_out(first_order):
+    """Trial 0's tap at M, fitted into Ĝ(M) with the dither, moves it away from where
+    the same two trials without a tap leave it; retracted, Ĝ(M) holds what trial 1's
+    samples and the prior say, and is back near it."""
+    on, _, _ = _after_tap(first_order, 6.0, 1.0)
+    off, _, _ = _after_tap(first_order, 0.0, 1.0)
+    clean, _, _ = _after_tap(first_order, 0.0, 0.0)  # no tap at all
+    phi = on.basis(np.zeros(3))
+    bent = np.abs(coupling(off.networks.W[M], phi) - coupling(clean.networks.W[M], phi)).max()
+    kept = np.abs(coupling(on.networks.W[M], phi) - coupling(clean.networks.W[M], phi)).max()
+    # the tap bends Ĝ(M) by several times the plant's coupling; retracted, Ĝ(M) is
+    # within the size of G of the run without a tap (measured: 8.75 and 0.94)
+    assert bent > 5 * np.abs(first_order.G).max()
+    assert kept < np.abs(first_order.G).max() and bent > 5 * kept
+
+
+def test_pending_rows_are_part_of_the_checkpoint(first_order):
+    """Resumed between the probed visit and the next, a controller retracts the same
+    instants and ends with the same weights as the one that ran on."""
+    a = _controller(6.0)
+    first_order.trial(a, lambda k: TAP if k == M else 0.0)
+    assert len(a.retraction) > 0
+    b = _controller(6.0)
+    b.load_state_dict({k: np.array(v) for k, v in a.state_dict().items()})
+    ra, rb = first_order.trial(a), first_order.trial(b)
+    assert ra.retracted.any() and np.array_equal(ra.retracted, rb.retracted)
+    assert np.array_equal(a.networks.W, b.networks.W)
+
+
+def test_retraction_is_validated_and_refused_while_the_probe_is_off():
+    with pytest.raises(
+        ConfigError, match=re.escape("retraction = 1.5: expected 0 (off) or a number")
+    ):
+        ControllerConfig(retraction=1.5)
+    with pytest.raises(
+        ConfigError, match=re.escape("controller.retraction = 6.0: expected no probe setting")
+    ):
+        ControllerConfig(probe=0.0).refuse_inert_probe_settings({"retraction": 6.0})
+    assert ControllerConfig.paper().retraction == 0.0
