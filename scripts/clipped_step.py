@@ -42,6 +42,7 @@ import numpy as np
 
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.core.network import coupling, drift
+from itnn_mujoco.core.retraction import describe
 from itnn_mujoco.errors import ItnnError
 from itnn_mujoco.studies.sweep import instant_span, learning_setup
 from itnn_mujoco.testbed.environment import make_environment
@@ -63,6 +64,12 @@ def _trial(env, ctrl):
 
     rep, rec, _ = run_trial(env, ctrl, sensor=sensor)
     return rep, rec, pairs
+
+
+def _retracted(report) -> None:
+    """The instants whose estimate the trial's end replaced (controller.retraction)."""
+    if report.retracted is not None and report.retracted.any():
+        print(f"  {describe(np.flatnonzero(report.retracted))}")
 
 
 def _drop(ctrl, text: str) -> None:
@@ -122,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         last, rec, pairs = _trial(env, ctrl)
         earlier.append((last, pairs))
         print(f"trial {rec.iteration}: RMS {rec.rms_joint_error:.3g} rad, {rec.saturated} clipped")
+        _retracted(last)
     nets = copy.deepcopy(ctrl.networks)  # what the examined trial runs with
     P = ctrl.P.copy() if ctrl.probing else None
     rep, rec, now = _trial(env, ctrl)

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-__all__ = ["Retraction", "tainted"]
+__all__ = ["Retraction", "describe", "tainted"]
 
 
 def tainted(flagged: np.ndarray, probed: np.ndarray, reach: int) -> np.ndarray:
@@ -56,6 +56,18 @@ def tainted(flagged: np.ndarray, probed: np.ndarray, reach: int) -> np.ndarray:
         return np.zeros_like(flagged)
     near = maximum_filter1d(flagged.astype(np.uint8), size=2 * reach + 1, mode="constant") > 0
     return near & np.asarray(probed, bool)
+
+
+def describe(rows: np.ndarray) -> str:
+    """The instants ``rows`` (increasing) a trial's end retracted, as one line: runs a–b."""
+    rows = np.asarray(rows, dtype=int)
+    runs = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
+    spans = ", ".join(f"{r[0]}" if r.size == 1 else f"{r[0]}–{r[-1]}" for r in runs)
+    noun = "instant" if rows.size == 1 else "instants"
+    return (
+        f"{rows.size} {noun} ({spans}) took the estimate without their probed samples "
+        "(the probed visit had an event near them: controller.retraction)"
+    )
 
 
 class Retraction:

@@ -10,7 +10,7 @@ import pytest
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.controller import IterativeNNController, TrackingProblem
 from itnn_mujoco.core.network import coupling
-from itnn_mujoco.core.retraction import Retraction, tainted
+from itnn_mujoco.core.retraction import Retraction, describe, tainted
 from itnn_mujoco.errors import ConfigError
 
 TAU = 0.01
@@ -27,6 +27,11 @@ def test_tainted_is_every_probed_instant_within_reach_of_an_event():
     assert np.flatnonzero(tainted(flagged, probed, 2)).tolist() == [0, 1, 2, 8, 9, 10, 11, 12]
     assert np.flatnonzero(tainted(flagged, probed, 0)).tolist() == [0, 10, 11]
     assert not tainted(np.zeros(30, bool), probed, 5).any()
+
+
+def test_a_retraction_is_described_by_its_runs_of_instants():
+    assert describe(np.array([5, 6, 7, 12])).startswith("4 instants (5–7, 12) took")
+    assert describe(np.array([3])).startswith("1 instant (3) took")
 
 
 def test_pending_rows_stay_sorted_are_added_once_and_are_taken_out():

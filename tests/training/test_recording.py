@@ -480,9 +480,7 @@ def test_a_retraction_is_an_event_naming_its_instants(
     """A trial whose end replaced estimates (controller.retraction) logs one event at
     its first instant that names every run of instants; a trial without logs none."""
     from itnn_mujoco.training.recording import open_run_recording
-    from itnn_mujoco.training.recording.run import _retraction_text
 
-    assert _retraction_text(np.array([5, 6, 7, 12])).startswith("4 instants (5–7, 12) took")
     path = tmp_path / "recording.rrd"
     env, task, config = fake_run_objects(model)
     with open_run_recording(path, env=env, task=task, threshold=config.threshold) as run:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from itnn_mujoco.core.retraction import describe
 from itnn_mujoco.training.recording.recorder import LiveServer, Recorder
 
 __all__ = ["RunRecording", "iteration_metrics", "open_run_recording"]
@@ -213,7 +214,7 @@ class RunRecording:
         retracted = getattr(report, "retracted", None)
         if retracted is not None and np.any(retracted):
             ks = np.flatnonzero(retracted)
-            rec.log_event(i, int(ks[0]), "retraction", _retraction_text(ks))
+            rec.log_event(i, int(ks[0]), "retraction", describe(ks))
         if getattr(record, "fault", ""):
             rec.log_event(i, int(record.reached), "fault", str(record.fault))
         if capture is not None:
@@ -228,16 +229,6 @@ class RunRecording:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _retraction_text(ks: np.ndarray) -> str:
-    """``ks`` (increasing instants) as the text of a retraction event: runs a–b."""
-    runs = np.split(ks, np.flatnonzero(np.diff(ks) > 1) + 1)
-    spans = ", ".join(f"{r[0]}" if r.size == 1 else f"{r[0]}–{r[-1]}" for r in runs)
-    return (
-        f"{ks.size} instants ({spans}) took the estimate without their probed samples "
-        "(the probed visit had an event near them: controller.retraction)"
-    )
 
 
 def _short_joint_names(names: Sequence[str]) -> tuple[str, ...]:
