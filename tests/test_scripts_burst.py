@@ -69,19 +69,24 @@ def _clipped(out: str) -> list[str]:
     return [line.strip() for line in out.splitlines() if line.strip().startswith("clipped: k")]
 
 
-def test_a_finger_tap_of_the_probed_trial_leaves_no_clipped_step_when_it_is_a_one_off(
+def test_a_finger_tap_of_the_probed_trial_leaves_no_clipped_step_when_it_is_taken_out(
     capsys, script
 ):
     """The suite's Jaco variant v1: in trial 0 (zero weights, 110 mrad off there) a
     finger tip taps the table at k = 86–87, and no later trial touches it. Learned from
-    (the default, one_off_ratio = 0), the tap ends in Ĝ and converged trial 2 asks
-    1.44× a wrist's limit at k = 86; kept out as a one-off (one_off_ratio = 6), trial 2
-    clips nowhere."""
+    (retraction = 0, one_off_ratio = 0), the tap ends in Ĝ and converged trial 2 asks
+    1.44× a wrist's limit at k = 86. Retracted after trial 1 (the default), or kept out
+    of every update as a one-off (one_off_ratio = 6), trial 2 clips nowhere."""
     base = ["--cell", "jaco_variants-v1-tuned-s0", "--iterations", "2"]
-    assert script("clipped_step").main(base) == 0
+    assert script("clipped_step").main([*base, "--set", "controller.retraction=0"]) == 0
     learned = _clipped(capsys.readouterr().out)
     assert any(line.startswith("clipped: k = 86, joint 4") for line in learned)
-    assert script("clipped_step").main([*base, "--set", "controller.one_off_ratio=6"]) == 0
+    assert script("clipped_step").main(base) == 0
+    out = capsys.readouterr().out
+    assert "81–89" in out  # the instants around the tap, retracted at trial 1's end
+    assert "trial 2: RMS" in out and not _clipped(out)
+    one_off = ["--set", "controller.retraction=0", "--set", "controller.one_off_ratio=6"]
+    assert script("clipped_step").main([*base, *one_off]) == 0
     out = capsys.readouterr().out
     assert "trial 2: RMS" in out and not _clipped(out)
 
