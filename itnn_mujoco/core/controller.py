@@ -646,7 +646,7 @@ class IterativeNNController:
                 for ev in events:
                     if ev.kind == "extend":
                         # past the segment, start from its last trained network
-                        self.networks.copy_forward(ev.at)
+                        self._copy_forward(ev.at)
         report = TrialReport(
             iteration=self.iteration,
             horizon=tr["h"],
@@ -695,6 +695,21 @@ class IterativeNNController:
             F[forget] = discount(F[forget], rho[forget], self.networks.gamma)
         self._level[:K] = level
         return rho
+
+    def _copy_forward(self, at: int) -> None:
+        """Instants at … N−1 start from instant at−1's network (``init = neighbour``
+        past a segment), and from its second estimate too while it has one
+        (``retraction``): what they hold of a probed visit is then what at−1 holds."""
+        self.networks.copy_forward(at)
+        ret = self.retraction
+        if ret is None or not 0 < at < self.problem.N:
+            return
+        src = np.flatnonzero(ret.rows == at - 1)
+        W, F = ret.W[src].copy(), ret.F[src].copy()
+        ret.take(ret.rows < at)  # their own second estimates went with their networks
+        if src.size:
+            rows = np.arange(at, self.problem.N)
+            ret.add(rows, np.repeat(W, rows.size, axis=0), np.repeat(F, rows.size, axis=0))
 
     def _retract(
         self,

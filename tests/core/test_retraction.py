@@ -160,3 +160,24 @@ def test_retraction_is_validated_and_refused_while_the_probe_is_off():
     ):
         ControllerConfig(probe=0.0).refuse_inert_probe_settings({"retraction": 6.0})
     assert ControllerConfig.paper().retraction == 0.0
+
+
+def test_a_segments_extension_carries_the_second_estimate_forward(first_order):
+    """Past a segment the instants start from the last trained instant's network
+    (init = neighbour); they then hold what that instant holds of its probed visit,
+    so they take its second estimate too, and their own earlier ones are dropped."""
+    ctrl = _controller(6.0)
+    d, n = ctrl.networks.d, 3
+    ctrl.networks.W[:] = np.arange(N)[:, None, None] + np.zeros((N, d, n))
+    W2 = np.full((3, d, n), -1.0) - np.arange(3)[:, None, None]
+    ctrl.retraction.add(np.array([39, 50, 70]), W2, np.stack([np.eye(d)] * 3))
+    ctrl._copy_forward(40)
+    assert np.all(ctrl.networks.W[40:] == 39.0)  # the neighbour's network
+    assert ctrl.retraction.rows.tolist() == list(range(39, N))
+    assert np.all(ctrl.retraction.W == -1.0)  # 39's second estimate, 50's and 70's gone
+    ctrl._copy_forward(100)  # instant 99 holds 39's second estimate now: carried on
+    assert ctrl.retraction.rows.tolist() == list(range(39, N))
+    other = _controller(6.0)
+    other.retraction.add(np.array([50, 70]), W2[:2], np.stack([np.eye(d)] * 2))
+    other._copy_forward(40)  # 39 has no second estimate: nothing to carry
+    assert len(other.retraction) == 0
