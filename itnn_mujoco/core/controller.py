@@ -317,7 +317,7 @@ class IterativeNNController:
         pending = None
         if self.retraction is not None:
             pending = Retraction(self.networks.d, self.problem.n)
-            pending.load(state)  # (checked before anything changes, too)
+            pending.load(state, self.problem.N)  # (checked before anything changes, too)
         for key, arr in targets:
             arr[...] = state[key]
         if pending is not None:
@@ -343,7 +343,7 @@ class IterativeNNController:
     def start_trial(self) -> int:
         """Prepare a trial with the weights of the last one; returns its horizon."""
         if self.config.init == "neighbour":
-            self.networks.fill_from_neighbours()
+            self._fill_from_neighbours()
         N, n, m = self.problem.N, self.problem.n, self.problem.m
         h = self.segmenter.horizon
         diag = np.zeros((3, N))  # σ_min, bound, |det Ḡ| per step
@@ -605,20 +605,24 @@ class IterativeNNController:
                 # judged with this trial's P: the probe is updated first (it does not
                 # depend on the networks)
                 rejected = self._one_offs(z, tr["u"][:K])
+            taint = np.zeros(K, bool)
             if self.retraction is not None and probed.any():
                 # judged with this trial's P, like the one-offs; the second estimate
                 # starts from the instants' estimates before this visit's samples
                 ev = residual_events(
                     z, tr["u"][:K], self.P[:K], self.problem.tau, self.config.retraction
                 )
-                rows = np.nonzero(tainted(ev, probed, self.config.window + 1))[0]
+                taint = tainted(ev, probed, self.config.window + 1)
+                rows = np.flatnonzero(taint)
                 self.retraction.add(rows, self.networks.W[rows], self.networks.F[rows])
             rho = None
             if self.config.error_weighting:
                 rho = self._weigh_by_error(tr["err"][: K + 1])
             res = self._update(tr["x"][: K + 1], tr["u"][:K], rejected)
             if self.retraction is not None and len(self.retraction):
-                retracted = self._retract(tr["x"][: K + 1], tr["u"][:K], rejected, probed, rho)
+                retracted = self._retract(
+                    tr["x"][: K + 1], tr["u"][:K], rejected, probed, taint, rho
+                )
             updated, w2, delta2 = res.updated, res.w2, res.delta2
             e2 = np.einsum("kn,kn->k", res.E, res.E)
             step = self.networks.W[:K] - W_before  # (K, d, n)
@@ -696,6 +700,25 @@ class IterativeNNController:
         self._level[:K] = level
         return rho
 
+    def _fill_from_neighbours(self) -> None:
+        """Never-trained instants start from the last trained instant before them
+        (``init = neighbour``), and from its second estimate too while it has one
+        (``retraction``), as :meth:`_copy_forward` does past a segment."""
+        trained = self.networks.trained
+        src = np.maximum.accumulate(np.where(trained, np.arange(trained.size), -1))
+        filled = self.networks.fill_from_neighbours()
+        ret = self.retraction
+        if ret is None or not filled.any():
+            return
+        rows = np.flatnonzero(filled)
+        ret.take(~np.isin(ret.rows, rows))  # what they held went with their networks
+        if len(ret) == 0:
+            return
+        pos = np.minimum(np.searchsorted(ret.rows, src[rows]), len(ret) - 1)
+        carried = ret.rows[pos] == src[rows]  # their source has a second estimate
+        if carried.any():
+            ret.add(rows[carried], ret.W[pos[carried]].copy(), ret.F[pos[carried]].copy())
+
     def _copy_forward(self, at: int) -> None:
         """Instants at … N−1 start from instant at−1's network (``init = neighbour``
         past a segment), and from its second estimate too while it has one
@@ -717,27 +740,34 @@ class IterativeNNController:
         u: np.ndarray,
         rejected: np.ndarray | None,
         probed: np.ndarray,
+        taint: np.ndarray,
         rho: np.ndarray | None,
     ) -> np.ndarray:
         """The second estimates (``retraction``) of the pending instants this trial
-        reached: discounted by the same ρ and updated with the trial's samples but
-        the probed ones; an instant this trial visited unprobed takes its second
-        estimate. x: (K+1, m); u, probed: (K,); rho: (K,) or None (no discount).
+        reached: discounted by the same ρ and updated with the trial's samples, but
+        for an instant this trial tainted, without its probed samples; an instant
+        this trial visited unprobed takes its second estimate. x: (K+1, m); u: (K,
+        n); probed, taint: (K,) bool; rho: (K,) or None (no discount).
         Returns (K,) bool, the instants whose estimate was replaced."""
         K = u.shape[0]
         ret, net = self.retraction, self.networks
-        sel = ret.within(K)
+        sel = np.flatnonzero(ret.within(K))
         ks = ret.rows[sel]
         W, F = ret.W[sel], ret.F[sel]
         if rho is not None:
             forget = rho[ks] < 1.0
             if forget.any():
                 F[forget] = discount(F[forget], rho[ks][forget], net.gamma)
-        out = probed if rejected is None else (rejected | probed)
-        res = self._fit(x, u, out, ks, W, F)
-        ret.W[sel], ret.F[sel] = res.W, res.F
+        now = taint[ks]  # tainted by this visit: its probed samples stay out
+        for group, out in ((now, probed), (~now, None)):
+            if group.any():
+                if rejected is not None:
+                    out = rejected if out is None else (rejected | out)
+                res = self._fit(x, u, out, ks[group], W[group], F[group])
+                W[group], F[group] = res.W, res.F
+        ret.W[sel], ret.F[sel] = W, F
         keep = np.ones(len(ret), bool)
-        keep[np.nonzero(sel)[0][~probed[ks]]] = False
+        keep[sel[~probed[ks]]] = False
         rows, W2, F2 = ret.take(keep)
         net.W[rows], net.F[rows] = W2, F2
         retracted = np.zeros(K, bool)

@@ -113,8 +113,25 @@ class Retraction:
     def state(self) -> dict[str, np.ndarray]:
         return {"retraction_rows": self.rows, "retraction_W": self.W, "retraction_F": self.F}
 
-    def load(self, state: dict) -> None:
-        rows = np.asarray(state.get("retraction_rows", np.zeros(0)), dtype=int).reshape(-1)
+    def load(self, state: dict, N: int) -> None:
+        """The pending rows of a checkpoint (:meth:`state`), for N instants.
+
+        Raises:
+            ValueError: rows that are not increasing integer instants in 0 … N−1, or
+                estimates of another shape; nothing is changed then.
+        """
+        raw = np.asarray(state.get("retraction_rows", np.zeros(0, dtype=int))).reshape(-1)
+        if raw.size and (
+            not np.issubdtype(raw.dtype, np.integer)
+            or raw.min() < 0
+            or raw.max() >= N
+            or np.any(np.diff(raw) <= 0)
+        ):
+            raise ValueError(
+                f"retraction_rows: {raw.tolist()[:8]}{' …' if raw.size > 8 else ''}, expected "
+                f"increasing integer instants in 0 … {N - 1}"
+            )
+        rows = raw.astype(int)
         d, n = self.W.shape[1:]
         W = np.asarray(state.get("retraction_W", np.zeros((0, d, n))), dtype=float)
         F = np.asarray(state.get("retraction_F", np.zeros((0, d, d))), dtype=float)

@@ -55,8 +55,17 @@ def test_a_checkpoint_with_pending_rows_of_the_wrong_shape_is_refused():
     bad = {"retraction_rows": np.array([3]), "retraction_W": np.zeros((1, 4, 3))}
     bad["retraction_F"] = np.zeros((1, 4, 4))
     with pytest.raises(ValueError, match=re.escape("retraction: 1 rows with W (1, 4, 3)")):
-        r.load(bad)
+        r.load(bad, N=10)
     assert len(r) == 0  # nothing changed
+    for rows in ([-1], [10], [3, 3], [5, 2], [2.7]):
+        state = {
+            "retraction_rows": np.array(rows),
+            "retraction_W": np.zeros((len(rows), 4, 2)),
+            "retraction_F": np.zeros((len(rows), 4, 4)),
+        }
+        with pytest.raises(ValueError, match="expected increasing integer instants in 0 … 9"):
+            r.load(state, N=10)
+    assert len(r) == 0
 
 
 def _controller(retraction):
