@@ -68,10 +68,10 @@ def test_a_checkpoint_with_pending_rows_of_the_wrong_shape_is_refused():
     assert len(r) == 0
 
 
-def _controller(retraction):
+def _controller(retraction, **settings):
     x_d = np.zeros((N + 1, 3))
     problem = TrackingProblem(x_d, np.eye(3), TAU, (0, 1, 2), u_max=np.full(3, 5.0))
-    return IterativeNNController(problem, ControllerConfig(retraction=retraction))
+    return IterativeNNController(problem, ControllerConfig(retraction=retraction, **settings))
 
 
 def _drift(n):
@@ -79,17 +79,24 @@ def _drift(n):
     return np.stack([0.5 * np.sin(2.0 * t + j) for j in range(n)], axis=1)
 
 
-def _prescribed(ctrl, G, u):
+def _prescribed(ctrl, G, u, *, push=None, reached=None):
     """A trial that applies the torques ``u`` (N, n) whatever the controller asks: the
-    same samples for every controller."""
+    same samples for every controller (``push`` {k: J}: a tap between k and k+1;
+    ``reached``: the trial ends there, as one cut by a fault)."""
     f = _drift(G.shape[0])
     ctrl.start_trial()
     x = np.zeros(G.shape[0])
     for k in range(N):
         ctrl.act(k, x)
-        x = x + TAU * (f[k] + G @ u[k])
+        x = x + TAU * (f[k] + G @ u[k] + (push or {}).get(k, 0.0))
         ctrl.observe(k, u[k], x)
-    return ctrl.end_trial()
+    return ctrl.end_trial(reached=reached)
+
+
+def _torques(seed=3):
+    rng = np.random.default_rng(seed)
+    t = np.arange(N)[:, None] * TAU
+    return 0.3 * np.sin(3.0 * t + np.arange(3)) + 0.01 * rng.standard_normal((N, 3))
 
 
 def _after_tap(first_order, retraction, size):
@@ -190,3 +197,69 @@ def test_a_segments_extension_carries_the_second_estimate_forward(first_order):
     other.retraction.add(np.array([50, 70]), W2[:2], np.stack([np.eye(d)] * 2))
     other._copy_forward(40)  # 39 has no second estimate: nothing to carry
     assert len(other.retraction) == 0
+
+
+def test_the_second_estimate_is_least_squares_without_the_tainting_visit(first_order):
+    """With two probed visits per instant, the tainted instants are probed again in
+    trial 1 (no event there) and taken over at trial 2. Their estimate then equals that
+    of the same controller with those instants reset to the prior after trial 0 and
+    fed the same trials 1–3: everything but the tainting visit, trial 1's probed
+    samples and the discounts of error_weighting included."""
+    import copy
+
+    a = _controller(6.0, probe_trials=2)
+    W0, F0 = a.networks.W.copy(), a.networks.F.copy()
+    first_order.trial(a, lambda k: TAP if k == M else 0.0)
+    rows = a.retraction.rows.copy()
+    assert {M - 1, M, M + 1} <= set(rows)
+    ref = copy.deepcopy(a)
+    ref.networks.W[rows], ref.networks.F[rows] = W0[rows], F0[rows]
+    ref.retraction.take(np.zeros(len(ref.retraction), bool))  # nothing pending there
+    u = _torques()
+    reports = [
+        (_prescribed(a, first_order.G, s * u), _prescribed(ref, first_order.G, s * u))
+        for s in (1.0, 0.5, 0.25)
+    ]
+    assert not reports[0][0].retracted.any()  # trial 1 probes them again
+    assert np.array_equal(np.flatnonzero(reports[1][0].retracted), rows)
+    np.testing.assert_array_equal(a.networks.W[rows], ref.networks.W[rows])
+    np.testing.assert_array_equal(a.networks.F[rows], ref.networks.F[rows])
+
+
+def test_instants_filled_from_a_pending_neighbour_lose_the_tap_too(first_order):
+    """A probed trial cut by a fault 3 samples after a tap leaves the instants past the
+    cut untrained; the next trial starts them from the last trained one, which holds
+    the tap. They take its second estimate with it: after a few trials of the same
+    torques their weights do not depend on the tap's size (without the setting they
+    do, by up to ~90)."""
+
+    def run(size, retraction):
+        ctrl = _controller(retraction)
+        u = np.clip(_torques(5), -5, 5)
+        _prescribed(ctrl, first_order.G, u, push={M: size * TAP}, reached=M + 3)
+        for _ in range(4):
+            _prescribed(ctrl, first_order.G, _torques())
+        return ctrl.networks.W
+
+    gone = np.abs(run(1.0, 6.0) - run(3.0, 6.0))[M - 3 :].max()
+    kept = np.abs(run(1.0, 0.0) - run(3.0, 0.0))[M + 3 :].max()
+    assert gone == 0.0 and kept > 1.0
+
+
+def test_a_copy_forward_of_an_estimate_with_nothing_to_retract_changes_nothing(first_order):
+    """An instant pending with a second estimate equal to its first, copied forward
+    past a segment: the instants after it keep their own (event-free) probed visit,
+    so the run is the run without any of this."""
+    u = _torques()
+    runs = []
+    for pending in (False, True):
+        ctrl = _controller(6.0)
+        first_order.trial(ctrl)  # no tap: nothing tainted
+        if pending:
+            ctrl.retraction.add(np.array([39]), ctrl.networks.W[[39]], ctrl.networks.F[[39]])
+        ctrl._copy_forward(40)
+        ctrl.networks.trained[40:] = False  # past the segment: visited for the first time
+        first_order.trial(ctrl)
+        _prescribed(ctrl, first_order.G, u)
+        runs.append(ctrl.networks.W.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
