@@ -12,9 +12,13 @@ excite, so the fit stays, and the next trial inverts it (docs/algorithm.md
 §9, "Where the last clipped steps come from").
 
 This keeps, beside the estimate (Ŵ, F) of each such instant, the estimate
-without its probed samples: the same prior, the same discounts and the same
-updates, with every probed sample kept out. At the instant's first unprobed
-visit, once that visit's samples are in, the second replaces the first. An
+without the probed samples of the visit that tainted it: the same prior, the
+same discounts and the same updates, with the probed samples of each visit that
+taints it kept out (a later probed visit without an event near it enters, as it
+does the first estimate). At the instant's first unprobed visit, once that
+visit's samples are in, the second replaces the first. Instants that start from
+a pending neighbour's network (``init = neighbour``: at a trial's start, or
+past a segment) start from its second estimate too. An
 instant is *tainted*, and gets the second estimate, when its probed visit has
 an event (core/one_off.events: a residual against the probe's P above c times
 its local median) within the learning window + 1 samples: only there can a
