@@ -40,7 +40,6 @@ from itnn_mujoco.core.law import control
 from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
 from itnn_mujoco.core.one_off import events, one_offs
-from itnn_mujoco.core.one_off import events as residual_events
 from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
 from itnn_mujoco.core.retraction import Retraction, tainted
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
@@ -607,12 +606,9 @@ class IterativeNNController:
                 rejected = self._one_offs(z, tr["u"][:K])
             taint = np.zeros(K, bool)
             if self.retraction is not None and probed.any():
-                # judged with this trial's P, like the one-offs; the second estimate
-                # starts from the instants' estimates before this visit's samples
-                ev = residual_events(
-                    z, tr["u"][:K], self.P[:K], self.problem.tau, self.config.retraction
-                )
-                taint = tainted(ev, probed, self.config.window + 1)
+                # the second estimate starts from the instants' estimates before this
+                # visit's samples
+                taint = self._taint(z, tr["u"][:K], probed)
                 rows = np.flatnonzero(taint)
                 self.retraction.add(rows, self.networks.W[rows], self.networks.F[rows])
             rho = None
@@ -704,35 +700,20 @@ class IterativeNNController:
         """Never-trained instants start from the last trained instant before them
         (``init = neighbour``), and from its second estimate too while it has one
         (``retraction``), as :meth:`_copy_forward` does past a segment."""
-        trained = self.networks.trained
-        src = np.maximum.accumulate(np.where(trained, np.arange(trained.size), -1))
+        src = self.networks.neighbour_sources()
         filled = self.networks.fill_from_neighbours()
-        ret = self.retraction
-        if ret is None or not filled.any():
-            return
-        rows = np.flatnonzero(filled)
-        ret.take(~np.isin(ret.rows, rows))  # what they held went with their networks
-        if len(ret) == 0:
-            return
-        pos = np.minimum(np.searchsorted(ret.rows, src[rows]), len(ret) - 1)
-        carried = ret.rows[pos] == src[rows]  # their source has a second estimate
-        if carried.any():
-            ret.add(rows[carried], ret.W[pos[carried]].copy(), ret.F[pos[carried]].copy())
+        if self.retraction is not None and filled.any():
+            rows = np.flatnonzero(filled)
+            self.retraction.carry(rows, src[rows])
 
     def _copy_forward(self, at: int) -> None:
         """Instants at … N−1 start from instant at−1's network (``init = neighbour``
         past a segment), and from its second estimate too while it has one
         (``retraction``): what they hold of a probed visit is then what at−1 holds."""
         self.networks.copy_forward(at)
-        ret = self.retraction
-        if ret is None or not 0 < at < self.problem.N:
-            return
-        src = np.flatnonzero(ret.rows == at - 1)
-        W, F = ret.W[src].copy(), ret.F[src].copy()
-        ret.take(ret.rows < at)  # their own second estimates went with their networks
-        if src.size:
+        if self.retraction is not None and 0 < at < self.problem.N:
             rows = np.arange(at, self.problem.N)
-            ret.add(rows, np.repeat(W, rows.size, axis=0), np.repeat(F, rows.size, axis=0))
+            self.retraction.carry(rows, np.full(rows.size, at - 1))
 
     def _retract(
         self,
@@ -773,6 +754,14 @@ class IterativeNNController:
         retracted = np.zeros(K, bool)
         retracted[rows] = True
         return retracted
+
+    def _taint(self, z: np.ndarray, u: np.ndarray, probed: np.ndarray) -> np.ndarray:
+        """The instants this trial taints (``retraction``): probed, with an event within
+        the learning window + 1 samples, judged with this trial's P like the one-offs.
+        z: (K+1, n); u, probed: (K, n), (K,). Returns (K,) bool."""
+        K = u.shape[0]
+        ev = events(z, u, self.P[:K], self.problem.tau, self.config.retraction)
+        return tainted(ev, probed, self.config.window + 1)
 
     def _one_offs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The samples of this trial that carry a one-off event (``one_off_ratio``).

@@ -121,14 +121,17 @@ class LocalNetworks:
             self.W.copy(), self.F.copy(), self.trained.copy(), self.n, self.L, self.gamma
         )
 
+    def neighbour_sources(self) -> np.ndarray:
+        """(N,) int: each instant's last trained instant at or before it (−1: none), the
+        instant :meth:`fill_from_neighbours` copies from."""
+        return np.maximum.accumulate(np.where(self.trained, np.arange(self.N), -1))
+
     def fill_from_neighbours(self) -> np.ndarray:
         """Give every never-trained instant Ŵ and F of the last trained instant before it.
 
         Returns the (N,) mask of instants filled.
         """
-        N = self.N
-        idx = np.where(self.trained, np.arange(N), -1)
-        src = np.maximum.accumulate(idx)
+        src = self.neighbour_sources()
         fill = (~self.trained) & (src >= 0)
         if fill.any():
             self.W[fill] = self.W[src[fill]]

@@ -102,6 +102,22 @@ class Retraction:
         self.W = np.concatenate([self.W, W])[order]
         self.F = np.concatenate([self.F, F])[order]
 
+    def carry(self, rows: np.ndarray, sources: np.ndarray) -> None:
+        """Instants ``rows`` now start from the networks of instants ``sources`` (as
+        many, none of them among ``rows``; ``init = neighbour``): their own second
+        estimates go with their old networks, and those whose source has one start
+        from a copy of it."""
+        rows = np.asarray(rows, dtype=int)
+        sources = np.asarray(sources, dtype=int)
+        has = np.zeros(rows.size, bool)
+        if len(self):
+            pos = np.minimum(np.searchsorted(self.rows, sources), len(self) - 1)
+            has = self.rows[pos] == sources
+            W, F = self.W[pos[has]], self.F[pos[has]]
+        self.take(~np.isin(self.rows, rows))
+        if has.any():
+            self.add(rows[has], W, F)
+
     def within(self, K: int) -> np.ndarray:
         """(r,) bool: the pending rows among instants 0 … K−1."""
         return self.rows < K
