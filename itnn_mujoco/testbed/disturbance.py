@@ -3,14 +3,19 @@
 A task's ``[disturbances]`` tables (:class:`DisturbanceSpec`)
 describe what a real robot adds to the ideal simulation; this module turns
 them into the hooks of :func:`~itnn_mujoco.training.loop.run_trial`, one trial at a
-time. Everything random comes from the :class:`numpy.random.Generator` it is
+time. It only describes and draws: what changes the simulation (the box's
+mass, the joints' initial offset) is the environment's
+(:meth:`~.environment.PickPlaceEnvironment.set_payload_mass`,
+:meth:`~.environment.PickPlaceEnvironment.perturb_initial_state`, on the
+MuJoCo parts in :mod:`.physics_edits`), so this module imports neither.
+Everything random comes from the :class:`numpy.random.Generator` it is
 given (no global random state): a run seeds one generator and saves its
 state with the checkpoint, so a resumed run draws the same numbers.
 
 For trial i (``n`` joints, ``N`` control steps of τ)::
 
     pert = trial_perturbations(task.disturbances, n, N, tau, rng)
-    mass = payload_mass(task, i)                 # kg, this trial's box mass
+    mass = task.disturbances.payload.mass_at(task.payload.mass, i)  # kg, the box
     run_trial(env, ctrl, **pert._asdict())
 
 - sensor noise: the controller measures q + n_q(k), q̇ + n_q̇(k) at every
@@ -31,17 +36,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
-import mujoco
 import numpy as np
 
-from itnn_mujoco.errors import CheckpointError, ConfigError
+from itnn_mujoco.errors import CheckpointError
 from itnn_mujoco.schema import check, doc
-
-if TYPE_CHECKING:  # annotations only: the task holds these specs, the environment uses us
-    from itnn_mujoco.testbed.environment import PickPlaceEnvironment
-    from itnn_mujoco.testbed.task import TaskSpec
 
 __all__ = [
     "DisturbanceSpec",
@@ -50,13 +50,9 @@ __all__ = [
     "SensorNoiseSpec",
     "TorqueDisturbanceSpec",
     "TrialPerturbation",
-    "apply_payload",
     "generator_from_state",
     "generator_state",
     "lowpass_alpha",
-    "payload_mass",
-    "perturb_initial_state",
-    "set_payload_mass",
     "trial_perturbations",
 ]
 
@@ -163,6 +159,22 @@ class PayloadChangeSpec:
     @property
     def active(self) -> bool:
         return self.mass is not None or self.eval_mass is not None
+
+    def mass_at(self, trained: float, iteration: int | None) -> float:
+        """The box's mass in [kg] for training trial ``iteration`` (None: an evaluation trial).
+
+        Training trials from ``from_iteration`` on carry ``mass``, earlier ones
+        ``trained`` (the task's ``payload.mass``); evaluation trials carry
+        ``eval_mass`` if given, else the mass of the last training trial,
+        which is ``mass`` if given.
+        """
+        if iteration is None:
+            if self.eval_mass is not None:
+                return self.eval_mass
+            return self.mass if self.mass is not None else trained
+        if self.mass is not None and iteration >= self.from_iteration:
+            return self.mass
+        return trained
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -307,27 +319,6 @@ def trial_perturbations(
     return TrialPerturbation(sensor, disturbance, offset)
 
 
-def payload_mass(task: TaskSpec, iteration: int | None) -> float | None:
-    """The box's mass in [kg] for training trial ``iteration`` (None: an evaluation trial).
-
-    Training trials from ``disturbances.payload.from_iteration`` on carry
-    ``disturbances.payload.mass``, earlier ones the task's ``payload.mass``;
-    evaluation trials carry ``eval_mass`` if given, else the mass of the
-    last training trial, which is ``mass`` if given. None for a task without
-    a box.
-    """
-    if task.payload is None:
-        return None
-    change = task.disturbances.payload
-    if iteration is None:
-        if change.eval_mass is not None:
-            return change.eval_mass
-        return change.mass if change.mass is not None else task.payload.mass
-    if change.mass is not None and iteration >= change.from_iteration:
-        return change.mass
-    return task.payload.mass
-
-
 def generator_state(rng: np.random.Generator) -> dict[str, Any]:
     """The generator's state as a JSON-serialisable dict (for the checkpoint's meta)."""
     return rng.bit_generator.state
@@ -349,66 +340,3 @@ def generator_from_state(state: dict[str, Any]) -> np.random.Generator:
 
 
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
-
-
-# ------------------------------------------------------------------ on the MuJoCo plant
-def apply_payload(env: PickPlaceEnvironment, task: TaskSpec, iteration: int | None) -> None:
-    """Give the box the mass :func:`payload_mass` says for this trial (before its reset)."""
-    mass = payload_mass(task, iteration)
-    if mass is not None and mass != env.payload_mass:
-        set_payload_mass(env, mass)
-
-
-_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
-
-
-def set_payload_mass(env: PickPlaceEnvironment, mass: float) -> None:
-    """Change the box's mass (kg), inertia scaled alike; takes effect from the next reset.
-
-    Runs mj_setConst (it moves qpos to qpos0, so the state is saved and
-    restored) and updates the model the controllers are given.
-    """
-    b = env.index.box_body
-    if b < 0:
-        raise ConfigError("payload.mass", mass, "a task with a [payload]", env.spec.source)
-    if not 0 < mass <= 2.0:
-        raise ConfigError("payload.mass", mass, "a mass in (0, 2] kg", env.spec.source)
-    m, d = env.model, env.data
-    scale = mass / float(m.body_mass[b])
-    state = env.physics_state()
-    m.body_mass[b] = mass
-    m.body_inertia[b] *= scale
-    mujoco.mj_setConst(m, d)
-    mujoco.mj_setState(m, d, state, _STATE)
-    mujoco.mj_forward(m, d)
-    arm_model = env._arm_model  # only if a controller was given the model already
-    if arm_model is not None:
-        arm_model.set_body_mass(b, mass, m.body_inertia[b])
-
-
-def perturb_initial_state(env: PickPlaceEnvironment, offset: np.ndarray) -> None:
-    """Add ``offset`` (n,) rad to the controlled joints' positions, right after a reset.
-
-    An initial-state error: q(0) = q_d(0) + offset; everything else of the
-    identical reset stays as it was (q̇ = 0, the fingers, the box, the
-    controls, the solver's warm start), then mj_forward makes the derived
-    quantities (poses, contacts) match. The offset is not clipped to the
-    joint ranges.
-
-    Raises:
-        ConfigError: ``offset`` is not (n,) finite numbers.
-        RuntimeError: called after the episode's first step.
-    """
-    off = np.asarray(offset, dtype=float)
-    n = env.n
-    if off.shape != (n,) or not np.all(np.isfinite(off)):
-        raise ConfigError(
-            "initial_offset", offset, f"{n} finite joint offsets (rad)", env.spec.source
-        )
-    if env.k != 0:
-        raise RuntimeError(f"perturb_initial_state after {env.k} steps: call it after reset")
-    m, d = env.model, env.data
-    warm = d.qacc_warmstart.copy()
-    d.qpos[env.index.qpos_adr] += off
-    mujoco.mj_forward(m, d)
-    d.qacc_warmstart[:] = warm

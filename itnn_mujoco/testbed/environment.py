@@ -27,7 +27,11 @@ at the new instant. An episode ends after N control steps.
 The environment is also a :class:`~itnn_mujoco.testbed.plant.Plant` for the
 trial loop (``initial_state``, ``step_state``, ``new_trace``) and hands its
 model to the controllers given one (:meth:`PickPlaceEnvironment.model_access`,
-:mod:`.arm_model`). (≈ 520 lines: the composer Task and the Environment are
+:mod:`.arm_model`). It applies the disturbances that change the simulation
+(:meth:`~PickPlaceEnvironment.set_payload_mass`,
+:meth:`~PickPlaceEnvironment.perturb_initial_state`). The modules it uses are
+given its parts (model, data, addresses), never the environment, so none of
+them imports this one. (≈ 590 lines: the composer Task and the Environment are
 one plant, its dm_env path and its fast path side by side.)
 """
 
@@ -42,10 +46,10 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
-from itnn_mujoco.errors import ItnnError, ModelError, SimulationError
+from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
 from itnn_mujoco.testbed.arm_model import ArmModel
 from itnn_mujoco.testbed.arm_trace import ArmTrace
-from itnn_mujoco.testbed.disturbance import perturb_initial_state
+from itnn_mujoco.testbed.physics_edits import offset_joint_positions, set_body_mass
 from itnn_mujoco.testbed.scene import Scene, SceneIndex, build_scene
 from itnn_mujoco.testbed.task import TaskSpec, load_task
 from itnn_mujoco.testbed.trajectory import Trajectory, plan_trajectory
@@ -507,7 +511,7 @@ class PickPlaceEnvironment(composer.Environment):
         """The identical reset (plus an initial joint error ``offset``); x(0) = (q, q̇)."""
         self.reset_physics()
         if offset is not None:
-            perturb_initial_state(self, offset)
+            self.perturb_initial_state(offset)
         d, t = self._d, self._pp
         return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
 
@@ -520,13 +524,51 @@ class PickPlaceEnvironment(composer.Environment):
 
     def new_trace(self, capture: bool) -> ArmTrace:
         """Tool and box positions per sample (and, with ``capture``, every body's pose)."""
-        return ArmTrace(self, capture)
+        return ArmTrace(self._d, self.index, self.trajectory.tool, self.box_to_target, capture)
 
     def model_access(self) -> ArmModel:
         """The model, for the controllers given one (contact-free inverse dynamics, g(q), M)."""
         if self._arm_model is None:
-            self._arm_model = ArmModel(self)
+            self._arm_model = ArmModel(self._m, self._d, self.index, self.trajectory, self.reset)
         return self._arm_model
+
+    # -- disturbances that change the simulation -------------------------------------
+    def set_payload_mass(self, mass: float) -> None:
+        """Change the box's mass (kg), inertia scaled alike; takes effect from the next reset.
+
+        The state is kept (:func:`~.physics_edits.set_body_mass`), and the model
+        the controllers are given follows.
+        """
+        b = self.index.box_body
+        if b < 0:
+            raise ConfigError("payload.mass", mass, "a task with a [payload]", self.spec.source)
+        if not 0 < mass <= 2.0:
+            raise ConfigError("payload.mass", mass, "a mass in (0, 2] kg", self.spec.source)
+        set_body_mass(self._m, self._d, b, mass)
+        if self._arm_model is not None:  # only if a controller was given the model already
+            self._arm_model.set_body_mass(b, mass, self._m.body_inertia[b])
+
+    def perturb_initial_state(self, offset: np.ndarray) -> None:
+        """Add ``offset`` (n,) rad to the controlled joints' positions, right after a reset.
+
+        An initial-state error: q(0) = q_d(0) + offset; everything else of the
+        identical reset stays as it was (q̇ = 0, the fingers, the box, the
+        controls, the solver's warm start), then mj_forward makes the derived
+        quantities (poses, contacts) match. The offset is not clipped to the
+        joint ranges.
+
+        Raises:
+            ConfigError: ``offset`` is not (n,) finite numbers.
+            RuntimeError: called after the episode's first step.
+        """
+        off = np.asarray(offset, dtype=float)
+        if off.shape != (self.n,) or not np.all(np.isfinite(off)):
+            raise ConfigError(
+                "initial_offset", offset, f"{self.n} finite joint offsets (rad)", self.spec.source
+            )
+        if self.k != 0:
+            raise RuntimeError(f"perturb_initial_state after {self.k} steps: call it after reset")
+        offset_joint_positions(self._m, self._d, self.index.qpos_adr, off)
 
     def physics_state(self) -> np.ndarray:
         """The full integration state (mjSTATE_INTEGRATION): equal states, equal futures."""

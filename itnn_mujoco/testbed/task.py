@@ -418,6 +418,14 @@ class TaskSpec:
             return self.name
         return self.source.stem if self.source is not None else "task"
 
+    def payload_mass(self, iteration: int | None) -> float | None:
+        """The box's mass in [kg] for training trial ``iteration`` (None: an evaluation
+        trial): ``payload.mass`` under the schedule of ``disturbances.payload``
+        (:meth:`~.disturbance.PayloadChangeSpec.mass_at`); None for a task without a box."""
+        if self.payload is None:
+            return None
+        return self.disturbances.payload.mass_at(self.payload.mass, iteration)
+
     def waypoint_name(self, i: int) -> str:
         """Label of waypoint ``i``: its name, or ``waypoint i``."""
         return self.waypoints[i].name or f"waypoint {i}"

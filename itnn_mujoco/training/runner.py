@@ -31,7 +31,6 @@ from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.schema import check, doc
 from itnn_mujoco.testbed.disturbance import (
-    apply_payload,
     generator_from_state,
     generator_state,
     trial_perturbations,
@@ -192,7 +191,9 @@ def train(
 
     def disturbed_trial(i: int | None, **kw: Any) -> tuple:
         """Trial ``i`` (None: the evaluation trial) under the task's [disturbances]."""
-        apply_payload(env, task, i)
+        mass = task.payload_mass(i)  # the box's mass this trial, before its reset
+        if mass is not None and mass != env.payload_mass:
+            env.set_payload_mass(mass)
         pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
         return run_trial(env, ctrl, **kw, **pert._asdict())
 

@@ -11,7 +11,6 @@ from dm_env import test_utils
 
 from itnn_mujoco.controllers.computed_torque import ComputedTorque
 from itnn_mujoco.errors import ConfigError, SimulationError
-from itnn_mujoco.testbed.disturbance import set_payload_mass
 from itnn_mujoco.testbed.environment import PickPlaceEnvironment, make_environment
 from itnn_mujoco.testbed.task import load_task
 from itnn_mujoco.testbed.trajectory import plan_trajectory
@@ -187,14 +186,14 @@ def test_payload_mass_change_keeps_the_state(env):
     before = env.physics_state()
     inertia = env.model.body_inertia[b].copy()
     try:
-        set_payload_mass(env, 0.6)
+        env.set_payload_mass(0.6)
         assert env.model.body_mass[b] == pytest.approx(0.6)
         np.testing.assert_allclose(env.model.body_inertia[b], 2 * inertia)
         np.testing.assert_array_equal(env.physics_state(), before)
         with pytest.raises(ConfigError, match=r"payload\.mass = 5\.0"):
-            set_payload_mass(env, 5.0)
+            env.set_payload_mass(5.0)
     finally:
-        set_payload_mass(env, 0.3)
+        env.set_payload_mass(0.3)
 
 
 def test_two_link_environment_runs_to_the_end():

@@ -14,9 +14,6 @@ from itnn_mujoco.testbed.disturbance import (
     generator_from_state,
     generator_state,
     lowpass_alpha,
-    payload_mass,
-    perturb_initial_state,
-    set_payload_mass,
     trial_perturbations,
 )
 from itnn_mujoco.testbed.environment import make_environment
@@ -126,16 +123,16 @@ def test_generator_state_round_trips_through_json(rng):
 
 def test_payload_mass_schedule():
     task = load_task()
-    assert payload_mass(task, 0) == 0.3 and payload_mass(task, None) == 0.3
+    assert task.payload_mass(0) == 0.3 and task.payload_mass(None) == 0.3
     data = task.to_mapping()
     data["disturbances"] = {"payload": {"mass": 0.6, "from_iteration": 40}}
     changed = task_from_mapping(data, source=task.source)
-    assert [payload_mass(changed, i) for i in (0, 39, 40, 99)] == [0.3, 0.3, 0.6, 0.6]
-    assert payload_mass(changed, None) == 0.6
+    assert [changed.payload_mass(i) for i in (0, 39, 40, 99)] == [0.3, 0.3, 0.6, 0.6]
+    assert changed.payload_mass(None) == 0.6
     data["disturbances"] = {"payload": {"eval_mass": 1.0}}
     test_mass = task_from_mapping(data, source=task.source)
-    assert payload_mass(test_mass, 99) == 0.3 and payload_mass(test_mass, None) == 1.0
-    assert payload_mass(load_task("two_link"), 0) is None
+    assert test_mass.payload_mass(99) == 0.3 and test_mass.payload_mass(None) == 1.0
+    assert load_task("two_link").payload_mass(0) is None
 
 
 # -- the environment's initial-state error -------------------------------------------
@@ -144,7 +141,7 @@ def test_zero_offset_leaves_the_identical_reset_bit_for_bit(two_link_env):
     env.reset()
     plain = env.physics_state()
     warm = env.data.qacc_warmstart.copy()
-    perturb_initial_state(env, np.zeros(env.n))
+    env.perturb_initial_state(np.zeros(env.n))
     np.testing.assert_array_equal(env.physics_state(), plain)
     np.testing.assert_array_equal(env.data.qacc_warmstart, warm)
     cfg = load_task("two_link").controller
@@ -161,7 +158,7 @@ def test_offset_moves_only_the_controlled_joints():
     qpos, qvel = env.data.qpos.copy(), env.data.qvel.copy()
     tool = env.tool_position()
     off = np.array([0.01, -0.02, 0.0, 0.0, 0.03, 0.0])
-    perturb_initial_state(env, off)
+    env.perturb_initial_state(off)
     adr = env.index.qpos_adr
     np.testing.assert_allclose(env.data.qpos[adr], env.trajectory.q[0] + off, atol=1e-12)
     rest = np.setdiff1d(np.arange(env.model.nq), adr)
@@ -177,12 +174,12 @@ def test_offset_is_checked(two_link_env):
     env = two_link_env
     env.reset()
     with pytest.raises(ConfigError, match=r"initial_offset = .*: expected 2 finite joint offsets"):
-        perturb_initial_state(env, np.zeros(3))
+        env.perturb_initial_state(np.zeros(3))
     with pytest.raises(ConfigError, match="expected 2 finite"):
-        perturb_initial_state(env, np.array([np.nan, 0.0]))
+        env.perturb_initial_state(np.array([np.nan, 0.0]))
     env.step_torque(np.zeros(2))
     with pytest.raises(RuntimeError, match="after 1 steps"):
-        perturb_initial_state(env, np.zeros(2))
+        env.perturb_initial_state(np.zeros(2))
 
 
 def test_hooks_drive_run_trial(two_link_env):
@@ -207,7 +204,7 @@ def test_hooks_drive_run_trial(two_link_env):
 def test_payload_mass_property_follows_set_payload_mass():
     env = make_environment(load_task())
     assert env.payload_mass == pytest.approx(0.3)
-    set_payload_mass(env, 0.6)
+    env.set_payload_mass(0.6)
     assert env.payload_mass == pytest.approx(0.6)
     assert make_environment(load_task("two_link")).payload_mass is None
 
