@@ -28,8 +28,8 @@ names = []
 for package in PACKAGES:
     mod = importlib.import_module(package)
     names.append(package)
-    if hasattr(mod, "__path__"):  # a package: every module in it
-        names += [m.name for m in pkgutil.iter_modules(mod.__path__, package + ".")]
+    if hasattr(mod, "__path__"):  # a package: every module in it, nested packages too
+        names += [m.name for m in pkgutil.walk_packages(mod.__path__, package + ".")]
 for name in names:
     importlib.import_module(name)
 assert not any(m.split(".")[0] in ("mujoco", "dm_control") for m in sys.modules), "leaked"
