@@ -24,11 +24,11 @@ per subcommand; each handler only calls the library.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime as _dt
 import json
 import os
 import signal
+import subprocess
 import sys
 import tomllib
 import traceback
@@ -42,12 +42,24 @@ from itnn_mujoco.errors import (
     ConfigError,
     ItnnError,
 )
-from itnn_mujoco.testbed.overrides import _parse_value, apply_overrides
 
 __all__ = ["EXIT_INTERRUPTED", "apply_overrides", "main"]
 
 EXIT_INTERRUPTED = 130
 """Exit code after Ctrl-C (128 + SIGINT)."""
+
+
+def _parse_value(text: str) -> Any:
+    from itnn_mujoco.testbed.overrides import _parse_value as parse
+
+    return parse(text)
+
+
+def apply_overrides(task: Any, overrides: list[str]) -> Any:
+    """:func:`itnn_mujoco.testbed.overrides.apply_overrides` (imported when called)."""
+    from itnn_mujoco.testbed.overrides import apply_overrides as apply
+
+    return apply(task, overrides)
 
 
 class UsageError(ItnnError):
@@ -137,6 +149,7 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     Raises:
         CheckpointError: no checkpoint, or one that lacks what a run needs.
     """
+    from itnn_mujoco.controllers.registry import CONTROLLERS, canonical
     from itnn_mujoco.core.config import ControllerConfig
     from itnn_mujoco.testbed.task import task_from_mapping
     from itnn_mujoco.training.checkpoint import load_checkpoint
@@ -147,7 +160,7 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     arrays, meta = load_checkpoint(ckpt)
     try:
         task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        if meta.get("controller", "nn") in ("nn", "law11"):
+        if CONTROLLERS[canonical(meta.get("controller", "nn"))].takes_config:
             cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
         else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
             cfg = task.controller.for_scheme("tuned")
@@ -230,27 +243,6 @@ def _split_scheme(sets: list[str], scheme: str | None) -> tuple[str | None, list
     return (given[0] if given else None), rest
 
 
-def _with_scheme(cfg: Any, scheme: str) -> Any:
-    """``cfg`` with every departure set to ``scheme``'s value (the open values kept)."""
-    from itnn_mujoco.core.config import ControllerConfig
-
-    paper = cfg.for_scheme("paper")
-    if scheme == "paper":
-        return paper
-    tuned = ControllerConfig()
-    out = paper
-    for name in tuned.departures:  # "window", or "segments.reset_allowance" in a sub-table
-        table, _, key = name.rpartition(".")
-        if not table:
-            out = out.replace(**{key: getattr(tuned, key)})
-        else:
-            sub = dataclasses.replace(
-                getattr(out, table), **{key: getattr(getattr(tuned, table), key)}
-            )
-            out = out.replace(**{table: sub})
-    return out
-
-
 def _file_scheme(task: Any) -> str:
     """The ``[controller] scheme`` the task file names (``"tuned"`` when it names none)."""
     if task.source is None:
@@ -327,8 +319,26 @@ def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
     return summary
 
 
+def _refuse_config_options(controller: str, scheme: str | None, sets: list[str]) -> None:
+    """A controller that takes no ControllerConfig ignores --scheme and --set controller.*:
+    refuse them, naming the option and the controller (its registry entry says so)."""
+    why = f"with --controller {controller} (it takes no ControllerConfig: its gains are its own"
+    if scheme is not None:
+        raise ConfigError("--scheme", scheme, f"no --scheme {why})")
+    for item in sets:
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key.startswith("controller.") and key != "controller.segments.omega_d":
+            raise ConfigError(
+                f"--set {key}",
+                _parse_value(value.strip()),
+                f"no controller.* setting {why}; only controller.segments.omega_d, the "
+                "precision of converged_iteration, applies to it)",
+            )
+
+
 def cmd_train(args: argparse.Namespace) -> int:
-    from itnn_mujoco.controllers.registry import canonical
+    from itnn_mujoco.controllers.registry import CONTROLLERS, canonical
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.runner import RunSettings, train
@@ -338,6 +348,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         run_dir, task, cfg, settings, done, controller = _resume_settings(args)
         summary = _finished(run_dir, settings, done)
         if summary is not None:
+            _refuse_live_options(args)
             print(
                 f"itnn train: {run_dir} is complete ({done} of {settings.iterations} trials and "
                 f"its evaluation trial): nothing to do, no file changed. To train on, resume "
@@ -345,19 +356,25 @@ def cmd_train(args: argparse.Namespace) -> int:
             )
             _print_summary(summary, run_dir, recorded=settings.record)
             return 0
+        kind = CONTROLLERS[canonical(controller)]
     else:
+        controller = canonical(args.controller or "nn")
+        kind = CONTROLLERS[controller]
+        if args.name is not None:
+            _check_run_name(args.name)  # "" is refused, not replaced by the default name
+        if not kind.takes_config:
+            _refuse_config_options(controller, args.scheme, args.set or [])
         # the scheme rule (README, "The paper's scheme and the departures"): the task file's
         # [controller] table (its scheme, then its keys), then the command line (--scheme or
-        # --set controller.scheme, then every other --set); a scheme sets every departure,
-        # a key named after it is kept
+        # --set controller.scheme, then every other --set); a scheme sets every departure
+        # (ControllerConfig.with_scheme), a key named after it is kept
         cli_scheme, sets = _split_scheme(args.set or [], args.scheme)
         task = load_task(args.task)
         file_scheme = _file_scheme(task)  # before --set renames the source
         if cli_scheme is not None:
-            task = task.replace(controller=_with_scheme(task.controller, cli_scheme))
+            task = task.replace(controller=task.controller.with_scheme(cli_scheme))
         task = apply_overrides(task, sets)
         scheme = cli_scheme or file_scheme
-        controller = canonical(args.controller or "nn")
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
             scheme=scheme,
@@ -367,10 +384,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
         cfg = task.controller
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        label = scheme if controller in ("nn", "law11") else controller
-        if controller == "law11":
-            label = f"law11-{scheme}"
-        name = args.name or f"{task.name}-{label}-{stamp}"
+        label = scheme if kind.takes_config else controller
+        if kind.takes_config and controller != "nn":
+            label = f"{controller}-{scheme}"
+        name = args.name if args.name is not None else f"{task.name}-{label}-{stamp}"
         _check_run_name(name)
         runs = Path(args.runs)
         if runs.exists() and not runs.is_dir():
@@ -385,14 +402,15 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"a new run name ({run_dir} exists: use "
                 f"--resume {run_dir} to continue it, or --overwrite)",
             )
+    live = _live_plan(args, settings.record)  # its ports, before anything is started or written
     env = make_environment(task)  # plans the trajectory: its errors come before any output
     extra = ""
     if settings.scheme == "paper" and cfg.departures:
         extra = f" + {', '.join(cfg.departures)}"
     what = f"scheme {settings.scheme}{extra}"
-    if controller == "law11":
-        what = f"controller law11 ({what})"
-    elif controller != "nn":
+    if kind.takes_config and controller != "nn":
+        what = f"controller {controller} ({what})"
+    elif not kind.takes_config:
         what = f"controller {controller}"
     trials = (
         f"resuming at trial {done} of {settings.iterations}"
@@ -410,9 +428,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, _terminate)
-    web_viewer = None
     try:
-        factory, web_viewer = _live(args, settings.record)
+        factory = live.start() if live is not None else None
         result = train(
             task,
             cfg,
@@ -425,7 +442,15 @@ def cmd_train(args: argparse.Namespace) -> int:
             recorder_factory=factory,
             env=env,
         )
+        del result
+        summary = json.loads((run_dir / "summary.json").read_text())
+        _print_summary(summary, run_dir, recorded=settings.record)
+        if live is not None:
+            live.after_run(run_dir / "recording.rrd")
     except KeyboardInterrupt:
+        if live is not None and live.finished:  # Ctrl-C ends the serving of a finished run
+            print("\nitnn train: stopped serving", file=sys.stderr)
+            return 0
         print(
             f"\ninterrupted: the finished trials are saved in {run_dir}; continue with "
             f"`itnn train --resume {run_dir}`",
@@ -434,13 +459,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     finally:
         signal.signal(signal.SIGTERM, previous)
-        if web_viewer is not None:
-            from itnn_mujoco.training.recording.viewer import stop_viewer
-
-            stop_viewer(web_viewer)
-    summary = json.loads((run_dir / "summary.json").read_text())
-    _print_summary(summary, run_dir, recorded=settings.record)
-    del result
+        if live is not None:
+            live.stop()
     return 0
 
 
@@ -452,40 +472,146 @@ def _check_port(option: str, port: int) -> None:
         raise ConfigError(option, port, "a TCP port in 1 … 65535")
 
 
-def _live(args: argparse.Namespace, record: bool) -> tuple[Any, Any]:
-    """``itnn train --live``: (recorder factory serving the recording, web-viewer process).
+_LIVE_OPTIONS = (
+    ("--live-port", "live_port"),
+    ("--web-port", "web_port"),
+    ("--bind", "bind"),
+    ("--live-linger", "live_linger"),
+)
+
+
+def _refuse_live_options(args: argparse.Namespace) -> None:
+    """--live-port, --web-port, --bind, --live-linger do nothing without a live run."""
+    for option, attr in _LIVE_OPTIONS:
+        value = getattr(args, attr, None)
+        if value is not None:
+            raise ConfigError(option, value, "--live as well (it sets where --live serves)")
+
+
+class _Live:
+    """``itnn train --live``: its addresses, checked before anything starts; its servers.
 
     The training process serves its recording over gRPC (beside the file) on
     ``--bind``:``--live-port``; a child ``rerun`` serves the web viewer on
-    ``--web-port``, pointed at it. Without ``--live``: (None, None).
+    ``--web-port``, pointed at it. After the run, :meth:`after_run` keeps a
+    server of the finished recording on the same two ports for ``linger``
+    seconds (None: until Ctrl-C), so the printed URL stays valid.
+    """
+
+    def __init__(self, host: str, port: int, web_port: int, linger: float | None) -> None:
+        self.host, self.port, self.web_port, self.linger = host, port, web_port, linger
+        self.viewer: Any = None
+        self.finished = False
+
+    @property
+    def grpc_url(self) -> str:
+        from itnn_mujoco.training.recording import LiveServer
+
+        return LiveServer(self.host, self.port).url
+
+    @property
+    def url(self) -> str:
+        from itnn_mujoco.training.recording.viewer import web_url
+
+        return web_url(self.host, self.web_port, self.grpc_url)
+
+    def start(self) -> Any:
+        """Start the web viewer (now) and return the recorder factory (its gRPC server)."""
+        from itnn_mujoco.training.recording import LiveServer, open_run_recording
+        from itnn_mujoco.training.recording.viewer import start_viewer, wait_for_port
+
+        server = LiveServer(self.host, self.port)
+        self.viewer = start_viewer([server.url], web=True, host=self.host, web_port=self.web_port)
+        wait_for_port(self.host, self.web_port, 30.0, self.viewer)
+
+        def factory(*a: Any, **kw: Any) -> Any:
+            run = open_run_recording(*a, live=server, **kw)  # the gRPC server starts here
+            print(f"  live: a viewer connects with `rerun --connect {server.url}`")
+            print(f"  live: or open {self.url} in a browser")
+            after = (
+                "the server stops with the run"
+                if self.linger == 0
+                else "after the run a server of its recording takes over at the same URL"
+            )
+            print(f"  live: {after} (Ctrl-C saves and stops)", flush=True)
+            return run
+
+        return factory
+
+    def after_run(self, recording: Path) -> None:
+        """The run is over: serve its recording on the same ports, or say it stopped."""
+        from itnn_mujoco.training.recording.viewer import start_viewer, stop_viewer, wait_for_port
+
+        self.finished = True
+        if self.viewer is not None:
+            stop_viewer(self.viewer)
+            self.viewer = None
+        if self.linger == 0:
+            print(
+                f"  live: the run finished and the live server stopped; the recording is at "
+                f"{recording} (`itnn view {recording.parent} --web` serves it)",
+                flush=True,
+            )
+            return
+        self.viewer = start_viewer(
+            [recording], web=True, host=self.host, port=self.port, web_port=self.web_port
+        )
+        wait_for_port(self.host, self.port, 30.0, self.viewer)
+        wait_for_port(self.host, self.web_port, 30.0, self.viewer)
+        until = "Ctrl-C to stop" if self.linger is None else f"for {self.linger:g} s"
+        print(
+            f"  live: run finished; still serving at {self.url}, {until}; "
+            f"the recording is at {recording}",
+            flush=True,
+        )
+        try:
+            self.viewer.wait(timeout=self.linger)
+        except subprocess.TimeoutExpired:
+            pass
+
+    def stop(self) -> None:
+        if self.viewer is not None:
+            from itnn_mujoco.training.recording.viewer import stop_viewer
+
+            stop_viewer(self.viewer)
+            self.viewer = None
+
+
+def _live_plan(args: argparse.Namespace, record: bool) -> _Live | None:
+    """The checked plan of ``--live`` (None without it); refuses what cannot serve.
+
+    Nothing is started or written here: ports and address are checked by
+    binding a socket and closing it, so a busy port or an address the machine
+    does not have is one line, before the run folder exists.
     """
     if not getattr(args, "live", False):
-        return None, None
+        _refuse_live_options(args)
+        return None
     if not record:
         raise ConfigError("--live", "--no-record", "a recorded run (drop --no-record)")
-    _check_port("--live-port", args.live_port)
-    _check_port("--web-port", args.web_port)
-    from itnn_mujoco.training.recording import LiveServer, open_run_recording
-    from itnn_mujoco.training.recording.viewer import start_viewer, wait_for_port, web_url
+    port = args.live_port if args.live_port is not None else 9876
+    web_port = args.web_port if args.web_port is not None else 9090
+    host = args.bind if args.bind is not None else "127.0.0.1"
+    _check_port("--live-port", port)
+    _check_port("--web-port", web_port)
+    linger = args.live_linger
+    if linger is None:  # a terminal: until Ctrl-C; a script, CI, a pipe: stop with the run
+        linger = None if sys.stdin.isatty() and sys.stdout.isatty() else 0.0
+    elif not linger >= 0:  # NaN too
+        raise ConfigError("--live-linger", linger, "a number of seconds ≥ 0 (inf: until Ctrl-C)")
+    elif linger == float("inf"):
+        linger = None
+    from itnn_mujoco.training.recording.viewer import check_bindable
 
-    live = LiveServer(args.bind, args.live_port)
-    viewer = start_viewer([live.url], web=True, host=args.bind, web_port=args.web_port)
-
-    def factory(*a: Any, **kw: Any) -> Any:
-        run = open_run_recording(*a, live=live, **kw)  # the gRPC server starts here
-        wait_for_port(args.bind, args.web_port, 30.0, viewer)
-        print(f"  live: a viewer connects with `rerun --connect {live.url}`")
-        print(f"  live: or open {web_url(args.bind, args.web_port, live.url)} in a browser")
-        print("  live: the server stops with the run (Ctrl-C saves and stops)", flush=True)
-        return run
-
-    return factory, viewer
+    check_bindable(host, {"--live-port": port, "--web-port": web_port})
+    return _Live(host, port, web_port, linger)
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     import tempfile
 
     from itnn_mujoco.training.recording.viewer import (
+        check_bindable,
         find_recordings,
         start_viewer,
         stop_viewer,
@@ -497,9 +623,20 @@ def cmd_view(args: argparse.Namespace) -> int:
     folder = Path(args.run)
     if not folder.exists():
         raise ConfigError("RUN_DIR", args.run, "a run folder (runs/NAME) or a folder of runs")
-    _check_port("--port", args.port)
-    _check_port("--web-port", args.web_port)
+    if not args.web:
+        for option, value in (("--port", args.port), ("--web-port", args.web_port)):
+            if value is not None:
+                raise ConfigError(option, value, "--web as well (it sets where --web serves)")
+        if args.bind is not None:
+            raise ConfigError("--bind", args.bind, "--web as well (it sets where --web serves)")
+    port = args.port if args.port is not None else 9876
+    web_port = args.web_port if args.web_port is not None else 9090
+    host = args.bind if args.bind is not None else "127.0.0.1"
+    _check_port("--port", port)
+    _check_port("--web-port", web_port)
     recordings = find_recordings(folder)
+    if args.web:  # a busy port is one line, not a URL that shows another server
+        check_bindable(host, {"--port": port, "--web-port": web_port})
     sources: list[Path] = list(recordings)
     tmp = None
     if len(recordings) > 1:  # a comparison or a sweep: their curves side by side, then each run
@@ -507,15 +644,13 @@ def cmd_view(args: argparse.Namespace) -> int:
         sources.insert(0, write_comparison(recordings, tmp / "comparison.rrd", root=folder))
     proc = None
     try:
-        proc = start_viewer(
-            sources, web=args.web, host=args.bind, port=args.port, web_port=args.web_port
-        )
+        proc = start_viewer(sources, web=args.web, host=host, port=port, web_port=web_port)
         print(f"itnn view: {len(recordings)} recording(s) in {folder}")
         if args.web:
-            wait_for_port(args.bind, args.port, 30.0, proc)
-            wait_for_port(args.bind, args.web_port, 30.0, proc)
-            grpc = f"rerun+http://{args.bind}:{args.port}/proxy"
-            print(f"  open {web_url(args.bind, args.web_port, grpc)} in a browser")
+            wait_for_port(host, port, 30.0, proc)
+            wait_for_port(host, web_port, 30.0, proc)
+            grpc = f"rerun+http://{host}:{port}/proxy"
+            print(f"  open {web_url(host, web_port, grpc)} in a browser")
             print(f"  (or `rerun --connect {grpc}`); Ctrl-C stops the server", flush=True)
         return proc.wait()
     except KeyboardInterrupt:
@@ -531,16 +666,16 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from itnn_mujoco.controllers.registry import build
+    from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.training.loop import run_trial
 
     run_dir = Path(args.run)
     arrays, meta, task, cfg = _load_run(run_dir)
     env = make_environment(task)
-    controller = meta.get("controller", "nn")
-    if controller == "nn":
-        ctrl = build("nn", env, cfg)
+    controller = canonical(meta.get("controller", "nn"))
+    if CONTROLLERS[controller].takes_config:  # its settings are the checkpoint's config
+        ctrl = build(controller, env, cfg)
     else:
         ctrl = build(controller, env, task.controller.for_scheme("tuned"), **meta["config"])
     try:
@@ -604,12 +739,35 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _shipped_names() -> list[str]:
-    from itnn_mujoco.testbed.task import shipped_tasks
+    """The shipped tasks' names (testbed.task.shipped_tasks without importing the testbed)."""
+    return sorted(p.stem for p in (Path(__file__).parent / "testbed" / "tasks").glob("*.toml"))
 
-    return list(shipped_tasks())
+
+# subcommands whose parsers live in their (heavy) modules: imported only when chosen
+_LAZY_COMMANDS = {
+    "compare": (
+        "itnn_mujoco.studies.compare",
+        "add_compare_parser",
+        "the NN controller against every baseline on one task (table + plot)",
+    ),
+    "sweep": (
+        "itnn_mujoco.studies.engine",
+        "add_sweep_parser",
+        "run a sweep spec (tasks × variants × controllers × seeds) on Ray",
+    ),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_of(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names (its first word that is not an option), if any."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(command: str | None = "") -> argparse.ArgumentParser:
+    """The ``itnn`` parser. ``command``: the subcommand about to run; the parsers of
+    ``compare`` and ``sweep`` (in their modules, which import the whole stack) are
+    built only for it ("" builds every one; another name leaves them as stubs that
+    show their one-line help)."""
     ap = _Parser(
         prog="itnn",
         description=(
@@ -680,9 +838,17 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="stream the recording to viewers while training (gRPC + web viewer; file as usual)",
     )
-    t.add_argument("--live-port", type=int, default=9876, help="--live gRPC port (default 9876)")
-    t.add_argument("--web-port", type=int, default=9090, help="--live web viewer port (9090)")
-    t.add_argument("--bind", default="127.0.0.1", help="--live address (default 127.0.0.1)")
+    t.add_argument("--live-port", type=int, help="--live gRPC port (default 9876)")
+    t.add_argument("--web-port", type=int, help="--live web viewer port (default 9090)")
+    t.add_argument("--bind", help="--live address (default 127.0.0.1)")
+    t.add_argument(
+        "--live-linger",
+        type=float,
+        metavar="SECONDS",
+        help="--live: after the run, keep serving its recording at the same URL for SECONDS "
+        "(inf: until Ctrl-C; default: until Ctrl-C in a terminal, 0 when stdin or stdout "
+        "is not one, e.g. a script or CI)",
+    )
     t.set_defaults(func=cmd_train)
 
     v = sub.add_parser(
@@ -692,9 +858,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument(
         "--web", action="store_true", help="serve the web viewer (a machine without a display)"
     )
-    v.add_argument("--port", type=int, default=9876, help="--web gRPC port (default 9876)")
-    v.add_argument("--web-port", type=int, default=9090, help="--web HTTP port (default 9090)")
-    v.add_argument("--bind", default="127.0.0.1", help="--web address (default 127.0.0.1)")
+    v.add_argument("--port", type=int, help="--web gRPC port (default 9876)")
+    v.add_argument("--web-port", type=int, help="--web HTTP port (default 9090)")
+    v.add_argument("--bind", help="--web address (default 127.0.0.1)")
     v.set_defaults(func=cmd_view)
 
     e = sub.add_parser(
@@ -720,12 +886,13 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--iterations", type=int, default=60, help="trials per scheme (default 60)")
     d.set_defaults(func=cmd_demo)
 
-    from itnn_mujoco.studies.compare import add_compare_parser
+    for name, (module, adder, summary) in _LAZY_COMMANDS.items():
+        if command in ("", name):
+            import importlib
 
-    add_compare_parser(sub)
-    from itnn_mujoco.studies.engine import add_sweep_parser
-
-    add_sweep_parser(sub)
+            getattr(importlib.import_module(module), adder)(sub)
+        else:
+            sub.add_parser(name, help=summary, add_help=False)
     return ap
 
 
@@ -752,7 +919,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     command = "itnn"
     try:
-        parser = build_parser()
+        parser = build_parser(_command_of(sys.argv[1:] if argv is None else argv))
         try:
             args = _parse(parser, argv)
         except SystemExit as exc:  # argparse: --help or --version (0)

@@ -563,3 +563,183 @@ def test_train_warns_when_the_planned_motion_needs_more_than_the_torque_limits(t
     assert "× the torque limit of" in line and "robot.max_velocity" in line
     code, _, err = run(capsys, *base, "--runs", tmp_path / "shipped")
     assert code == 0 and "warning" not in err
+
+
+# -- --scheme equals the scheme, field by field (issue 31) ------------------------------------
+def _fields(cfg, prefix: str = "") -> dict:
+    """Every field of a config, nested ones as ``segments.omega_d``."""
+    out = {}
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(_fields(value, f"{prefix}{f.name}."))
+        else:
+            out[prefix + f.name] = value
+    return out
+
+
+def _differ(a, b) -> list[str]:
+    fa, fb = _fields(a), _fields(b)
+    assert fa.keys() == fb.keys()
+    return sorted(k for k in fa if fa[k] != fb[k])
+
+
+@pytest.mark.parametrize("scheme", ["tuned", "paper"])
+def test_scheme_option_is_the_scheme_field_by_field(capsys, tmp_path, scheme):
+    """`--scheme tuned` is the default tuned config and `--scheme paper` is
+    ControllerConfig.paper(), every field, nested ones included (the two-link's file
+    sets only Λ = 10, the default); summary.json lists every field that is off the
+    paper's value. (--scheme tuned once left segments.reset_allowance off, unlisted.)"""
+    from itnn_mujoco.core.config import ControllerConfig
+
+    expected = ControllerConfig() if scheme == "tuned" else ControllerConfig.paper()
+    for argv in (["--scheme", scheme], ["--set", f'controller.scheme="{scheme}"']):
+        summary, _ = _trained(capsys, tmp_path, "two_link", *argv)
+        got = ControllerConfig.from_mapping(summary["config"])
+        assert _differ(got, expected) == [], _differ(got, expected)
+        assert summary["scheme"] == scheme
+        on = _differ(got, ControllerConfig.paper())  # what departs from the paper
+        assert sorted(summary["departures"]) == on
+    if scheme == "tuned":
+        assert "segments.reset_allowance" in on and "init" in on
+        # and the file's own default (no --scheme) is the same run
+        summary, _ = _trained(capsys, tmp_path, "two_link")
+        assert _differ(ControllerConfig.from_mapping(summary["config"]), expected) == []
+    else:
+        assert on == []
+
+
+def test_scheme_tuned_after_a_paper_file_turns_every_departure_on(capsys, tmp_path):
+    """A paper task file with --scheme tuned: every departure at its tuned value,
+    the file's open values (here γ, Ω_D) kept."""
+    from itnn_mujoco.core.config import ControllerConfig, SegmentConfig
+
+    text = TWO_LINK.replace("[controller]", '[controller]\nscheme = "paper"\ngamma = 2.0', 1)
+    plain = write(tmp_path, text)
+    summary, _ = _trained(capsys, tmp_path, plain, "--scheme", "tuned")
+    got = ControllerConfig.from_mapping(summary["config"])
+    assert _differ(got, ControllerConfig(gamma=2.0, segments=SegmentConfig())) == []
+
+
+# -- options a controller would ignore are refused --------------------------------------------
+def _one_line(err: str) -> str:
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+BASELINE_NAMES = ["pd_gravity", "computed_torque", "arimoto_ilc", "adaptive_rbf"]
+
+
+def test_the_registry_says_which_controllers_take_a_config():
+    from itnn_mujoco.controllers.registry import CONTROLLERS
+
+    assert {k for k, v in CONTROLLERS.items() if v.takes_config} == {"nn", "law11"}
+    assert {k for k, v in CONTROLLERS.items() if not v.takes_config} == set(BASELINE_NAMES)
+
+
+@pytest.mark.parametrize("controller", BASELINE_NAMES)
+def test_scheme_and_controller_settings_on_a_baseline_are_refused(capsys, tmp_path, controller):
+    runs = tmp_path / "runs"
+    base = ["train", "two_link", "--controller", controller, "--runs", runs, "--quiet"]
+    err = _one_line(bad_input(capsys, *base, "--scheme", "paper"))
+    assert err.startswith(
+        f"itnn train: error: --scheme = 'paper': expected no --scheme with --controller "
+        f"{controller} (it takes no ControllerConfig"
+    ), err
+    err = _one_line(bad_input(capsys, *base, "--set", "controller.gamma=3"))
+    assert (
+        f"--set controller.gamma = 3: expected no controller.* setting with --controller "
+        f"{controller}" in err
+    ), err
+    err = _one_line(bad_input(capsys, *base, "--set", 'controller.scheme="paper"'))
+    assert "--set controller.scheme = 'paper': expected no controller.* setting" in err
+    assert not runs.exists()
+
+
+def test_a_baseline_takes_its_precision_and_task_settings(capsys, tmp_path):
+    """What does apply to a baseline is accepted: Ω_D (converged_iteration's precision)
+    and the task's own settings."""
+    code, _, err = run(
+        capsys, "train", "two_link", "--controller", "pd_gravity", "--runs", tmp_path,
+        "--name", "pd", "--iterations", "1", "--quiet", "--no-record",
+        "--set", "controller.segments.omega_d=0.01", "--set", "tau=0.02",
+    )  # fmt: skip
+    assert code == 0, err
+    summary = json.loads((tmp_path / "pd" / "summary.json").read_text())
+    assert summary["controller"] == "pd_gravity"
+
+
+def test_an_empty_run_name_is_refused_not_replaced(capsys, tmp_path):
+    err = _one_line(bad_input(capsys, "train", "two_link", "--name", "", "--runs", tmp_path))
+    assert "itnn train: error: --name = '': expected a folder name" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "argv,option",
+    [
+        (["--live-port", "9999"], "--live-port = 9999"),
+        (["--web-port", "9999"], "--web-port = 9999"),
+        (["--bind", "0.0.0.0"], "--bind = '0.0.0.0'"),
+        (["--live-linger", "5"], "--live-linger = 5.0"),
+    ],
+)
+def test_live_options_without_live_are_refused(capsys, tmp_path, argv, option):
+    err = _one_line(bad_input(capsys, "train", "two_link", "--runs", tmp_path, *argv))
+    assert f"itnn train: error: {option}: expected --live as well" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_web_options_without_web_are_refused(capsys, tmp_path):
+    err = _one_line(bad_input(capsys, "view", tmp_path, "--port", "9999"))
+    assert "itnn view: error: --port = 9999: expected --web as well" in err
+
+
+def test_bad_live_linger(capsys, tmp_path):
+    err = _one_line(bad_input(capsys, "train", "two_link", "--live", "--live-linger", "-1"))
+    assert "--live-linger = -1.0: expected a number of seconds ≥ 0" in err
+
+
+# -- the command line answers before it imports the stack ------------------------------------
+HEAVY = ("mujoco", "dm_control", "mink", "numba", "ray", "rerun", "pandas", "matplotlib")
+
+IMPORTS = """
+import contextlib, io, sys
+from itnn_mujoco.cli import main
+with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    codes = [main(argv) for argv in ARGVS]
+heavy = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY))
+print(codes, heavy)
+"""
+
+
+@pytest.mark.parametrize(
+    "argvs,codes",
+    [
+        ([], []),
+        ([["--help"], ["train", "--help"], ["view", "--help"]], [0, 0, 0]),
+        ([["train", "--iterations", "0"], ["juggle"], ["train", "--scheme", "x"]], [2, 2, 2]),
+    ],
+)
+def test_help_and_usage_errors_import_no_simulator(argvs, codes):
+    """`import itnn_mujoco.cli`, `itnn --help`, `itnn train --help` and argument errors
+    import none of MuJoCo, numba, Ray, Rerun, pandas, matplotlib (what made --help take
+    3 s; scripts/bench_cli.py measures the time)."""
+    code = f"ARGVS = {argvs!r}\nHEAVY = {HEAVY!r}\n" + IMPORTS
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"{codes} []", proc.stdout
+
+
+def test_lazy_subcommands_keep_their_help(capsys):
+    """compare and sweep, whose parsers load with their modules, are listed by
+    `itnn --help` and give their full help when asked."""
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "compare" in out and "sweep" in out
+    for name in cli._LAZY_COMMANDS:
+        code, out, _ = run(capsys, name, "--help")
+        assert code == 0 and f"usage: itnn {name}" in out and "--" in out
+
+
+def test_shipped_names_without_the_testbed():
+    assert cli._shipped_names() == list(shipped_tasks())

@@ -52,6 +52,11 @@ class ControllerKind:
         knows: what of the plant's model it is given.
         learns: it changes from trial to trial (a checkpoint saves its state).
         build: ``(env, config, **gains) → controller``.
+        takes_config: it is built from a :class:`ControllerConfig` (the task's
+            ``[controller]`` table, ``--scheme``, ``--set controller.*``); a
+            baseline has its own gains instead, and only the config's Ω_D
+            (``segments.omega_d``, the precision of ``converged_iteration``)
+            applies to it.
     """
 
     name: str
@@ -59,6 +64,7 @@ class ControllerKind:
     knows: str
     learns: bool
     build: Callable[..., Controller]
+    takes_config: bool = False
 
 
 def _baseline(cls: type) -> Callable[..., Controller]:
@@ -92,8 +98,8 @@ BASELINES: dict[str, type] = {
 CONTROLLERS: dict[str, ControllerKind] = {
     k.name: k
     for k in (
-        ControllerKind("nn", "NN, law (25)", NN_KNOWS, True, _nn),
-        ControllerKind("law11", "NN, law (11)", NN_KNOWS, True, _law11),
+        ControllerKind("nn", "NN, law (25)", NN_KNOWS, True, _nn, takes_config=True),
+        ControllerKind("law11", "NN, law (11)", NN_KNOWS, True, _law11, takes_config=True),
         *(
             ControllerKind(
                 cls.name, label, cls.knows, issubclass(cls, LearningBaseline), _baseline(cls)

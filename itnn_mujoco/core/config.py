@@ -453,6 +453,32 @@ class ControllerConfig:
         kept["segments"] = dataclasses.replace(self.segments, reset_allowance=False)
         return ControllerConfig.paper(**kept)
 
+    def with_scheme(self, scheme: str) -> ControllerConfig:
+        """This configuration with every departure set to ``scheme``'s value.
+
+        The scheme rule of a command line's ``--scheme``: the values the paper
+        leaves open (γ, c, T, …, the basis, the segments' Ω and Ω_D) are kept;
+        every departure, ``segments.reset_allowance`` included, becomes the tuned
+        default (``"tuned"``: :class:`ControllerConfig`'s defaults) or the paper's
+        (``"paper"``: :meth:`paper`, the same as :meth:`for_scheme`). So
+        ``ControllerConfig().with_scheme("tuned") == ControllerConfig()`` and
+        ``ControllerConfig(window=5).with_scheme("paper") == ControllerConfig.paper()``.
+
+        Raises:
+            ConfigError: ``scheme`` is neither ``"tuned"`` nor ``"paper"``.
+        """
+        check(scheme in ("tuned", "paper"), "scheme", scheme, "'tuned' or 'paper'")
+        base = ControllerConfig() if scheme == "tuned" else ControllerConfig.paper()
+        kept = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.name not in _DEPARTURES
+        }
+        kept["segments"] = dataclasses.replace(
+            self.segments, reset_allowance=base.segments.reset_allowance
+        )
+        return dataclasses.replace(base, **kept)
+
     def to_mapping(self, *, minimal: bool = False) -> dict[str, Any]:
         """All settings as a plain dict (``minimal``: only those off their defaults)."""
         return to_mapping(self, minimal=minimal)
@@ -471,10 +497,13 @@ class ControllerConfig:
 
     @property
     def departures(self) -> tuple[str, ...]:
-        """Names of the settings in which this configuration departs from the paper."""
+        """Names of the settings in which this configuration departs from the paper
+        (``segments.reset_allowance`` for the sub-table's departure)."""
         plain = ControllerConfig.paper()
-        names = _DEPARTURES
-        return tuple(k for k in names if getattr(self, k) != getattr(plain, k))
+        names = tuple(k for k in _DEPARTURES if getattr(self, k) != getattr(plain, k))
+        if self.segments.reset_allowance != plain.segments.reset_allowance:
+            names += ("segments.reset_allowance",)
+        return names
 
 
 _DEPARTURES = (

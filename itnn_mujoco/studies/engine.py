@@ -42,11 +42,11 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from itnn_mujoco.atomic import atomic_open, atomic_path
 from itnn_mujoco.studies.sweep import Cell, SweepSpec, run_cell
 from itnn_mujoco.training.result import json_safe
 
@@ -70,12 +70,8 @@ def _write_row(path: Path, row: dict[str, Any]) -> None:
     if main:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".part", dir=path.parent)
-        with os.fdopen(fd, "w") as fh:
+        with atomic_open(path) as fh:
             fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
     finally:
         if main:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
@@ -121,10 +117,8 @@ def assemble(spec: SweepSpec, root: str | Path = DEFAULT_ROOT) -> Any:
         ("table.parquet", lambda p: table.to_parquet(p, index=False)),
         ("summary.md", lambda p: Path(p).write_text(summary_markdown(spec, table))),
     ):
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
-        os.close(fd)
-        write(tmp)
-        os.replace(tmp, folder / name)
+        with atomic_path(folder / name) as tmp:
+            write(tmp)
     return table
 
 

@@ -12,8 +12,6 @@ one (a ``kill -9`` at any instant loses at most the trial in flight).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from itnn_mujoco.atomic import atomic_open
 from itnn_mujoco.errors import CheckpointError
 
 __all__ = ["FORMAT", "load_checkpoint", "save_checkpoint"]
@@ -38,28 +37,12 @@ def save_checkpoint(path: str | Path, arrays: Mapping[str, np.ndarray], meta: di
     """
     path = Path(path)
     doc = dict(meta, format=FORMAT)
-    fd, tmp = tempfile.mkstemp(prefix=".ckpt-", suffix=".npz.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(
-                fh,
-                __meta__=np.frombuffer(json.dumps(doc).encode(), dtype=np.uint8),
-                **{k: np.asarray(v) for k, v in arrays.items()},
-            )
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    try:  # make the rename itself durable
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    except OSError:
-        pass
+    with atomic_open(path, "wb") as fh:  # tmp + fsync + os.replace; the umask's mode
+        np.savez(
+            fh,
+            __meta__=np.frombuffer(json.dumps(doc).encode(), dtype=np.uint8),
+            **{k: np.asarray(v) for k, v in arrays.items()},
+        )
 
 
 def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

@@ -227,13 +227,12 @@ class TrainingResult:
         an empty field. Written to a temporary file and renamed (never half a table).
         """
         import csv
-        import os
-        import tempfile
+
+        from itnn_mujoco.atomic import atomic_open
 
         path = Path(path)
         names = [c for c, _ in TRIAL_COLUMNS]
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=path.parent)
-        with os.fdopen(fd, "w", newline="") as fh:
+        with atomic_open(path, newline="") as fh:
             w = csv.writer(fh)
             w.writerow(names)
             for r in self.records:
@@ -246,7 +245,6 @@ class TrainingResult:
                         v = "" if math.isnan(v) else repr(v)
                     row.append(v)
                 w.writerow(row)
-        os.replace(tmp, path)
         return path
 
     def plot(self, path: str | Path, *, title: str | None = None) -> Path:

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
@@ -24,6 +22,7 @@ from typing import Any, Literal
 import numpy as np
 from tqdm import tqdm
 
+from itnn_mujoco.atomic import atomic_open
 from itnn_mujoco.controllers.base import LearningController
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
@@ -65,11 +64,9 @@ class RunSettings:
 
 # ------------------------------------------------------------------ runs
 def _write_json(path: Path, doc_: dict) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
+    with atomic_open(path) as fh:
         json.dump(doc_, fh, indent=2, allow_nan=False)
         fh.write("\n")
-    os.replace(tmp, path)
 
 
 def train(

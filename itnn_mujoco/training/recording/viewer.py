@@ -19,6 +19,7 @@ error-decay curves (:func:`write_comparison`), one line per run.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import signal
@@ -28,17 +29,18 @@ import sys
 import time
 import urllib.parse
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from itnn_mujoco.errors import RecordingError
+from itnn_mujoco.errors import ConfigError, RecordingError
 
 __all__ = [
     "COMPARED_METRICS",
+    "check_bindable",
     "find_recordings",
     "rerun_executable",
     "start_viewer",
@@ -75,6 +77,59 @@ def rerun_executable() -> str:
 def web_url(host: str, web_port: int, grpc_url: str) -> str:
     """The address a browser opens: the web viewer, told where the data is."""
     return f"http://{host}:{web_port}/?url={urllib.parse.quote(grpc_url, safe='')}"
+
+
+def check_bindable(host: str, ports: Mapping[str, int], *, bind_option: str = "--bind") -> None:
+    """Refuse, before anything is started or written, a server address that cannot serve.
+
+    Binds (and at once closes) a socket on ``host:port`` for each port, as the
+    servers will; nothing is sent anywhere. ``ports`` maps the option that sets
+    a port (``"--live-port"``) to its value, so the message names the option
+    that changes it.
+
+    Raises:
+        ConfigError: ``host`` is not an address of this machine (``bind_option``),
+            a port is in use or not allowed (its option), or two ports are equal.
+    """
+    seen: dict[int, str] = {}
+    for option, port in ports.items():
+        if port in seen:
+            raise ConfigError(option, port, f"another port than {seen[port]} {port}")
+        seen[port] = option
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, ValueError) as exc:
+        raise ConfigError(
+            bind_option, host, f"an address of this machine, e.g. 127.0.0.1 or 0.0.0.0 ({exc})"
+        ) from None
+    family, _, _, _, sockaddr = infos[0]
+    for option, port in ports.items():
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do
+            try:
+                sock.bind((sockaddr[0], port, *sockaddr[2:]))
+            except OSError as exc:
+                if exc.errno == errno.EADDRINUSE:
+                    raise ConfigError(
+                        option,
+                        port,
+                        f"a free port: {host}:{port} is in use (another `itnn view --web` or "
+                        f"`itnn train --live`?); choose another with {option}",
+                    ) from None
+                if exc.errno == errno.EACCES:
+                    raise ConfigError(
+                        option,
+                        port,
+                        f"a port this user may listen on ({host}:{port}: permission denied; "
+                        f"ports below 1024 need privileges); choose another with {option}",
+                    ) from None
+                raise ConfigError(
+                    bind_option,
+                    host,
+                    f"an address of this machine ({host}:{port} cannot be bound: "
+                    f"{exc.strerror or exc}); 127.0.0.1 serves this machine only, "
+                    "0.0.0.0 every interface",
+                ) from None
 
 
 def wait_for_port(
