@@ -77,6 +77,7 @@ def test_paper_scheme_is_the_papers():
         "probe_run_floor",
         "retraction",
         "settle",
+        "segments.reset_allowance",  # the sub-table's departure is listed too
     }
     # a paper-scheme table keeps the paper's judgement of Ω_D unless it asks otherwise
     assert not load({"scheme": "paper", "segments": {"omega": 0.3}}).segments.reset_allowance
@@ -95,6 +96,23 @@ def test_round_trip_and_scalars():
 def test_config_is_frozen():
     with pytest.raises(AttributeError):
         ControllerConfig().c = 0.1
+
+
+def test_with_scheme_sets_every_departure_and_keeps_the_open_values():
+    """with_scheme is the command line's --scheme: every departure (the sub-table's
+    reset_allowance too) at the scheme's value, whatever the config had; the open
+    values kept."""
+    seg = SegmentConfig(omega=0.3, omega_d=0.01, reset_allowance=False)
+    mixed = ControllerConfig.paper(c=0.3, window=5, probe=0.1, floor=1.0, segments=seg)
+    tuned = mixed.with_scheme("tuned")
+    assert tuned == ControllerConfig(c=0.3, segments=dataclasses.replace(seg, reset_allowance=True))
+    assert mixed.with_scheme("paper") == ControllerConfig.paper(c=0.3, segments=seg)
+    assert ControllerConfig().with_scheme("tuned") == ControllerConfig()
+    assert ControllerConfig().with_scheme("paper") == ControllerConfig.paper()
+    assert ControllerConfig.paper().with_scheme("tuned") == ControllerConfig()
+    assert ControllerConfig.paper().with_scheme("tuned").departures == ControllerConfig().departures
+    with pytest.raises(ConfigError, match="scheme"):
+        mixed.with_scheme("fast")
 
 
 def test_for_scheme_keeps_the_open_values_and_drops_departures():
