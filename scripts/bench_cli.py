@@ -7,7 +7,8 @@ would), ``itnn --help``, ``itnn train --help`` and an argument error
 (``itnn train --iterations 0``), and prints the best and the median wall time of
 each against the target (0.5 s: the command must not import MuJoCo, Ray or
 Rerun before argparse has answered). The interpreter's own start-up
-(``python -c pass``) is printed beside them. Exit status 1 if a best time is
+(``python -c pass``) is printed beside them. The commands take turns, so a
+busy moment of a shared machine does not fall on one of them only. Exit status 1 if a best time is
 over the target.
 """
 
@@ -52,8 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     width = max(len(name) for name, _, _ in CASES)
     over = False
-    for name, cmd, code in CASES:
-        times = [wall(cmd, code) for _ in range(args.repeat)]
+    runs: dict[str, list[float]] = {name: [] for name, _, _ in CASES}
+    for _ in range(args.repeat):  # round robin: a busy moment of the machine hits every case
+        for name, cmd, code in CASES:
+            runs[name].append(wall(cmd, code))
+    for name, _, _ in CASES:
+        times = runs[name]
         best, median = min(times), statistics.median(times)
         verdict = ""
         if name.startswith("itnn"):

@@ -701,7 +701,7 @@ def test_bad_live_linger(capsys, tmp_path):
 
 
 # -- the command line answers before it imports the stack ------------------------------------
-HEAVY = ("mujoco", "dm_control", "mink", "numba", "ray", "rerun", "pandas", "matplotlib")
+HEAVY = ("mujoco", "dm_control", "mink", "numba", "ray", "rerun", "pandas", "matplotlib", "numpy")
 
 IMPORTS = """
 import contextlib, io, sys
@@ -723,7 +723,7 @@ print(codes, heavy)
 )
 def test_help_and_usage_errors_import_no_simulator(argvs, codes):
     """`import itnn_mujoco.cli`, `itnn --help`, `itnn train --help` and argument errors
-    import none of MuJoCo, numba, Ray, Rerun, pandas, matplotlib (what made --help take
+    import none of MuJoCo, numba, Ray, Rerun, pandas, matplotlib, numpy (what made --help take
     3 s; scripts/bench_cli.py measures the time)."""
     code = f"ARGVS = {argvs!r}\nHEAVY = {HEAVY!r}\n" + IMPORTS
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
