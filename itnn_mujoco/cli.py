@@ -143,32 +143,6 @@ def _print_summary(summary: dict, run_dir: Path | None, *, recorded: bool = True
         print(f"  run folder: {run_dir}{hint}")
 
 
-def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
-    """(arrays, meta, task, controller config) of a run folder's checkpoint.
-
-    Raises:
-        CheckpointError: no checkpoint, or one that lacks what a run needs.
-    """
-    from itnn_mujoco.controllers.registry import CONTROLLERS, canonical
-    from itnn_mujoco.core.config import ControllerConfig
-    from itnn_mujoco.testbed.task import task_from_mapping
-    from itnn_mujoco.training.checkpoint import load_checkpoint
-
-    ckpt = run_dir / "checkpoint.npz"
-    if run_dir.exists() and not run_dir.is_dir():
-        raise ConfigError("run folder", str(run_dir), "a folder written by itnn train")
-    arrays, meta = load_checkpoint(ckpt)
-    try:
-        task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        if CONTROLLERS[canonical(meta.get("controller", "nn"))].takes_config:
-            cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
-        else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
-            cfg = task.controller.for_scheme("tuned")
-    except (KeyError, TypeError, AttributeError) as exc:
-        raise CheckpointError(f"{ckpt}: incomplete checkpoint (no {exc})") from None
-    return arrays, meta, task, cfg
-
-
 def _torque_demand(env: Any) -> str:
     """'' or one line: the planned motion asks for more than the torque limits.
 
@@ -211,11 +185,6 @@ def _fault_logger(quiet: bool) -> Any:
             tqdm.write(msg, file=sys.stderr)
 
     return on_trial
-
-
-def _check_run_name(name: str) -> None:
-    if not name or name in (".", "..") or Path(name).name != name or "\\" in name:
-        raise ConfigError("--name", name, "a folder name (no '/', not '.' or '..')")
 
 
 def _split_scheme(sets: list[str], scheme: str | None) -> tuple[str | None, list[str]]:
@@ -282,41 +251,20 @@ def _resume_settings(args: argparse.Namespace) -> tuple[Path, Any, Any, Any, int
             f"no {', '.join(given)}: a resumed run keeps the task and settings of its "
             "checkpoint (only --iterations may change)",
         )
-    run_dir = Path(args.resume)
-    arrays, meta, task, cfg = _load_run(run_dir)
-    done = int(arrays.get("iteration", 0))
+    from itnn_mujoco.training.run_folder import check_continuation, load_run
+
+    run = load_run(Path(args.resume))
+    saved = run.settings
+    if args.iterations is not None:
+        check_continuation(run.run_dir, run.done, args.iterations)
+        saved["iterations"] = args.iterations
     try:
-        saved = dict(meta["settings"])
-        if args.iterations is not None:
-            if args.iterations < done:
-                raise ConfigError(
-                    "--iterations",
-                    args.iterations,
-                    f"at least the {done} trials {run_dir} has done (a resumed run "
-                    "continues; it cannot be shortened)",
-                )
-            saved["iterations"] = args.iterations
         settings = RunSettings(**saved)
-    except (KeyError, TypeError) as exc:
+    except TypeError as exc:
         raise CheckpointError(
-            f"{run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
+            f"{run.run_dir / 'checkpoint.npz'}: unreadable run settings ({exc})"
         ) from None
-    return run_dir, task, cfg, settings, done, meta.get("controller", "nn")
-
-
-def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
-    """The summary of a run that has nothing left to do, else None."""
-    if done < settings.iterations:
-        return None
-    try:
-        summary = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if summary.get("interrupted") or summary.get("iterations") != done:
-        return None
-    if settings.final_eval and "final_eval" not in summary:
-        return None
-    return summary
+    return run.run_dir, run.task, run.config, settings, run.done, run.controller
 
 
 def _refuse_config_options(controller: str, scheme: str | None, sets: list[str]) -> None:
@@ -341,12 +289,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     from itnn_mujoco.controllers.registry import CONTROLLERS, canonical
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.task import load_task
+    from itnn_mujoco.training.run_folder import check_run_name, finished_summary, new_run_dir
     from itnn_mujoco.training.runner import RunSettings, train
 
     done = 0
     if args.resume:
         run_dir, task, cfg, settings, done, controller = _resume_settings(args)
-        summary = _finished(run_dir, settings, done)
+        summary = finished_summary(run_dir, settings.iterations, done, settings.final_eval)
         if summary is not None:
             _refuse_live_options(args)
             print(
@@ -361,7 +310,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         controller = canonical(args.controller or "nn")
         kind = CONTROLLERS[controller]
         if args.name is not None:
-            _check_run_name(args.name)  # "" is refused, not replaced by the default name
+            check_run_name(args.name)  # "" is refused, not replaced by the default name
         if not kind.takes_config:
             _refuse_config_options(controller, args.scheme, args.set or [])
         # the scheme rule (README, "The paper's scheme and the departures"): the task file's
@@ -388,20 +337,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         if kind.takes_config and controller != "nn":
             label = f"{controller}-{scheme}"
         name = args.name if args.name is not None else f"{task.name}-{label}-{stamp}"
-        _check_run_name(name)
-        runs = Path(args.runs)
-        if runs.exists() and not runs.is_dir():
-            raise ConfigError("--runs", args.runs, "a folder for the run folders (this is a file)")
-        run_dir = runs / name
-        if run_dir.exists() and not run_dir.is_dir():
-            raise ConfigError("--name", name, f"a new run name ({run_dir} is a file)")
-        if (run_dir / "checkpoint.npz").exists() and not args.overwrite:
-            raise ConfigError(
-                "--name",
-                name,
-                f"a new run name ({run_dir} exists: use "
-                f"--resume {run_dir} to continue it, or --overwrite)",
-            )
+        run_dir = new_run_dir(args.runs, name, overwrite=args.overwrite)
     live = _live_plan(args, settings.record)  # its ports, before anything is started or written
     env = make_environment(task)  # plans the trajectory: its errors come before any output
     extra = ""
@@ -666,18 +602,18 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
+    from itnn_mujoco.controllers.registry import CONTROLLERS, build
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.training.loop import run_trial
+    from itnn_mujoco.training.run_folder import load_run
 
-    run_dir = Path(args.run)
-    arrays, meta, task, cfg = _load_run(run_dir)
+    run = load_run(Path(args.run))
+    run_dir, arrays, task, controller = run.run_dir, run.arrays, run.task, run.controller
     env = make_environment(task)
-    controller = canonical(meta.get("controller", "nn"))
     if CONTROLLERS[controller].takes_config:  # its settings are the checkpoint's config
-        ctrl = build(controller, env, cfg)
+        ctrl = build(controller, env, run.config)
     else:
-        ctrl = build(controller, env, task.controller.for_scheme("tuned"), **meta["config"])
+        ctrl = build(controller, env, run.config, **run.meta["config"])
     try:
         ctrl.load_state_dict(arrays)
     except (KeyError, ValueError) as exc:

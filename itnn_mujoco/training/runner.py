@@ -40,6 +40,7 @@ from itnn_mujoco.training.checkpoint import load_checkpoint, save_checkpoint
 from itnn_mujoco.training.loop import TrialCapture, run_trial
 from itnn_mujoco.training.recording import open_run_recording
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.run_folder import check_continuation
 
 __all__ = ["RunSettings", "TrialCapture", "make_controller", "run_trial", "train"]
 
@@ -140,6 +141,12 @@ def train(
         if ckpt_path is None:
             raise ConfigError("--resume", None, "a run folder of a controller that learns")
         arrays, meta = load_checkpoint(ckpt_path)
+        check_continuation(  # the CLI's check of --iterations, for every caller
+            run_path,
+            int(arrays.get("iteration", 0)),
+            settings.iterations,
+            key="settings.iterations",
+        )
         if (
             meta.get("task") != task.name
             or meta.get("config") != described
