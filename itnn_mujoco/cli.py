@@ -313,7 +313,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             check_run_name(args.name)  # "" is refused, not replaced by the default name
         if not kind.takes_config:
             _refuse_config_options(controller, args.scheme, args.set or [])
-        # the scheme rule (README, "The paper's scheme and the departures"): the task file's
+        # the scheme rule (README, "Bring your own task and arm"): the task file's
         # [controller] table (its scheme, then its keys), then the command line (--scheme or
         # --set controller.scheme, then every other --set); a scheme sets every departure
         # (ControllerConfig.with_scheme), a key named after it is kept
