@@ -19,6 +19,7 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_FAILURE",
     "CheckpointError",
+    "ClusterError",
     "ConfigError",
     "ItnnError",
     "ModelError",
@@ -117,3 +118,7 @@ class CheckpointError(ItnnError):
 
 class RecordingError(ItnnError):
     """A Rerun recording cannot be written or read."""
+
+
+class ClusterError(ItnnError):
+    """A Ray cluster cannot be reached, or refuses this machine (its token)."""

@@ -20,7 +20,7 @@ with ``retry_failed`` to retry them). Ctrl-C cancels the running cells,
 writes the table of the finished ones and raises ``KeyboardInterrupt``; a
 killed driver loses only the running cells (their rows are not written).
 
-Why Ray core tasks and not Ray Tune: a cell is a whole training run whose
+Why Ray core (actors) and not Ray Tune: a cell is a whole training run whose
 unit of resume is the cell itself (its row file), and whose result is one
 row computed at its end, not a stream of reported metrics. Tune's resume
 (``Tuner.restore``) keeps its own experiment state beside ours and re-runs
@@ -28,29 +28,52 @@ unfinished trials from its checkpoints, its result table is the last
 reported metrics of each trial, and each trial is an actor with its own
 session and storage syncing: more machinery, a second source of truth and
 seconds of overhead per cell, for nothing a cell needs (there is no search:
-the cells are listed up front). ``ray.remote`` tasks with ``num_cpus=1``
-give exactly the scheduling needed, locally and on a cluster, and the same
-function runs serially without Ray.
+the cells are listed up front). The cells run on Ray actors, one per slot
+(``num_cpus=1``: one per CPU of the local instance or of the cluster), each
+given the next cell when it finishes one: a worker starts, imports MuJoCo and
+loads the compiled kernel once per sweep, not once per cell, which on short
+cells (seconds) is what parallel efficiency hinges on. The same function runs
+serially without Ray.
 
-On a cluster the rows come back to the driver (the table is complete on the
-driver's machine); the run folders are written where each cell ran: give
-every node the same ``root`` on a shared file system to have them in one place.
+Each row says where its cell ran: ``node``, the Ray node id (None for a cell
+run in this process). On a cluster the rows come back to the driver (the table
+is complete on the driver's machine, under its ``root``); the run folders are
+written where each cell ran: give every node the same ``root`` on a shared file
+system to have them in one place.
+
+Token authentication (on by default since Ray 2.61): joining a cluster needs
+its token on the driver, from any of Ray's sources (``RAY_AUTH_TOKEN``,
+``RAY_AUTH_TOKEN_PATH``, ``~/.ray/auth_token``; docs/cluster.md). A local
+instance gets a token made for it, held in this process's environment for the
+instance's lifetime, unless one is set up: nothing is written to the home folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from itnn_mujoco.errors import ClusterError, ConfigError
 from itnn_mujoco.studies.sweep import Cell, SweepSpec, run_cell
 from itnn_mujoco.training.result import json_safe
 
-__all__ = ["assemble", "cell_rows", "read_table", "run_sweep", "sweep_dir"]
+__all__ = [
+    "assemble",
+    "cell_rows",
+    "check_address",
+    "check_root",
+    "read_table",
+    "run_sweep",
+    "sweep_dir",
+    "token_source",
+]
 
 DEFAULT_ROOT = Path("runs") / "sweeps"
 
@@ -186,11 +209,6 @@ def read_table(folder: str | Path) -> Any:
     return pd.read_parquet(Path(folder) / "table.parquet")
 
 
-def _cell_worker(cell: Cell, run_dir: str) -> dict[str, Any]:
-    """What a Ray worker runs (its own process: models built here, never shipped)."""
-    return run_cell(cell, Path(run_dir))
-
-
 def run_sweep(
     spec: SweepSpec,
     *,
@@ -209,6 +227,8 @@ def run_sweep(
         root: folder of sweep folders (the sweep goes to ``root/<name>``).
         workers: parallel cells on a local Ray instance (default: every core);
             1 runs the cells one after the other in this process, without Ray.
+            With ``address``: at most this many cells at once (default: one per
+            CPU of the cluster).
         address: join this Ray cluster (``HOST:PORT``) instead of starting one.
         retry_failed: run the cells whose row says ``failed`` again.
         progress: a progress bar (cells done / running / failed).
@@ -216,11 +236,16 @@ def run_sweep(
         log: called with one line per finished cell.
 
     Raises:
+        ConfigError: ``root`` is (or lies under) a file; ``address`` is not HOST:PORT.
+        ClusterError: nothing answers at ``address``, or the cluster refuses this
+            machine's token. Nothing is written then.
         KeyboardInterrupt: after Ctrl-C, once the finished cells are saved.
     """
     folder = sweep_dir(spec, root)
+    check_root(folder, root)
+    if address is not None:
+        check_address(address)
     cells_dir = folder / "cells"
-    cells_dir.mkdir(parents=True, exist_ok=True)
     done = cell_rows(spec, root)
     todo = [
         c
@@ -228,52 +253,119 @@ def run_sweep(
         if (c.id not in done or (retry_failed and done[c.id].get("status") == "failed"))
         and (only is None or c.id in only)
     ]
-    failed = sum(1 for r in done.values() if r.get("status") == "failed")
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    serial = address is None and (workers == 1 or (workers is None and len(todo) == 1))
+    with contextlib.ExitStack() as stack:
+        slots = 0
+        if todo and not serial:
+            # connect (or start Ray) before anything is written: a cluster that cannot be
+            # reached, or refuses the token, leaves no folder behind
+            slots = stack.enter_context(_ray_session(workers, address))
+        cells_dir.mkdir(parents=True, exist_ok=True)
+        failed = sum(1 for r in done.values() if r.get("status") == "failed")
+        bar = None
+        if progress:
+            from tqdm import tqdm
 
-        bar = tqdm(
-            total=len(spec.cells),
-            initial=len(spec.cells) - len(todo),
-            unit="cell",
-            dynamic_ncols=True,
-            file=sys.stderr,
-        )
-    state = {"running": 0, "failed": failed}
+            bar = tqdm(
+                total=len(spec.cells),
+                initial=len(spec.cells) - len(todo),
+                unit="cell",
+                dynamic_ncols=True,
+                file=sys.stderr,
+            )
+        state = {"running": 0, "failed": failed}
 
-    def show() -> None:
-        if bar is not None:
-            bar.set_postfix_str(f"running {state['running']}, failed {state['failed']}")
+        def show() -> None:
+            if bar is not None:
+                bar.set_postfix_str(f"running {state['running']}, failed {state['failed']}")
 
-    def finished(cell: Cell, row: dict[str, Any]) -> None:
-        # the key this process asked for (its code digest, taken once: a worker started
-        # later, or on another machine, must not stamp the row with another one)
-        row = {**row, "key": cell.key}
-        _write_row(cells_dir / f"{cell.id}.json", row)
-        if row.get("status") != "ok":
-            state["failed"] += row.get("status") == "failed"
-        if log is not None:
-            log(_line(row))
-        if bar is not None:
-            bar.update(1)
-        show()
+        def finished(cell: Cell, row: dict[str, Any]) -> None:
+            # the key this process asked for (its code digest, taken once: a worker started
+            # later, or on another machine, must not stamp the row with another one)
+            row = {**row, "key": cell.key}
+            _write_row(cells_dir / f"{cell.id}.json", row)
+            if row.get("status") != "ok":
+                state["failed"] += row.get("status") == "failed"
+            if log is not None:
+                log(_line(row))
+            if bar is not None:
+                bar.update(1)
+            show()
 
-    try:
-        if not todo:
-            pass
-        elif address is None and (workers == 1 or (workers is None and len(todo) == 1)):
-            for cell in todo:
-                state["running"] = 1
-                show()
-                finished(cell, run_cell(cell, folder / cell.id))
-        else:
-            _run_on_ray(todo, folder, workers, address, finished, state, show)
-    finally:
-        if bar is not None:
-            bar.close()
-        table = assemble(spec, root)
+        try:
+            if not todo:
+                pass
+            elif serial:
+                for cell in todo:
+                    state["running"] = 1
+                    show()
+                    finished(cell, {**run_cell(cell, folder / cell.id), "node": None})
+            else:
+                _run_on_ray(todo, folder, slots, finished, state, show)
+        finally:
+            if bar is not None:
+                bar.close()
+            table = assemble(spec, root)
     return table
+
+
+def check_root(folder: str | Path, root: str | Path, option: str = "--root") -> None:
+    """``folder`` (under ``root``) is a folder or can be made one by this user.
+
+    Raises:
+        ConfigError: a part of it is a file, or the first existing part is not writable.
+    """
+    p = Path(folder)
+    for q in (p, *p.parents):
+        if not q.exists():
+            continue
+        if not q.is_dir():
+            where = "it is a file" if q == Path(root) else f"{q} is a file"
+            raise ConfigError(option, str(root), f"a folder for the sweep's results ({where})")
+        if q != p and not os.access(q, os.W_OK | os.X_OK):
+            raise ConfigError(
+                option, str(root), f"a folder this user can write in ({q} is not writable)"
+            )
+        return
+
+
+_ADDRESS = re.compile(
+    r"^(?P<host>[A-Za-z0-9](?:[A-Za-z0-9._-]*[A-Za-z0-9])?):(?P<port>[0-9]{1,5})$"
+)
+
+
+def check_address(address: str, *, timeout: float = 10.0) -> tuple[str, int]:
+    """``address`` is HOST:PORT and something listens there (a TCP connect within
+    ``timeout`` seconds): Ray's own connect retries for minutes before it gives up.
+
+    Raises:
+        ConfigError: not HOST:PORT.
+        ClusterError: an unknown host, a refused connection, or no answer in time.
+    """
+    import socket
+
+    m = _ADDRESS.match(address) if isinstance(address, str) else None
+    if m is None or not 1 <= int(m["port"]) <= 65535:
+        raise ConfigError(
+            "--address", address, "HOST:PORT of a Ray head (its GCS port), e.g. 10.0.0.5:6379"
+        )
+    host, port = m["host"], int(m["port"])
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except socket.gaierror as exc:
+        raise ClusterError(f"--address {address}: unknown host {host!r} ({exc.strerror})") from None
+    except TimeoutError:
+        raise ClusterError(
+            f"--address {address}: no answer within {timeout:.0f} s: is a Ray head running there "
+            "and the port open to this machine? (docs/cluster.md)"
+        ) from None
+    except OSError as exc:
+        raise ClusterError(
+            f"--address {address}: no Ray head listens there ({exc.strerror or exc}): start one "
+            f"with `ray start --head --port {port}` or give its address (docs/cluster.md)"
+        ) from None
+    return host, port
 
 
 def _line(row: dict[str, Any]) -> str:
@@ -302,27 +394,92 @@ def _ray_runtime_env() -> dict[str, Any]:
     }
 
 
-def _run_on_ray(
-    todo: list[Cell],
-    folder: Path,
-    workers: int | None,
-    address: str | None,
-    finished: Callable[[Cell, dict[str, Any]], None],
-    state: dict[str, int],
-    show: Callable[[], None],
-) -> None:
+# ------------------------------------------------------------------ Ray: token, session
+_DEFAULT_TOKEN = Path(".ray") / "auth_token"
+
+
+def token_source() -> str | None:
+    """Where this process's Ray token comes from, in Ray's order (``RAY_AUTH_TOKEN``,
+    the file ``RAY_AUTH_TOKEN_PATH`` names, ``~/.ray/auth_token``); None: no token.
+
+    Raises:
+        ConfigError: ``RAY_AUTH_TOKEN_PATH`` names a file that cannot be read or is empty
+            (Ray itself aborts the process then).
+    """
+    if os.environ.get("RAY_AUTH_TOKEN"):
+        return "RAY_AUTH_TOKEN"
+    path = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    if path:
+        try:
+            ok = bool(Path(path).read_text().strip())
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) else "not text"
+            raise ConfigError(
+                "RAY_AUTH_TOKEN_PATH", path, f"a readable file holding the Ray token ({reason})"
+            ) from None
+        if not ok:
+            raise ConfigError("RAY_AUTH_TOKEN_PATH", path, "a file holding the Ray token (empty)")
+        return f"RAY_AUTH_TOKEN_PATH={path}"
+    home = Path(os.path.expanduser("~"))
+    return str(home / _DEFAULT_TOKEN) if (home / _DEFAULT_TOKEN).is_file() else None
+
+
+def _forget_cached_token() -> None:
+    """Ray's token loader keeps the first token a process read: a second ``ray.init`` in
+    the same process (another sweep, another cluster, another token) must read it again.
+    Only ever called while Ray is not initialized."""
+    try:
+        from ray._raylet import AuthenticationTokenLoader
+    except ImportError:  # a Ray without token authentication
+        return
+    AuthenticationTokenLoader.instance().reset_cache()
+
+
+@contextlib.contextmanager
+def _local_token() -> Iterator[None]:
+    """A token for a local Ray instance that lives as long as it, in this process's
+    environment (which the instance's processes inherit), when no token is set up.
+
+    Without it ``ray.init()`` writes a token to ``~/.ray/auth_token``, silently, and
+    leaves it there. A token set up by the user (any of Ray's sources) is used as is.
+    """
+    if os.environ.get("RAY_AUTH_MODE", "token") != "token" or token_source() is not None:
+        yield
+        return
+    import secrets
+
+    os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
+    try:
+        yield
+    finally:
+        os.environ.pop("RAY_AUTH_TOKEN", None)
+
+
+@contextlib.contextmanager
+def _ray_session(workers: int | None, address: str | None) -> Iterator[int]:
+    """Ray, started locally (``workers`` CPUs) or joined at ``address``, for one sweep;
+    yields how many cells may run at once. Shut down at the end if started here.
+
+    Raises:
+        ClusterError: the cluster refuses this machine's token (or it has none), or
+            cannot be joined, or has no CPU.
+    """
     import ray
 
-    started = not ray.is_initialized()
-    if started:
-        kw: dict[str, Any] = dict(
-            include_dashboard=False,
-            log_to_driver=False,
-            runtime_env=_ray_runtime_env(),
-            configure_logging=True,
-            logging_level="ERROR",
-        )
+    if ray.is_initialized():  # a caller's own Ray session (a script, a notebook): use it
+        yield _slots(ray, workers, address)
+        return
+    kw: dict[str, Any] = dict(
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env=_ray_runtime_env(),
+        configure_logging=True,
+        logging_level="ERROR",
+    )
+    with contextlib.ExitStack() as stack:
+        _forget_cached_token()
         if address is None:
+            stack.enter_context(_local_token())
             # Ray lowers its workers' priority (niceness 15) by default: a sweep's cells then
             # starve beside any other work. Workers keep the driver's priority here (start
             # the sweep with `nice` to lower it); a cluster sets it at `ray start`.
@@ -333,47 +490,124 @@ def _run_on_ray(
                 **kw,
             )
         else:
-            ray.init(address=address, **kw)
-    pending: dict[Any, Cell] = {}
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(_cell_worker)
-        pending = {remote.remote(c, str((folder / c.id).resolve())): c for c in todo}
-        cpus = int(ray.cluster_resources().get("CPU", 1))
-        while pending:
-            running = min(len(pending), cpus)
-            if running != state["running"]:
-                state["running"] = running
-                show()
-            # a short timeout: Ctrl-C is seen within a second, not when a cell ends
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
-            if not ready:
-                continue
-            ref = ready[0]
-            cell = pending.pop(ref)
+            source = token_source()
+            try:
+                ray.init(address=address, **kw)
+            except getattr(ray.exceptions, "AuthenticationError", ()) as exc:
+                raise ClusterError(_refused(address, source, exc)) from None
+            except ConnectionError as exc:
+                raise ClusterError(
+                    f"--address {address}: cannot join the Ray cluster ({exc})"
+                ) from None
+        stack.callback(ray.shutdown)
+        yield _slots(ray, workers, address)
+
+
+def _refused(address: str, source: str | None, exc: Exception) -> str:
+    if source is None:
+        return (
+            f"--address {address}: this machine has no Ray token, and the cluster requires one: "
+            "copy the head's token (`ray get-auth-token` on the head) to a file and set "
+            "RAY_AUTH_TOKEN_PATH to it, or to ~/.ray/auth_token (docs/cluster.md)"
+        )
+    return (
+        f"--address {address}: the cluster refused this machine's Ray token (from {source}): "
+        "give the driver the token the head was started with (`ray get-auth-token` on the "
+        "head; docs/cluster.md)"
+    )
+
+
+def _slots(ray: Any, workers: int | None, address: str | None) -> int:
+    cpus = int(ray.cluster_resources().get("CPU", 0))
+    if cpus < 1:
+        raise ClusterError(
+            f"--address {address}: the Ray cluster has no CPU to run a cell on: join a node "
+            f"with `ray start --address {address}` (docs/cluster.md)"
+        )
+    return min(cpus, workers) if workers else cpus
+
+
+class _CellRunner:
+    """A sweep's worker on Ray: an actor that runs one cell after another.
+
+    One per slot, kept for the whole sweep: its process imports the package, MuJoCo and
+    the compiled kernel once, not once per cell (a two-link cell of 150 trials lasts
+    seconds, about what a fresh worker takes to start). A cell's row does not depend
+    on the process it ran in: the serial path runs every cell in one process too.
+    """
+
+    def __init__(self) -> None:
+        import ray
+
+        # the modules every cell needs, imported while the driver is still submitting
+        import itnn_mujoco.testbed.environment
+        import itnn_mujoco.training.runner  # noqa: F401
+
+        self.node = ray.get_runtime_context().get_node_id()
+
+    def run(self, cell: Cell, run_dir: str) -> dict[str, Any]:
+        """The cell's row, with the id of the Ray node it ran on (``node``)."""
+        return {**run_cell(cell, Path(run_dir)), "node": self.node}
+
+
+def _failed_row(cell: Cell, exc: Exception) -> dict[str, Any]:
+    from itnn_mujoco.studies.sweep import FIGURES
+
+    row = cell.identity()
+    row.update({k: None for k in FIGURES})
+    row.update(
+        status="failed",
+        message=f"{type(exc).__name__}: {str(exc).splitlines()[0][:500] if str(exc) else ''}",
+        wall_time=None,
+        node=None,
+    )
+    return row
+
+
+def _run_on_ray(
+    todo: list[Cell],
+    folder: Path,
+    slots: int,
+    finished: Callable[[Cell, dict[str, Any]], None],
+    state: dict[str, int],
+    show: Callable[[], None],
+) -> None:
+    """Run ``todo`` on ``slots`` warm actors (:class:`_CellRunner`), a cell to each idle one.
+
+    An actor whose process dies fails the cell it ran (a ``failed`` row); Ray restarts
+    it for the next cell (``max_restarts``). Ctrl-C returns at once: the actors belong to
+    this driver and end with it (no ``ray.cancel(force=True)``: racing a task that
+    completes at that moment aborts the driver inside Ray's core worker, "Tried to
+    complete task that was not pending", seen with Ray 2.61).
+    """
+    import collections
+
+    import ray
+
+    runner = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=0)(_CellRunner)
+    idle = [runner.remote() for _ in range(min(slots, len(todo)))]
+    queue = collections.deque(todo)
+    pending: dict[Any, tuple[Any, Cell]] = {}
+    while queue or pending:
+        while idle and queue:
+            actor, cell = idle.pop(), queue.popleft()
+            ref = actor.run.remote(cell, str((folder / cell.id).resolve()))
+            pending[ref] = (actor, cell)
+        if len(pending) != state["running"]:
+            state["running"] = len(pending)
+            show()
+        # a short timeout: Ctrl-C is seen within a second, not when a cell ends
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+        for ref in ready:
+            actor, cell = pending.pop(ref)
+            idle.append(actor)
             try:
                 row = ray.get(ref)
             except KeyboardInterrupt:
                 raise
-            except Exception as exc:  # a worker that died, an error outside run_cell
-                row = cell.identity()
-                from itnn_mujoco.studies.sweep import FIGURES
-
-                row.update({k: None for k in FIGURES})
-                row.update(
-                    status="failed",
-                    message=f"{type(exc).__name__}: {str(exc).splitlines()[0][:500]}",
-                    wall_time=None,
-                )
+            except Exception as exc:  # the actor's process died, an error outside run_cell
+                row = _failed_row(cell, exc)
             finished(cell, row)
-    except KeyboardInterrupt:
-        # no ray.cancel(force=True) here: racing a task that completes at that moment it
-        # aborts the driver inside Ray's core worker (a failed check, "Tried to complete
-        # task that was not pending", seen with Ray 2.61), exit status 1 instead of 130.
-        # The driver's exit ends the tasks it owns; the finished cells are on disk.
-        raise
-    finally:
-        if started:
-            ray.shutdown()
 
 
 # ------------------------------------------------------------------ command line
@@ -382,10 +616,13 @@ def cmd_sweep(args: Any) -> int:
 
     spec = load_sweep(args.spec, iterations=args.iterations)
     if args.workers is not None and args.workers < 1:
-        from itnn_mujoco.errors import ConfigError
-
         raise ConfigError("--workers", args.workers, "an integer ≥ 1")
     folder = sweep_dir(spec, args.root)
+    # the cheap checks before the first line: a bad --root or --address is one error line
+    check_root(folder, args.root)
+    if args.address:
+        check_address(args.address)
+        token_source()
     where = (
         f"Ray cluster {args.address}"
         if args.address
@@ -450,11 +687,16 @@ def add_sweep_parser(subparsers: Any) -> Any:
         ),
     )
     s.add_argument("spec", help="sweep spec (TOML) or shipped spec name (suite, suite-short, …)")
-    s.add_argument("--address", help="join this Ray cluster (HOST:PORT) instead of starting one")
+    s.add_argument(
+        "--address",
+        help="join this Ray cluster (HOST:PORT of its head) instead of starting one; "
+        "the driver needs the cluster's token (RAY_AUTH_TOKEN_PATH, docs/cluster.md)",
+    )
     s.add_argument(
         "--workers",
         type=int,
-        help="parallel cells on this machine (default: every core; 1: no Ray)",
+        help="parallel cells on this machine (default: every core; 1: no Ray); "
+        "with --address: at most N cells at once (default: one per CPU of the cluster)",
     )
     s.add_argument("--iterations", type=int, help="trials per cell for every case (a quick look)")
     s.add_argument("--root", default=str(DEFAULT_ROOT), help="folder of sweep folders")
