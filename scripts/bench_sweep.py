@@ -13,8 +13,9 @@ The rows of both runs are checked equal (all but wall time).
 so Ray's fixed costs (start-up, each worker importing MuJoCo and loading the
 compiled kernel) weigh more than on the Jaco's (tens of seconds each).
 
-The machine's other load counts: on a shared machine run it when it is quiet,
-and read the ratio, not the seconds.
+The machine's other load counts: the script prints the machine (CPU model,
+cores) and its load average before and after; on a shared machine run it when
+it is quiet, and read the ratio, not the seconds.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import tempfile
 import time
 from pathlib import Path
@@ -44,28 +46,50 @@ def _rows(folder: Path) -> dict:
     for p in sorted((folder / "cells").glob("*.json")):
         row = json.loads(p.read_text())
         row.pop("wall_time")
+        row.pop("node", None)  # where it ran: None serially, a Ray node id on Ray
         out[p.name] = row
     return out
 
 
+def machine() -> str:
+    """CPU model and core count, as this machine reports them."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f} {five:.2f} {fifteen:.2f}"
+
+
 def ray_startup(workers: int) -> float:
-    """Seconds from ray.init to the first finished no-op task (then shut down)."""
+    """Seconds from ray.init to the first finished no-op task (then shut down); the
+    instance gets its own token as the sweep's does (nothing written to ~/.ray)."""
     import ray
 
-    from itnn_mujoco.studies.engine import _ray_runtime_env
+    from itnn_mujoco.studies.engine import _forget_cached_token, _local_token, _ray_runtime_env
 
-    t0 = time.perf_counter()
-    ray.init(
-        address="local",
-        num_cpus=workers,
-        include_dashboard=False,
-        log_to_driver=False,
-        logging_level="ERROR",
-        runtime_env=_ray_runtime_env(),
-    )
-    ray.get(ray.remote(num_cpus=1)(lambda: None).remote())
-    dt = time.perf_counter() - t0
-    ray.shutdown()
+    _forget_cached_token()  # the sweep's instance had a token of its own
+    with _local_token():
+        t0 = time.perf_counter()
+        ray.init(
+            address="local",
+            num_cpus=workers,
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level="ERROR",
+            runtime_env=_ray_runtime_env(),
+        )
+        ray.get(ray.remote(num_cpus=1)(lambda: None).remote())
+        dt = time.perf_counter() - t0
+        ray.shutdown()
     return dt
 
 
@@ -78,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     case = {"name": args.task, "task": args.task}
     spec = expand(dict(SPEC, iterations=args.iterations, cases=[case]))
     assert len(spec.cells) == 8
+    print(f"machine: {machine()}")
+    print(f"load average (1, 5, 15 min) before: {load()}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
@@ -94,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  ratio:                               {parallel / serial:7.2f}  (target ≤ 0.6)")
     print(f"  Ray start-up (init to first task):   {startup:7.1f} s (measured apart)")
     print(f"  rows identical (all but wall time):  {same}")
+    print(f"load average (1, 5, 15 min) after:  {load()}")
     return 0 if same else 1
 
 

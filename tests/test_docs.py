@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 # Pages the README links that other branches of issue 30/33 write; checked once they exist.
-PENDING = {"docs/controllers.md", "docs/regression.md", "docs/cluster.md"}
+PENDING = {"docs/controllers.md", "docs/regression.md"}
 
 
 def _ci_block() -> list[str]:

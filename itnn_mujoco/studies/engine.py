@@ -329,12 +329,15 @@ _ADDRESS = re.compile(
 
 
 def check_address(address: str, *, timeout: float = 10.0) -> tuple[str, int]:
-    """``address`` is HOST:PORT and something listens there (a TCP connect within
-    ``timeout`` seconds): Ray's own connect retries for minutes before it gives up.
+    """``address`` is HOST:PORT and a Ray head's GCS answers there within ``timeout``
+    seconds: a TCP connect, then the first frame of its gRPC (HTTP/2) server. Ray's own
+    connect retries for minutes before it gives up, on a closed port as on one where
+    something else listens (the dashboard's port, say).
 
     Raises:
         ConfigError: not HOST:PORT.
-        ClusterError: an unknown host, a refused connection, or no answer in time.
+        ClusterError: an unknown host, a refused connection, no answer in time, or an
+            answer that is not a gRPC server's.
     """
     import socket
 
@@ -345,8 +348,10 @@ def check_address(address: str, *, timeout: float = 10.0) -> tuple[str, int]:
         )
     host, port = m["host"], int(m["port"])
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            # TLS (RAY_USE_TLS) starts with the client's hello: no plain HTTP/2 to look for
+            if os.environ.get("RAY_USE_TLS", "0").lower() not in ("1", "true"):
+                _expect_http2(sock, address, timeout)
     except socket.gaierror as exc:
         raise ClusterError(f"--address {address}: unknown host {host!r} ({exc.strerror})") from None
     except TimeoutError:
@@ -360,6 +365,33 @@ def check_address(address: str, *, timeout: float = 10.0) -> tuple[str, int]:
             f"with `ray start --head --port {port}` or give its address (docs/cluster.md)"
         ) from None
     return host, port
+
+
+# an HTTP/2 client's connection preface and an empty SETTINGS frame (RFC 9113, 3.4)
+_H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"
+
+
+def _expect_http2(sock: Any, address: str, timeout: float) -> None:
+    """The server at ``sock`` opens with an HTTP/2 SETTINGS frame, as a gRPC server (the
+    GCS) does: a frame header of 9 bytes whose fourth byte, the type, is 4."""
+    sock.settimeout(timeout)
+    sock.sendall(_H2_PREFACE)
+    head = b""
+    while len(head) < 9:
+        chunk = sock.recv(9 - len(head))
+        if not chunk:
+            break
+        head += chunk
+    if len(head) < 9 or head[3] != 4:
+        said = (
+            f"it answered {head.split(chr(13).encode())[0][:40].decode('ascii', 'replace')!r}"
+            if head
+            else "it closed the connection"
+        )
+        raise ClusterError(
+            f"--address {address}: what listens there is not a Ray head's GCS port ({said}): "
+            "give the port of `ray start --head --port` (6379 by default; docs/cluster.md)"
+        )
 
 
 def _line(row: dict[str, Any]) -> str:
@@ -615,8 +647,8 @@ def cmd_sweep(args: Any) -> int:
     # the cheap checks before the first line: a bad --root or --address is one error line
     check_root(folder, args.root)
     if args.address:
-        check_address(args.address)
         token_source()
+        check_address(args.address)
     where = (
         f"Ray cluster {args.address}"
         if args.address

@@ -3,8 +3,13 @@ a killed sweep finishes with the same table; an unreachable variant is a row wit
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import os
+import re
+import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -72,99 +77,185 @@ def _session_processes(sid: int) -> list:
     return out
 
 
+def _start_node(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
+    """``ray start ARGS --block`` in a session of its own (its processes: that session)."""
+    with open(log, "w") as fh:
+        return subprocess.Popen(
+            [RAY, "start", *args, "--disable-usage-stats", "--block"],
+            env=env,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+
+
+def _stop_node(proc: subprocess.Popen) -> None:
+    """Stop exactly the processes of the node's session (``ray stop`` would stop every Ray
+    process of the machine, other users' too): SIGTERM to its process group, then SIGKILL
+    to each process left in the session (Ray puts its workers in groups of their own)."""
+    sid = proc.pid
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(sid, signal.SIGTERM)
+    deadline = time.time() + 10
+    while _session_processes(sid) and time.time() < deadline:
+        time.sleep(0.2)
+    for left in _session_processes(sid):
+        with contextlib.suppress(OSError):
+            os.kill(left.pid, signal.SIGKILL)
+    proc.wait(10)
+    deadline = time.time() + 5
+    while _session_processes(sid) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not _session_processes(sid)
+
+
+def _ray_folder() -> Path:
+    """A new folder for Ray's files, short (its socket paths must stay < 108 characters)
+    and named after this process, so that what it leaves behind can be told apart from
+    other test runs on the machine."""
+    return Path(tempfile.mkdtemp(prefix=f"ray-itnn-{os.getpid()}-"))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _no_ray_folder_left():
+    """After the module: no folder of Ray's made by these tests is left in the temp dir
+    (it starts no Ray: serial tests do not need it)."""
+    yield
+    left = sorted(Path(tempfile.gettempdir()).glob(f"ray-itnn-{os.getpid()}-*"))
+    assert not left, f"left behind: {left}"
+
+
+def _wait_for_port(address: str, proc: subprocess.Popen, log: Path, timeout: float = 120):
+    host, port = address.rsplit(":", 1)
+    deadline = time.time() + timeout
+    while True:
+        with contextlib.suppress(OSError), socket.create_connection((host, int(port)), 1):
+            return
+        if proc.poll() is not None or time.time() > deadline:
+            raise RuntimeError(f"ray start failed:\n{log.read_text()}")
+        time.sleep(0.2)
+
+
+def _active_nodes(address: str, env: dict[str, str]) -> list[str] | None:
+    """The ids of the cluster's active nodes (``ray status``), None while it does not answer."""
+    r = subprocess.run(
+        [RAY, "status", "--address", address], capture_output=True, text=True, env=env
+    )
+    if r.returncode != 0 or "Active:" not in r.stdout:  # not up, or no report yet
+        return None
+    active = r.stdout.split("Active:")[1].split("Pending:")[0]
+    return [m.group(1) for m in re.finditer(r"\bnode_([0-9a-f]+)", active)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Cluster:
+    address: str
+    token: Path  # the file every node was started with (RAY_AUTH_TOKEN_PATH)
+    nodes: frozenset[str]  # the Ray node ids
+
+
 @pytest.fixture(scope="module")
 def ray_cluster():
-    """A real Ray head on 127.0.0.1 with 2 CPUs in a temporary folder; stopped at the end.
-
-    ``ray stop`` would stop every Ray process of the machine (other users' too), so
-    the head runs in a session of its own (``ray start --block``) and exactly that
-    session's processes are stopped.
+    """A real two-node Ray cluster on 127.0.0.1 with token authentication on (Ray's
+    default): a head and a second node joined with ``ray start --address``, 1 CPU each,
+    each in its own temporary folder (``--temp-dir``), both given one token made for the
+    test (``RAY_AUTH_TOKEN_PATH``: nothing in ``~`` is read or written). Exactly the
+    processes started are stopped at the end and the folder removed.
     """
     port = _free_port()
-    tmp = tempfile.mkdtemp(prefix="ray-itnn-")  # short: Ray's socket paths must stay < 108
-    log = open(Path(tmp) / "ray_start.log", "w")
-    proc = subprocess.Popen(
-        [
-            RAY,
-            "start",
-            "--head",
-            "--port",
-            str(port),
-            "--node-ip-address",
-            "127.0.0.1",
-            "--temp-dir",
-            tmp,
-            "--num-cpus",
-            "2",
-            "--include-dashboard=false",
-            "--disable-usage-stats",
-            "--block",
-        ],
-        env=_env(),
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
+    tmp = _ray_folder()
+    token = tmp / "token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    env = {k: v for k, v in _env().items() if k != "RAY_AUTH_TOKEN"}
+    env["RAY_AUTH_TOKEN_PATH"] = str(token)
     address = f"127.0.0.1:{port}"
+    common = ["--node-ip-address", "127.0.0.1", "--num-cpus", "1"]
+    nodes: list[subprocess.Popen] = []
     try:
-        deadline = time.time() + 60
-        while True:
-            r = subprocess.run(
-                [RAY, "status", "--address", address], capture_output=True, env=_env()
-            )
-            if r.returncode == 0:
-                break
-            if proc.poll() is not None or time.time() > deadline:
-                raise RuntimeError(f"ray start failed: {(Path(tmp) / 'ray_start.log').read_text()}")
+        head = ["--head", "--port", str(port), "--include-dashboard=false"]
+        nodes.append(
+            _start_node([*head, "--temp-dir", str(tmp / "h"), *common], env, tmp / "h.log")
+        )
+        _wait_for_port(address, nodes[0], tmp / "h.log")  # the head's GCS listens
+        join = ["--address", address, "--temp-dir", str(tmp / "w"), *common]
+        nodes.append(_start_node(join, env, tmp / "w.log"))
+        deadline = time.time() + 120
+        while (ids := _active_nodes(address, env)) is None or len(ids) < 2:
+            if any(p.poll() is not None for p in nodes) or time.time() > deadline:
+                logs = "".join(p.read_text() for p in sorted(tmp.glob("*.log")))
+                raise RuntimeError(f"the cluster did not come up with 2 nodes:\n{logs}")
             time.sleep(0.5)
-        yield address
+        yield Cluster(address, token, frozenset(ids))
     finally:
-        sid = proc.pid
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            try:
-                os.killpg(sid, sig)
-            except ProcessLookupError:
-                break
-            deadline = time.time() + 5
-            while _session_processes(sid) and time.time() < deadline:
-                time.sleep(0.2)
-            if not _session_processes(sid):
-                break
-        proc.wait(10)
-        log.close()
-        assert not _session_processes(sid)
+        for proc in reversed(nodes):
+            _stop_node(proc)
+        shutil.rmtree(tmp)
 
 
-def _rows(folder: Path) -> dict[str, dict]:
-    """Every row file, without the wall time (the one figure that may differ)."""
+@pytest.fixture
+def ray_tmpdir(monkeypatch):
+    """A local Ray instance's files (Ray's default: /tmp/ray) in a folder of the test's
+    own (``RAY_TMPDIR``), removed at the end."""
+    tmp = _ray_folder()
+    monkeypatch.setenv("RAY_TMPDIR", str(tmp))
+    yield tmp
+    shutil.rmtree(tmp)
+
+
+@pytest.fixture
+def cluster(ray_cluster, monkeypatch):
+    """The cluster, with this process (the driver ``main([...])`` runs in, and the
+    environment its subprocesses get) holding the cluster's token."""
+    monkeypatch.delenv("RAY_AUTH_TOKEN", raising=False)
+    monkeypatch.setenv("RAY_AUTH_TOKEN_PATH", str(ray_cluster.token))
+    return ray_cluster
+
+
+def _rows(folder: Path, nodes: dict | None = None) -> dict[str, dict]:
+    """Every row file, without the wall time and the node (the columns that may differ);
+    ``nodes`` gets each cell's node."""
     out = {}
     for p in sorted((folder / "cells").glob("*.json")):
         row = json.loads(p.read_text())
         row.pop("wall_time")
+        node = row.pop("node")
+        if nodes is not None:
+            nodes[row["cell"]] = node
         out[row["cell"]] = row
     return out
 
 
 def _table(folder: Path) -> pd.DataFrame:
-    return pd.read_parquet(folder / "table.parquet").drop(columns=["wall_time"])
+    return pd.read_parquet(folder / "table.parquet").drop(columns=["wall_time", "node"])
 
 
 @pytest.mark.slow
-def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
+def test_cluster_rows_equal_serial_rows_and_itnn_train(cluster, tmp_path):
+    """Two nodes, token authentication on: the cells ran on both, and every row is the
+    serial run's bit for bit (the JSON floats round-trip exactly), wall time and node aside."""
     spec_file = write_spec(tmp_path)
     spec = load_sweep(spec_file)
     assert len(spec.cells) == 6
-    rc = main(["sweep", str(spec_file), "--address", ray_cluster, "--root", str(tmp_path / "ray")])
-    assert rc == 0
+    argv = ["sweep", str(spec_file), "--address", cluster.address, "--root", str(tmp_path / "ray")]
+    assert main(argv) == 0
     run_sweep(spec, root=tmp_path / "serial", workers=1, progress=False)
-    on_ray, serial = _rows(tmp_path / "ray" / "tiny"), _rows(tmp_path / "serial" / "tiny")
+    where, here = {}, {}
+    on_ray = _rows(tmp_path / "ray" / "tiny", where)
+    serial = _rows(tmp_path / "serial" / "tiny", here)
     assert on_ray == serial
+    assert set(where.values()) == cluster.nodes and len(cluster.nodes) == 2  # both nodes
+    assert set(here.values()) == {None}  # run in this process, on no Ray node
+    assert set(pd.read_parquet(tmp_path / "ray" / "tiny" / "table.parquet")["node"]) == set(
+        cluster.nodes
+    )
     assert all(r["status"] == "ok" for r in on_ray.values())
     pd.testing.assert_frame_equal(
         _table(tmp_path / "ray" / "tiny"), _table(tmp_path / "serial/tiny")
     )
     # the same cells by `itnn train` (--scheme, --controller): rows from its summary.json
-    for cell in spec.cells:
+    # (seed 0: the two-link task has no random draw, seed 1 would repeat it)
+    for cell in (c for c in spec.cells if c.seed == 0):
         how = (
             ["--controller", cell.controller]
             if cell.controller == "computed_torque"
@@ -185,6 +276,7 @@ def test_cluster_rows_equal_serial_rows_and_itnn_train(ray_cluster, tmp_path):
         )
         row = json.loads(json.dumps(cell_row(cell, result)))
         row.pop("wall_time")
+        row.pop("node", None)
         assert row == on_ray[cell.id], cell.id
         # and the run folders hold the same per-trial table, wall time aside
         a = pd.read_csv(run / "trials.csv").drop(columns="wall_time")
@@ -229,12 +321,13 @@ def uninterrupted(tmp_path_factory):
     ("sig", "mode"),
     [(signal.SIGINT, "ray"), (signal.SIGKILL, "ray"), (signal.SIGKILL, "serial")],
 )
-def test_a_killed_sweep_finishes_with_the_same_table(
-    ray_cluster, uninterrupted, tmp_path, sig, mode
-):
+def test_a_killed_sweep_finishes_with_the_same_table(request, uninterrupted, tmp_path, sig, mode):
     spec_file, straight = uninterrupted
     spec = load_sweep(spec_file)
-    where = ["--address", ray_cluster] if mode == "ray" else ["--workers", "1"]
+    if mode == "ray":  # the serial run needs no Ray: no cluster is started for it
+        where = ["--address", request.getfixturevalue("cluster").address]
+    else:
+        where = ["--workers", "1"]
     args = [str(spec_file), "--root", str(tmp_path / "killed"), "--quiet", *where]
     folder = tmp_path / "killed" / "kill"
     saved, rc = _run_and_kill(args, folder, sig, len(spec.cells))
@@ -243,6 +336,161 @@ def test_a_killed_sweep_finishes_with_the_same_table(
     assert len(kept) >= saved  # every finished cell is saved
     assert main(["sweep", *args]) == 0
     pd.testing.assert_frame_equal(_table(folder), straight)
+
+
+def _one_error_line(capsys) -> str:
+    _, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("itnn sweep: error: "), err
+    return lines[0]
+
+
+def test_an_address_where_nothing_listens_fails_at_once_naming_it(tmp_path):
+    port = _free_port()  # bound, then released: nothing listens there
+    root = tmp_path / "runs"
+    # in a subprocess: a hang (Ray's own connect retries for minutes) fails the test
+    r = subprocess.run(
+        [
+            PY,
+            "-m",
+            "itnn_mujoco.cli",
+            "sweep",
+            "suite-short",
+            "--root",
+            str(root),
+            "--address",
+            f"127.0.0.1:{port}",
+        ],
+        env=_env(),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert f"--address 127.0.0.1:{port}: no Ray head listens there" in lines[0]
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert sorted(tmp_path.iterdir()) == []  # no folder, no file, in --root or here
+
+
+def test_an_address_where_something_else_listens_is_not_taken_for_a_head():
+    """An HTTP server (the dashboard's port, say) and a listener that never answers: Ray's
+    own connect would retry for minutes; the check names the address at once."""
+    import http.server
+    import threading
+
+    from itnn_mujoco.errors import ClusterError
+    from itnn_mujoco.studies.engine import check_address
+
+    web = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    web.RequestHandlerClass.log_message = lambda *a: None
+    threading.Thread(target=web.serve_forever, daemon=True).start()
+    try:
+        address = f"127.0.0.1:{web.server_port}"
+        with pytest.raises(ClusterError, match=f"^--address {address}: what listens there is not"):
+            check_address(address)
+    finally:
+        web.shutdown()
+        web.server_close()
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        address = f"127.0.0.1:{silent.getsockname()[1]}"
+        t0 = time.perf_counter()
+        with pytest.raises(ClusterError, match=f"^--address {address}: no answer within 1 s"):
+            check_address(address, timeout=1.0)
+        assert time.perf_counter() - t0 < 5
+
+
+@pytest.mark.parametrize(
+    ("address", "shown"),
+    [("foo", "'foo'"), ("127.0.0.1", "'127.0.0.1'"), ("10.0.0.5:99999", "'10.0.0.5:99999'")],
+)
+def test_a_malformed_address_is_one_line(tmp_path, capsys, address, shown):
+    root = tmp_path / "runs"
+    assert main(["sweep", "suite-short", "--address", address, "--root", str(root)]) == 2
+    line = _one_error_line(capsys)
+    assert f"--address = {shown}: expected HOST:PORT of a Ray head" in line
+    assert not root.exists()
+
+
+@pytest.mark.parametrize("where", ["root", "under"])
+def test_a_root_that_is_a_file_is_one_line(tmp_path, capsys, where):
+    file = tmp_path / "notes.txt"
+    file.write_text("mine\n")
+    root = file if where == "root" else file / "runs"
+    assert main(["sweep", "suite-short", "--workers", "1", "--root", str(root)]) == 2
+    line = _one_error_line(capsys)
+    what = "it is a file" if where == "root" else f"{file} is a file"
+    assert line.endswith(
+        f"--root = {str(root)!r}: expected a folder for the sweep's results ({what})"
+    )
+    assert file.read_text() == "mine\n" and sorted(tmp_path.iterdir()) == [file]
+
+
+def test_a_token_path_that_cannot_be_read_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("RAY_AUTH_TOKEN_PATH", str(tmp_path / "nonesuch"))
+    monkeypatch.delenv("RAY_AUTH_TOKEN", raising=False)
+    with socket.socket() as s:  # something listens: the check gets to the token
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        address = f"127.0.0.1:{s.getsockname()[1]}"
+        assert main(["sweep", "suite-short", "--address", address, "--root", str(tmp_path)]) == 2
+    line = _one_error_line(capsys)
+    assert f"RAY_AUTH_TOKEN_PATH = '{tmp_path / 'nonesuch'}': expected a readable file" in line
+    assert sorted(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("token", ["another", "none"])
+def test_a_cluster_that_refuses_the_drivers_token_is_one_line(
+    ray_cluster, tmp_path, capsys, monkeypatch, token
+):
+    monkeypatch.delenv("RAY_AUTH_TOKEN", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # no ~/.ray/auth_token either
+    if token == "another":
+        other = tmp_path / "other_token"
+        other.write_text(secrets.token_hex(32))
+        monkeypatch.setenv("RAY_AUTH_TOKEN_PATH", str(other))
+    else:
+        monkeypatch.delenv("RAY_AUTH_TOKEN_PATH", raising=False)
+    root = tmp_path / "runs"
+    spec_file = write_spec(tmp_path, iterations=2, seeds="[0]")
+    argv = ["sweep", str(spec_file), "--address", ray_cluster.address, "--root", str(root)]
+    assert main([*argv, "--quiet"]) == 2
+    line = _one_error_line(capsys)
+    if token == "another":
+        assert f"--address {ray_cluster.address}: the cluster refused this machine's Ray" in line
+        assert f"(from RAY_AUTH_TOKEN_PATH={other})" in line
+    else:
+        assert f"--address {ray_cluster.address}: this machine has no Ray token" in line
+    assert not root.exists()
+    assert not (tmp_path / "home").exists()
+
+
+@pytest.mark.slow
+def test_a_local_ray_sweep_needs_nothing_in_home_and_leaves_nothing_there(
+    tmp_path, monkeypatch, ray_tmpdir
+):
+    """``--workers 2``: a local Ray instance with token authentication on, in an empty home:
+    it gets a token of its own (nothing written to ``~/.ray``), rows as the serial run's."""
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    for var in ("RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH"):
+        monkeypatch.delenv(var, raising=False)
+    spec_file = write_spec(tmp_path, iterations=4, seeds="[0]")
+    argv = ["sweep", str(spec_file), "--workers", "2", "--quiet", "--root", str(tmp_path / "ray")]
+    assert main(argv) == 0
+    assert sorted(home.iterdir()) == []
+    assert [p.name for p in ray_tmpdir.iterdir()] == ["ray"]  # its files: in RAY_TMPDIR
+    assert "RAY_AUTH_TOKEN" not in os.environ  # the instance's token went with it
+    run_sweep(load_sweep(spec_file), root=tmp_path / "serial", workers=1, progress=False)
+    where = {}
+    assert _rows(tmp_path / "ray" / "tiny", where) == _rows(tmp_path / "serial" / "tiny")
+    assert len(set(where.values())) == 1 and None not in where.values()  # one local node
 
 
 def test_an_unreachable_variant_is_a_row_with_its_reason(tmp_path):
