@@ -70,26 +70,16 @@ def load() -> str:
 
 
 def ray_startup(workers: int) -> float:
-    """Seconds from ray.init to the first finished no-op task (then shut down); the
-    instance gets its own token as the sweep's does (nothing written to ~/.ray)."""
+    """Seconds from starting a local Ray instance, as the sweep does (its own token,
+    nothing written to ~/.ray), to the first finished no-op task (then shut down)."""
     import ray
 
-    from itnn_mujoco.studies.engine import _forget_cached_token, _local_token, _ray_runtime_env
+    from itnn_mujoco.studies.engine import _ray_session
 
-    _forget_cached_token()  # the sweep's instance had a token of its own
-    with _local_token():
-        t0 = time.perf_counter()
-        ray.init(
-            address="local",
-            num_cpus=workers,
-            include_dashboard=False,
-            log_to_driver=False,
-            logging_level="ERROR",
-            runtime_env=_ray_runtime_env(),
-        )
+    t0 = time.perf_counter()
+    with _ray_session(workers, None):
         ray.get(ray.remote(num_cpus=1)(lambda: None).remote())
         dt = time.perf_counter() - t0
-        ray.shutdown()
     return dt
 
 

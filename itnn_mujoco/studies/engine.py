@@ -482,6 +482,21 @@ def _local_token() -> Iterator[None]:
 
 
 @contextlib.contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    """``values`` set in this process's environment for the block, then restored."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
 def _ray_session(workers: int | None, address: str | None) -> Iterator[int]:
     """Ray, started locally (``workers`` CPUs) or joined at ``address``, for one sweep;
     yields how many cells may run at once. Shut down at the end if started here.
@@ -498,7 +513,6 @@ def _ray_session(workers: int | None, address: str | None) -> Iterator[int]:
     kw: dict[str, Any] = dict(
         include_dashboard=False,
         log_to_driver=False,
-        runtime_env=_ray_runtime_env(),
         configure_logging=True,
         logging_level="ERROR",
     )
@@ -506,6 +520,9 @@ def _ray_session(workers: int | None, address: str | None) -> Iterator[int]:
         _forget_cached_token()
         if address is None:
             stack.enter_context(_local_token())
+            # a local instance's workers inherit this environment: no runtime_env, whose
+            # per-worker set-up made each worker ready ≈ 8 s later on a loaded 2-core machine
+            stack.enter_context(_environment(_ray_runtime_env()["env_vars"]))
             # Ray lowers its workers' priority (niceness 15) by default: a sweep's cells then
             # starve beside any other work. Workers keep the driver's priority here (start
             # the sweep with `nice` to lower it); a cluster sets it at `ray start`.
@@ -518,7 +535,7 @@ def _ray_session(workers: int | None, address: str | None) -> Iterator[int]:
         else:
             source = token_source()
             try:
-                ray.init(address=address, **kw)
+                ray.init(address=address, runtime_env=_ray_runtime_env(), **kw)
             except getattr(ray.exceptions, "AuthenticationError", ()) as exc:
                 raise ClusterError(_refused(address, source, exc)) from None
             except ConnectionError as exc:
