@@ -383,8 +383,12 @@ def _expect_http2(sock: Any, address: str, timeout: float) -> None:
             break
         head += chunk
     if len(head) < 9 or head[3] != 4:
+        if head:  # the rest of its first line, to show it
+            with contextlib.suppress(OSError):
+                sock.settimeout(1.0)
+                head += sock.recv(64)
         said = (
-            f"it answered {head.split(chr(13).encode())[0][:40].decode('ascii', 'replace')!r}"
+            f"it answered {head.splitlines()[0][:40].decode('ascii', 'replace')!r}"
             if head
             else "it closed the connection"
         )
