@@ -58,7 +58,7 @@ def along_motion(task) -> dict[str, float]:
     gain = np.nan
     if ctrl.probing:
         m = ctrl.problem.m
-        Gbar = ctrl.floor_level(ctrl.basis(np.zeros(m))) * ctrl._P0
+        Gbar = ctrl.floor_level(ctrl.basis(np.zeros(m))) * ctrl.stage("probe").P0
         gain = float(np.max(np.linalg.eigvals(Minvs @ np.linalg.inv(Gbar)).real))
     Li = np.linalg.inv(np.linalg.cholesky(Minvs.mean(axis=0)))
     rel = np.linalg.eigvalsh(Li @ Minvs @ Li.T)

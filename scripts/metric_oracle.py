@@ -53,7 +53,7 @@ def run_case(
 
     def with_exact_metric(self, *args, **kwargs):
         original(self, *args, **kwargs)
-        self._metric = chol[: self.problem.N]  # the floor's metric: exact M⁻¹
+        self.rule.metric = chol[: self.problem.N]  # the floor's metric: exact M⁻¹
 
     core_controller.IterativeNNController.__init__ = with_exact_metric
     try:

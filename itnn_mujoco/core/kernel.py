@@ -988,50 +988,15 @@ class Workspace:
         self.u = np.zeros(n)
 
 
-# the ControllerConfig fields the kernel implements (or that do not touch the step);
-# any other field (a setting added later) must be at the value named here, or the
-# controller runs the numpy path
-_STEP_FIELDS = frozenset(
-    {
-        "probe_trials",
-        "probe_run_floor",  # the probe's estimate: trial end, numpy
-        "probe_axis",  # the probe's estimate: trial end, numpy
-        "one_off_ratio",  # which samples the update uses: trial end, numpy
-        "retraction",  # which estimate the networks hold: trial end, numpy
-        "settle",  # whether the networks update: trial end, numpy
-        "settle_gain",
-        "error_weighting",  # trial end, numpy
-        "prior_scale",  # F(k, 0): the networks' arrays
-        "gamma",
-        "c",
-        "threshold",
-        "eta",
-        "mu",
-        "epsilon",
-        "gain",
-        "Lambda",
-        "modification",
-        "init",
-        "window",
-        "forgetting",
-        "position_learning",
-        "position_leakage",
-        "basis",
-        "segments",
-        "floor",  # g₀ comes in as the caller's floor_coefficients (a, b): g₀ = a + b‖φ‖
-        "probe",  # the metric P(k) and the excitation d(k) come in as the caller's arrays
-    }
-)
-_REQUIRED = {"svd_alignment": False, "blend": 0.0}  # the blend: numpy path
+def covers(config_or_rule, basis_kind: str | None = None) -> bool:
+    """Whether the kernel implements the per-step path: of a ControllerConfig, or of a
+    modification rule (:mod:`~itnn_mujoco.core.rules`) with a basis kind. The step is
+    the rule's and the basis's; the departures that act at a trial's boundaries (the
+    stages) never touch it, so the rule answers."""
+    from itnn_mujoco.core.rules import Rule, build_rule
 
-
-def covers(config) -> bool:
-    """Whether the kernel implements the per-step path of ``config`` (a ControllerConfig)."""
-    import dataclasses
-
-    for f in dataclasses.fields(config):
-        if f.name in _STEP_FIELDS:
-            continue
-        if f.name not in _REQUIRED or getattr(config, f.name) != _REQUIRED[f.name]:
-            return False
-    return config.basis.kind in BASIS_KINDS
+    if isinstance(config_or_rule, Rule):
+        rule, kind = config_or_rule, basis_kind
+    else:
+        rule, kind = build_rule(config_or_rule), config_or_rule.basis.kind
+    return bool(rule.compiled) and kind in BASIS_KINDS

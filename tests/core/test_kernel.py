@@ -80,11 +80,13 @@ def test_one_step_agrees_to_round_off_for_every_p(n, kind):
             s = s[::-1] * (1 if trial else 1e-3 ** (n - p > 0))  # one case far below T
             set_instant((ref, ker), k, with_singular_values(n, s, rng), rng, L)
             u_ref, u_ker, tr, tk = step_both(ref, ker, k, x + rng.normal(size=x.size) * 1e-4)
-            assert tk["p"][k] == tr["p"][k]
+            assert tk.p[k] == tr.p[k]
             scale = np.abs(u_ref).max()
             np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-12 * scale)
             for key in ("smin", "bound", "absdet"):
-                np.testing.assert_allclose(tk[key][k], tr[key][k], rtol=1e-12, atol=1e-300)
+                np.testing.assert_allclose(
+                    getattr(tk, key)[k], getattr(tr, key)[k], rtol=1e-12, atol=1e-300
+                )
 
 
 @pytest.mark.parametrize("kind", ["rbf", "fuzzy", "high_order"])
@@ -101,7 +103,7 @@ def test_other_bases_agree_to_round_off(kind):
             c.networks.F[k] = 0.05 * A @ A.T + 0.1 * np.eye(d)
         x = prob.x_d[k] + rng.normal(size=prob.m) * 0.02
         u_ref, u_ker, tr, tk = step_both(ref, ker, k, x)
-        assert tk["p"][k] == tr["p"][k]
+        assert tk.p[k] == tr.p[k]
         np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-11 * np.abs(u_ref).max())
 
 
@@ -123,7 +125,7 @@ def test_rank_deficient_coupling_takes_the_reference_choice(rank):
         np.testing.assert_allclose(u_ker, u_ref, rtol=1e-13, atol=0)
     else:
         np.testing.assert_array_equal(u_ker, u_ref)
-    assert tk["absdet"][k] >= tk["bound"][k] * (1 - 1e-9)  # Theorem 1
+    assert tk.absdet[k] >= tk.bound[k] * (1 - 1e-9)  # Theorem 1
 
 
 def test_theorem_1_bound_holds_on_the_kernel_path():
@@ -138,8 +140,8 @@ def test_theorem_1_bound_holds_on_the_kernel_path():
         ker.start_trial()
         ker.act(2, prob.x_d[2])
         tr = ker._trial
-        assert tr["p"][2] == p
-        assert tr["absdet"][2] >= tr["bound"][2] > 0
+        assert tr.p[2] == p
+        assert tr.absdet[2] >= tr.bound[2] > 0
 
 
 def test_which_configurations_the_kernel_covers(monkeypatch):
@@ -151,7 +153,8 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     assert kernel.covers(ControllerConfig())  # the tuned default: the floor
     # not (yet) compiled: the blend runs the numpy path
     assert not kernel.covers(ControllerConfig(probe=0.0, floor=0.0, blend=1.0))
-    assert not kernel.covers(ControllerConfig(blend=1.0))
+    # the rule answers: with the floor the blend (a threshold-rule setting) is not used
+    assert kernel.covers(ControllerConfig(blend=1.0))
     assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     # what happens at a trial's end only (numpy) leaves the step compiled
     assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration", probe_trials=2))
@@ -241,12 +244,12 @@ def test_floor_one_step_agrees_to_round_off(n, kind, basis_kind, seed):
                 c.networks.W[k][L:] = 0.0
         u_ref, u_ker, tr, tk = step_both(ref, ker, k, x)
     lam = np.linalg.eigvalsh(0.5 * (G + G.T))
-    assert tk["p"][k] == tr["p"][k] == np.count_nonzero(lam > g0)
+    assert tk.p[k] == tr.p[k] == np.count_nonzero(lam > g0)
     np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
-    np.testing.assert_allclose(tk["bound"][k], g0**n, rtol=1e-14)
-    np.testing.assert_allclose(tk["absdet"][k], tr["absdet"][k], rtol=1e-13)
+    np.testing.assert_allclose(tk.bound[k], g0**n, rtol=1e-14)
+    np.testing.assert_allclose(tk.absdet[k], tr.absdet[k], rtol=1e-13)
     smax = np.linalg.svd(G, compute_uv=False)[0]  # σ_min: to LAPACK's accuracy, ε σ_max
-    np.testing.assert_allclose(tk["smin"][k], tr["smin"][k], rtol=0, atol=1e-13 * smax + 1e-300)
+    np.testing.assert_allclose(tk.smin[k], tr.smin[k], rtol=0, atol=1e-13 * smax + 1e-300)
 
 
 def test_floor_from_zero_weights_is_the_trial_0_coupling(monkeypatch):
@@ -267,8 +270,8 @@ def test_floor_from_zero_weights_is_the_trial_0_coupling(monkeypatch):
     g0 = 1.3 * cfg.c * cfg.gamma * np.linalg.norm(phi)
     expected = ((ker._z_d[k + 1] - prob.C @ x) / prob.tau + ker.K * e) / g0
     np.testing.assert_allclose(u, expected, rtol=1e-13)
-    assert ker._trial["p"][k] == 0
-    np.testing.assert_allclose(ker._trial["absdet"][k], g0**n, rtol=1e-13)
+    assert ker._trial.p[k] == 0
+    np.testing.assert_allclose(ker._trial.absdet[k], g0**n, rtol=1e-13)
 
 
 def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths():
@@ -288,7 +291,7 @@ def test_floor_unfloored_but_ill_conditioned_coupling_is_refused_on_both_paths()
         c.start_trial()
         with pytest.raises(SingularCouplingError):
             c.act(3, prob.x_d[3])
-        assert c._trial["p"][3] == n
+        assert c._trial.p[3] == n
 
 
 @settings(max_examples=30, deadline=None)
@@ -317,7 +320,7 @@ def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed, probing):
     B = rng.normal(size=(N, n, n))
     metric = np.linalg.cholesky(B @ B.transpose(0, 2, 1) + 0.5 * np.eye(n))
     for c in (ref, ker):
-        c._metric = metric.copy()
+        c.rule.metric = metric.copy()
     k = 6
     g0 = ref.floor_level(np.ones(1))
     G = coupling_of_kind(kind, n, g0 * float(np.mean(np.diag(metric[k] @ metric[k].T))), rng)
@@ -328,15 +331,15 @@ def test_floor_in_the_probes_metric_agrees_to_round_off(n, kind, seed, probing):
     with pytest.MonkeyPatch.context() as mp:
         kernel_only(ker, mp)
         u_ref, u_ker, tr, tk = step_both(ref, ker, k, prob.x_d[k])
-    assert tk["p"][k] == tr["p"][k]
+    assert tk.p[k] == tr.p[k]
     np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
     if probing:
-        assert np.any(ker._dither[k] != 0)  # the first visits probe
+        assert np.any(ker._trial.dither[k] != 0)  # the first visits probe
         np.testing.assert_allclose(
-            ker._u_req[k], ref._u_req[k], rtol=0, atol=1e-13 * np.abs(u_ref).max()
+            ker._trial.u_req[k], ref._trial.u_req[k], rtol=0, atol=1e-13 * np.abs(u_ref).max()
         )
     for key in ("bound", "absdet"):
-        np.testing.assert_allclose(tk[key][k], tr[key][k], rtol=1e-12)
+        np.testing.assert_allclose(getattr(tk, key)[k], getattr(tr, key)[k], rtol=1e-12)
 
 
 def test_floor_level_is_the_callers():
@@ -350,8 +353,8 @@ def test_floor_level_is_the_callers():
     G = coupling_of_kind("indefinite", n, 0.7, rng)
     set_instant((ref, ker), 2, G, rng, 1)
     u_ref, u_ker, tr, tk = step_both(ref, ker, 2, prob.x_d[2])
-    assert tk["p"][2] == tr["p"][2] == np.count_nonzero(np.linalg.eigvalsh(G + G.T) > 1.4)
-    np.testing.assert_allclose(tk["bound"][2], 0.7**n, rtol=1e-14)
+    assert tk.p[2] == tr.p[2] == np.count_nonzero(np.linalg.eigvalsh(G + G.T) > 1.4)
+    np.testing.assert_allclose(tk.bound[2], 0.7**n, rtol=1e-14)
     np.testing.assert_allclose(u_ker, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
 
 

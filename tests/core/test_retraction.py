@@ -127,7 +127,7 @@ def test_a_tap_in_the_probed_visit_leaves_no_trace_after_the_next_visit(first_or
     assert {M - 1, M, M + 1} <= set(rows) <= set(near)
     # (the larger tap throws trial 0 about more and has events of its own later on)
     assert np.array_equal(rows, np.intersect1d(np.flatnonzero(second_b.retracted), near))
-    assert len(a.retraction) == 0  # every pending instant was visited unprobed
+    assert len(a.stage("retraction").pending) == 0  # every pending instant was visited unprobed
     np.testing.assert_allclose(b.networks.W[rows], a.networks.W[rows], rtol=0, atol=1e-12)
     off_a, _, _ = _after_tap(first_order, 0.0, 1.0)
     off_b, _, _ = _after_tap(first_order, 0.0, 3.0)
@@ -158,7 +158,7 @@ def test_pending_rows_are_part_of_the_checkpoint(first_order):
     instants and ends with the same weights as the one that ran on."""
     a = _controller(6.0)
     first_order.trial(a, lambda k: TAP if k == M else 0.0)
-    assert len(a.retraction) > 0
+    assert len(a.stage("retraction").pending) > 0
     b = _controller(6.0)
     b.load_state_dict({k: np.array(v) for k, v in a.state_dict().items()})
     ra, rb = first_order.trial(a), first_order.trial(b)
@@ -186,17 +186,21 @@ def test_a_segments_extension_carries_the_second_estimate_forward(first_order):
     d, n = ctrl.networks.d, 3
     ctrl.networks.W[:] = np.arange(N)[:, None, None] + np.zeros((N, d, n))
     W2 = np.full((3, d, n), -1.0) - np.arange(3)[:, None, None]
-    ctrl.retraction.add(np.array([39, 50, 70]), W2, np.stack([np.eye(d)] * 3))
-    ctrl._copy_forward(40)
+    ctrl.stage("retraction").pending.add(np.array([39, 50, 70]), W2, np.stack([np.eye(d)] * 3))
+    ctrl.stage("init").copy_forward(ctrl, 40)
     assert np.all(ctrl.networks.W[40:] == 39.0)  # the neighbour's network
-    assert ctrl.retraction.rows.tolist() == list(range(39, N))
-    assert np.all(ctrl.retraction.W == -1.0)  # 39's second estimate, 50's and 70's gone
-    ctrl._copy_forward(100)  # instant 99 holds 39's second estimate now: carried on
-    assert ctrl.retraction.rows.tolist() == list(range(39, N))
+    assert ctrl.stage("retraction").pending.rows.tolist() == list(range(39, N))
+    assert np.all(
+        ctrl.stage("retraction").pending.W == -1.0
+    )  # 39's second estimate, 50's and 70's gone
+    ctrl.stage("init").copy_forward(
+        ctrl, 100
+    )  # instant 99 holds 39's second estimate now: carried on
+    assert ctrl.stage("retraction").pending.rows.tolist() == list(range(39, N))
     other = _controller(6.0)
-    other.retraction.add(np.array([50, 70]), W2[:2], np.stack([np.eye(d)] * 2))
-    other._copy_forward(40)  # 39 has no second estimate: nothing to carry
-    assert len(other.retraction) == 0
+    other.stage("retraction").pending.add(np.array([50, 70]), W2[:2], np.stack([np.eye(d)] * 2))
+    other.stage("init").copy_forward(other, 40)  # 39 has no second estimate: nothing to carry
+    assert len(other.stage("retraction").pending) == 0
 
 
 def test_the_second_estimate_is_least_squares_without_the_tainting_visit(first_order):
@@ -210,11 +214,13 @@ def test_the_second_estimate_is_least_squares_without_the_tainting_visit(first_o
     a = _controller(6.0, probe_trials=2)
     W0, F0 = a.networks.W.copy(), a.networks.F.copy()
     first_order.trial(a, lambda k: TAP if k == M else 0.0)
-    rows = a.retraction.rows.copy()
+    rows = a.stage("retraction").pending.rows.copy()
     assert {M - 1, M, M + 1} <= set(rows)
     ref = copy.deepcopy(a)
     ref.networks.W[rows], ref.networks.F[rows] = W0[rows], F0[rows]
-    ref.retraction.take(np.zeros(len(ref.retraction), bool))  # nothing pending there
+    ref.stage("retraction").pending.take(
+        np.zeros(len(ref.stage("retraction").pending), bool)
+    )  # nothing pending there
     u = _torques()
     reports = [
         (_prescribed(a, first_order.G, s * u), _prescribed(ref, first_order.G, s * u))
@@ -256,8 +262,10 @@ def test_a_copy_forward_of_an_estimate_with_nothing_to_retract_changes_nothing(f
         ctrl = _controller(6.0)
         first_order.trial(ctrl)  # no tap: nothing tainted
         if pending:
-            ctrl.retraction.add(np.array([39]), ctrl.networks.W[[39]], ctrl.networks.F[[39]])
-        ctrl._copy_forward(40)
+            ctrl.stage("retraction").pending.add(
+                np.array([39]), ctrl.networks.W[[39]], ctrl.networks.F[[39]]
+            )
+        ctrl.stage("init").copy_forward(ctrl, 40)
         ctrl.networks.trained[40:] = False  # past the segment: visited for the first time
         first_order.trial(ctrl)
         _prescribed(ctrl, first_order.G, u)

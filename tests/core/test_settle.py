@@ -113,7 +113,7 @@ def test_with_settle_off_the_updates_never_stop(first_order):
     ctrl = _controller(80, settle=0)
     reps = [first_order.trial(ctrl) for _ in range(30)]
     assert all(not any(ev.kind == "settled" for ev in r.events) for r in reps)
-    assert ctrl.settle is None and "settle_history" not in ctrl.state_dict()
+    assert ctrl.stage("settle") is None and "settle_history" not in ctrl.state_dict()
 
 
 def test_the_settle_state_is_part_of_the_checkpoint(first_order):
