@@ -3,7 +3,7 @@
 Targets (issue "The paper's controller as an exact, tested library"):
 the batched update for N = 2000, n = 6 under 20 ms at L = 1, and one control
 step with the modification under 100 µs for n = 6. Issue "Speed": one control
-step ≤ 15 µs for n = 6, L = 1 on the compiled kernel (core/kernel.py); the
+step ≤ 15 µs for n = 6, L = 1 on the compiled kernel (core/kernel/); the
 ``*_kernel`` / ``*_numpy`` keys time it against the numpy reference for n = 6
 and n = 7, from zero weights (Ĝ = 0) and from trained-like weights (Ĝ with
 singular values 2 … 0.02, the modification active in some directions).
@@ -63,7 +63,7 @@ def bench_modify(n: int, L: int, rng, near_zero: bool) -> float:
 def bench_act(n: int, N: int, kind: str, rng, *, kernel: bool = False, trained: bool = False):
     """One full control step of the controller (basis, modification, law (25)).
 
-    ``kernel``: the compiled path (core/kernel.py) instead of the numpy one.
+    ``kernel``: the compiled path (core/kernel/) instead of the numpy one.
     ``trained``: random weights with Ĝ of singular values 0.02 … 2 (about half
     below T: the modification active in some directions) instead of zero weights.
     """

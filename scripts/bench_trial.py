@@ -27,7 +27,7 @@ Each is timed on the wall clock and on the process's CPU time (all its
 threads): on a shared machine other jobs inflate the first by preempting the
 process, hardly the second. Also the numpy reference path's learning trial
 (``learning_numpy``, ``ITNN_KERNEL=0``) side by side, and the compiled kernel's
-(``core/kernel.py``) first-run compile time: a
+(``core/kernel/``) first-run compile time: a
 fresh process with an empty ``NUMBA_CACHE_DIR`` builds a controller and runs
 one step (import and compilation), then a second process the same from the
 cache it left.

@@ -51,6 +51,21 @@ class Basis:
     _width: float = 1.0
     _exponents: np.ndarray | None = None  # (L, m) high_order
 
+    @property
+    def centres(self) -> np.ndarray | None:
+        """(L, m) the Gaussians' centres (rbf, fuzzy), else None."""
+        return self._centres
+
+    @property
+    def width(self) -> float:
+        """The Gaussians' width σ (rbf, fuzzy)."""
+        return self._width
+
+    @property
+    def exponents(self) -> np.ndarray | None:
+        """(L, m) the monomials' exponents (high_order), else None."""
+        return self._exponents
+
     def deviation(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """ξ = (x − x_d) / s, shape (..., m)."""
         return (np.asarray(x) - np.asarray(x_d)) / self.scale

@@ -39,7 +39,7 @@ from itnn_mujoco.core.network import LocalNetworks, coupling, drift
 from itnn_mujoco.core.problem import TrackingProblem
 from itnn_mujoco.core.report import TrialReport
 from itnn_mujoco.core.rules import build_rule
-from itnn_mujoco.core.segmentation import Segmenter, SegmentState
+from itnn_mujoco.core.segmentation import Segmenter, SegmentState, judged_error
 from itnn_mujoco.core.stages import Stage
 from itnn_mujoco.core.stages.probing import MAX_PROBE_VISITS, Probing
 from itnn_mujoco.core.trial import Trial, TrialEnd
@@ -52,7 +52,6 @@ __all__ = [
     "window_offsets",
 ]
 
-_NO_METRIC = np.zeros((1, 1, 1))  # the kernel's metric argument without one (unused)
 _CORE_KEYS = ("W", "F", "trained", "e_prev", "z_offset")
 
 
@@ -97,9 +96,9 @@ class IterativeNNController:
         self.segmenter = Segmenter(N, config.segments)
         self.iteration = 0
         self.e_prev = np.zeros((N + 1, n))  # e(k, i−1), 0 on trial 0
-        self._z_d0 = problem.x_d @ problem.C.T  # (N+1, n) z_d from the desired states
+        self._target0 = problem.x_d @ problem.C.T  # (N+1, n) z_d from the desired states
         self.z_offset = np.zeros((N + 1, n))
-        self._z_d = self._z_d0.copy()  # z_d + offset: the output target of law (25)
+        self.target = self._target0.copy()  # z_d + offset: the output target of law (25)
         self._inv_scale = 1.0 / self.basis.scale
         self._err_idx = np.asarray(problem.error_index)
         self._trial: Trial | None = None
@@ -111,8 +110,8 @@ class IterativeNNController:
             raise ValueError("the compiled kernel does not cover this configuration")
         self.uses_kernel = covered and (kernel or (kernel is None and _kernel.enabled()))
         self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
-        self._kact: tuple = ()  # control_step's arguments after (k, x), per trial
-        self._kobs_act: tuple = ()  # observe_act's after (k, u_applied, x_next, act_next)
+        self._kstep: tuple = ()  # the compiled step's arguments (a StepArgs' fields)
+        self._kobs: tuple = ()  # and observing's (an ObserveArgs'), per trial
 
     def stage(self, name: str) -> Stage | None:
         """The stage of departure ``name`` (its config field), or None if it is off."""
@@ -142,7 +141,7 @@ class IterativeNNController:
 
     def retarget(self) -> None:
         """The target z_d + offset after the offset changed (in place: the kernel holds it)."""
-        self._z_d[:] = self._z_d0 + self.z_offset
+        self.target[:] = self._target0 + self.z_offset
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -191,58 +190,15 @@ class IterativeNNController:
         self._trial = tr = Trial.empty(self.iteration, h, N, n, m)
         for s in self.stages:
             s.start_trial(self, tr)
-        if self._ws is not None:
-            self._kernel_args(tr)
+        if self._ws is not None:  # the compiled step's arguments for this trial
+            self._kstep, self._kobs = _kernel.pack(self, tr, self._ws)
         return h
-
-    def _kernel_args(self, tr: Trial) -> None:
-        """The compiled step's arguments for this trial (arrays shared, not copied)."""
-        cfg, prob, basis, ws = self.config, self.problem, self.basis, self._ws
-        m = prob.m
-        centres = basis._centres if basis._centres is not None else np.zeros((1, m))
-        exps = basis._exponents if basis._exponents is not None else np.zeros((1, m))
-        metric = self.rule.metric
-        probing = tr.dither is not None
-        kargs = (
-            prob.x_d,
-            self._inv_scale,
-            prob.C,
-            self._z_d,
-            self.e_prev,
-            self.K,
-            self.networks.W,
-            self.networks.F,
-            _kernel.BASIS_KINDS[basis.kind],
-            centres,
-            float(basis._width),
-            exps,
-            float(prob.tau),
-            float(self.rule.threshold),
-            float(self.rule.c),
-            *(float(v) for v in self.floor_coefficients()),
-            int(metric is not None),
-            metric if metric is not None else _NO_METRIC,
-            int(probing),
-            tr.dither if probing else tr.u,
-            tr.u_req if probing else tr.u,
-            int(self.rule.modifies),
-            ws.f,
-            ws.i,
-            ws.u,
-        )
-        seg = cfg.segments
-        self._kact = (*kargs, tr.x, tr.p, tr.diag)
-        self._kobs_act = (
-            *(self._err_idx, bool(seg.enabled), float(seg.omega)),
-            *kargs,
-            *(tr.u, tr.x, tr.err, tr.p, tr.diag),
-        )
 
     def act(self, k: int, x: np.ndarray) -> np.ndarray:
         """The control at instant k for state x(k, i) (law (25), or (11))."""
         if self._ws is not None:
             x = np.asarray(x, dtype=float)
-            if _kernel.control_step(k, x, *self._kact) == _kernel.OK:
+            if _kernel.control_step(k, x, self._kstep) == _kernel.OK:
                 return self._ws.u.copy()
             # singular or not handled by the kernel: the reference decides (and raises)
         return self._act_numpy(k, x)
@@ -299,7 +255,7 @@ class IterativeNNController:
             G,
             f,
             z,
-            self._z_d[k + 1],
+            self.target[k + 1],
             self.problem.tau,
             self.K,
             self.e_prev[k + 1],
@@ -332,7 +288,7 @@ class IterativeNNController:
         tr = self._trial
         x_next = np.asarray(x_next, dtype=float)
         stop, status, _ = _kernel.observe_act(
-            k, np.asarray(u_applied, dtype=float), x_next, act_next, *self._kobs_act
+            k, np.asarray(u_applied, dtype=float), x_next, act_next, self._kobs, self._kstep
         )
         tr.reached = k + 1
         if stop:
@@ -387,7 +343,7 @@ class IterativeNNController:
             # it did not reach (past a split or a fault) count as 0, like e(·, 0)
             K = end.K
             self.e_prev[:] = 0.0
-            self.e_prev[: K + 1] = self._z_d[: K + 1] - end.z
+            self.e_prev[: K + 1] = self.target[: K + 1] - end.z
             end.events = self.segmenter.end_trial(self.iteration, K, end.max_error)
             for s in self.stages:
                 s.after_trial(self, end)
@@ -404,7 +360,7 @@ class IterativeNNController:
         max_err = float(err[1:].max()) if K else 0.0
         x = tr.x[: K + 1]
         if K and self.config.segments.reset_allowance:
-            max_err = self._judged_error(x)
+            max_err = judged_error(self.problem, self.config.lambda_vector(self.problem.n), x)
         seg = self.config.segments
         tracks = K == self.problem.N and (not seg.enabled or max_err <= seg.omega_d)
         probed = np.zeros(K, bool) if tr.dither is None else np.any(tr.dither[:K] != 0, axis=1)
@@ -455,26 +411,6 @@ class IterativeNNController:
             one_off=end.excluded,
             retracted=end.retracted,
         )
-
-    def _judged_error(self, x: np.ndarray) -> float:
-        """max over k ≥ 1 and joints of |e_j(k)| − |e_j(0)| e^{−λ_j kτ} (reset allowance).
-
-        With the output tracked exactly (e_z = 0), ė_q = −Λ e_q: an initial joint
-        error e_j(0) decays as e_j(0) e^{−λ_j t} whatever the controller learns.
-        Only what exceeds that decay is the controller's: in general
-        |e_j(t)| ≤ |e_j(0)| e^{−λ_j t} + sup|e_z,j| / λ_j, so the judged error
-        ≤ Ω_D bounds the part of the error the learning is responsible for.
-        On a plant that is not a robot (z = x) the plain maximum is returned.
-        """
-        prob = self.problem
-        idx = self._err_idx
-        e = np.abs(x - prob.x_d[: x.shape[0]])[:, idx]  # (K+1, n_err)
-        if len(idx) != prob.n:
-            return float(e[1:].max())
-        lam = self.config.lambda_vector(prob.n)
-        t = np.arange(x.shape[0])[:, None] * prob.tau
-        allowed = e[0] * np.exp(-lam * t)
-        return float((e[1:] - allowed[1:]).max())
 
     def _update(self, x: np.ndarray, u: np.ndarray, rejected: np.ndarray | None = None) -> Update:
         """Eqs. (6)–(10) for instants 0 … K−1 with x (K+1, m), u (K, n) (:class:`Fit`);

@@ -21,9 +21,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal, NamedTuple
 
+import numpy as np
+
 from itnn_mujoco.core.config import SegmentConfig
 
-__all__ = ["Event", "SegmentState", "Segmenter"]
+__all__ = ["Event", "SegmentState", "Segmenter", "judged_error"]
 
 
 class Event(NamedTuple):
@@ -131,3 +133,26 @@ class Segmenter:
                 self.state = dataclasses.replace(self.state, horizon=new_h)
                 events.append(Event("extend", iteration, h, new_h, max_error))
         return events
+
+
+def judged_error(problem, lam: np.ndarray, x: np.ndarray) -> float:
+    """The trial's error as Ω_D judges it with ``segments.reset_allowance``: max over
+    k ≥ 1 and joints of |e_j(k)| − |e_j(0)| e^{−λ_j kτ}.
+
+    With the output tracked exactly (e_z = 0), ė_q = −Λ e_q: an initial joint
+    error e_j(0) decays as e_j(0) e^{−λ_j t} whatever the controller learns.
+    Only what exceeds that decay is the controller's: in general
+    |e_j(t)| ≤ |e_j(0)| e^{−λ_j t} + sup|e_z,j| / λ_j, so the judged error
+    ≤ Ω_D bounds the part of the error the learning is responsible for.
+    On a plant that is not a robot (z = x) the plain maximum is returned.
+
+    Args:
+        problem: the TrackingProblem; lam: (n,) Λ; x: (K+1, m) the trial's states.
+    """
+    idx = np.asarray(problem.error_index)
+    e = np.abs(x - problem.x_d[: x.shape[0]])[:, idx]  # (K+1, n_err)
+    if len(idx) != problem.n:
+        return float(e[1:].max())
+    t = np.arange(x.shape[0])[:, None] * problem.tau
+    allowed = e[0] * np.exp(-lam * t)
+    return float((e[1:] - allowed[1:]).max())

@@ -1,4 +1,4 @@
-"""The compiled per-step path (core/kernel.py) against the numpy reference.
+"""The compiled per-step path (core/kernel/) against the numpy reference.
 
 One control step (basis, modification (12)–(24), law (25)) must agree with
 the reference to round-off for every p = 0 … n; where the SVD is not unique
@@ -268,7 +268,7 @@ def test_floor_from_zero_weights_is_the_trial_0_coupling(monkeypatch):
     ker.start_trial()
     u = ker.act(k, x)
     g0 = 1.3 * cfg.c * cfg.gamma * np.linalg.norm(phi)
-    expected = ((ker._z_d[k + 1] - prob.C @ x) / prob.tau + ker.K * e) / g0
+    expected = ((ker.target[k + 1] - prob.C @ x) / prob.tau + ker.K * e) / g0
     np.testing.assert_allclose(u, expected, rtol=1e-13)
     assert ker._trial.p[k] == 0
     np.testing.assert_allclose(ker._trial.absdet[k], g0**n, rtol=1e-13)
