@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
@@ -24,6 +22,7 @@ from typing import Any, Literal
 import numpy as np
 from tqdm import tqdm
 
+from itnn_mujoco.atomic import atomic_open
 from itnn_mujoco.controllers.base import LearningController
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
@@ -31,7 +30,6 @@ from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.schema import check, doc
 from itnn_mujoco.testbed.disturbance import (
-    apply_payload,
     generator_from_state,
     generator_state,
     trial_perturbations,
@@ -41,6 +39,7 @@ from itnn_mujoco.training.checkpoint import load_checkpoint, save_checkpoint
 from itnn_mujoco.training.loop import TrialCapture, run_trial
 from itnn_mujoco.training.recording import open_run_recording
 from itnn_mujoco.training.result import IterationRecord, TrainingResult
+from itnn_mujoco.training.run_folder import check_continuation
 
 __all__ = ["RunSettings", "TrialCapture", "make_controller", "run_trial", "train"]
 
@@ -65,11 +64,9 @@ class RunSettings:
 
 # ------------------------------------------------------------------ runs
 def _write_json(path: Path, doc_: dict) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
+    with atomic_open(path) as fh:
         json.dump(doc_, fh, indent=2, allow_nan=False)
         fh.write("\n")
-    os.replace(tmp, path)
 
 
 def train(
@@ -143,6 +140,12 @@ def train(
         if ckpt_path is None:
             raise ConfigError("--resume", None, "a run folder of a controller that learns")
         arrays, meta = load_checkpoint(ckpt_path)
+        check_continuation(  # the CLI's check of --iterations, for every caller
+            run_path,
+            int(arrays.get("iteration", 0)),
+            settings.iterations,
+            key="settings.iterations",
+        )
         if (
             meta.get("task") != task.name
             or meta.get("config") != described
@@ -192,7 +195,9 @@ def train(
 
     def disturbed_trial(i: int | None, **kw: Any) -> tuple:
         """Trial ``i`` (None: the evaluation trial) under the task's [disturbances]."""
-        apply_payload(env, task, i)
+        mass = task.payload_mass(i)  # the box's mass this trial, before its reset
+        if mass is not None and mass != env.payload_mass:
+            env.set_payload_mass(mass)
         pert = trial_perturbations(task.disturbances, env.n, env.trajectory.N, task.tau, rng)
         return run_trial(env, ctrl, **kw, **pert._asdict())
 
