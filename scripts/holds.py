@@ -11,7 +11,7 @@ own sample passes the dead zone's test and those whose prediction error alone wo
 go to ``--trace`` (CSV).
 
     python scripts/holds.py --iterations 300 --case jaco --case two_link
-    python scripts/holds.py --case "jaco_moved" --set controller.blend=1.0
+    python scripts/holds.py --case "jaco_moved" --set controller.floor=0
 """
 
 from __future__ import annotations

@@ -67,8 +67,6 @@ setting                paper      tuned       departure
                                               networks stop updating; a
                                               trial that leaves Ω_D or
                                               triples the error reopens them
-``blend``              ``0``      ``0``       the threshold rule made
-                                              continuous across σ = T
 ``segments.``          off        on          Ω_D judged with the initial
 ``reset_allowance``                           error's decay e^{−λt} allowed for
 =====================  =========  ==========  =================================
@@ -88,7 +86,7 @@ import numpy as np
 from itnn_mujoco.errors import ConfigError
 from itnn_mujoco.schema import check, check_finite, doc, from_mapping, to_mapping
 
-__all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig"]
+__all__ = ["BasisConfig", "ControllerConfig", "SegmentConfig", "without_removed"]
 
 BasisKind = Literal["constant", "taylor", "rbf", "high_order", "fuzzy"]
 
@@ -226,11 +224,6 @@ class ControllerConfig:
         "tie-break the SVD of Ĝ where it is not unique (zero singular values): "
         "left null vectors aligned with the right ones (false: as LAPACK returns them)",
     )
-    blend: float = doc(
-        0.0,
-        "b ≥ 0: the modification's intensity fades from c at σ ≤ T to 0 at σ ≥ T(1+b) "
-        "(continuous in Ŵ; 0: the paper's hard switch at σ = T)",
-    )
     floor: float = doc(
         1.0,
         "ϑ ≥ 0: instead of the threshold rule, Ḡ's singular values are lifted to at least "
@@ -312,7 +305,6 @@ class ControllerConfig:
             self.Lambda,
             "positive numbers",
         )
-        check(self.blend >= 0, "blend", self.blend, "a number ≥ 0")
         check(self.floor >= 0, "floor", self.floor, "a number ≥ 0")
         check(0 <= self.probe <= 0.5, "probe", self.probe, "a number in [0, 0.5]")
         check(
@@ -392,6 +384,10 @@ class ControllerConfig:
         tuned defaults; other keys override it.
         """
         data = dict(data)
+        for name, why in _REMOVED.items():  # a removed setting: refused, not ignored
+            value = data.pop(name, 0)  # its off value 0 (older run folders) is what runs
+            if isinstance(value, bool) or value != 0:
+                raise ConfigError(f"{prefix}.{name}", value, why, source)
         scheme = data.pop("scheme", "tuned")
         check(scheme in ("tuned", "paper"), f"{prefix}.scheme", scheme, "'tuned' or 'paper'")
         # validated against the scheme's own base: a paper table is checked as the paper
@@ -515,7 +511,6 @@ _DEPARTURES = (
     "position_learning",
     "position_leakage",
     "svd_alignment",
-    "blend",
     "floor",
     "probe",
     "probe_run_floor",
@@ -536,7 +531,6 @@ def _paper_base() -> dict[str, Any]:
         position_learning=0.0,
         position_leakage=0.0,
         svd_alignment=False,
-        blend=0.0,
         floor=0.0,
         probe=0.0,
         probe_run_floor=0.0,
@@ -545,6 +539,26 @@ def _paper_base() -> dict[str, Any]:
         settle=0,
         segments=SegmentConfig(reset_allowance=False),
     )
+
+
+# settings removed (a key with its off value 0, as older run folders store it, loads)
+_REMOVED = {
+    "blend": (
+        "no blend key (removed in issue 31: off in both schemes, it fixed no case of "
+        "the suite; docs/algorithm.md §9, 'Off in both schemes')"
+    ),
+}
+
+
+def without_removed(mapping: Mapping[str, Any]) -> dict[str, Any]:
+    """A stored config mapping (a checkpoint's, a run folder's) without the removed
+    settings at their off value: what :meth:`ControllerConfig.to_mapping` gives today
+    for the configuration it ran with."""
+    return {
+        k: v
+        for k, v in mapping.items()
+        if not (k in _REMOVED and not isinstance(v, bool) and v == 0)
+    }
 
 
 # the probe's own settings (inert while probe = 0; their off values are paper()'s)

@@ -69,7 +69,6 @@ def modify(
     c: float,
     with_W_bar: bool = True,
     align: bool = False,
-    blend: float = 0.0,
     floor: float = 0.0,
     metric: np.ndarray | None = None,
 ) -> Modified:
@@ -90,12 +89,6 @@ def modify(
             one (U₁ₙ = polar((I − U₁ᵣU₁ᵣᵀ)V₁ₙ)), so the modification adds a
             positive-definite-like term there, as it does from zero weights
             (Ḡ = cγ‖φ‖ I). Without it: whatever LAPACK returns (the paper).
-        blend: b ≥ 0, width of the blend across the threshold, relative to T.
-            0 is the paper's hard switch (a direction is modified with full
-            intensity c when σ ≤ T, not at all above). With b > 0 the
-            intensity fades continuously, h(σ) = clip((T(1+b) − σ)/(bT), 0, 1),
-            so Ḡ no longer jumps when a singular value crosses T (see
-            :func:`blend_weights` and docs/algorithm.md).
         floor: g₀ > 0 replaces the threshold rule (for plants whose G is
             symmetric positive definite, e.g. a torque-driven arm):
             Ḡ = V max(Λ, g₀) Vᵀ, the symmetric part VΛVᵀ of Ĝ with every
@@ -116,10 +109,6 @@ def modify(
     p = int(np.count_nonzero(sigma > threshold))
     if floor > 0:
         return _modify_floor(W, F, phi, G, f, sigma, floor, with_W_bar, metric)
-    if blend > 0:
-        return _modify_blended(
-            W, F, phi, G, f, U1, sigma, V1t, threshold, c, blend, align, with_W_bar
-        )
     if align and p < n:
         U1 = _align_null_space(U1, sigma, V1t)
     if p == n:
@@ -145,58 +134,6 @@ def modify(
     absdet = abs_det(G_bar)
     bound = theorem1_bound(c, threshold, p, n, float(sp[-1]))
     return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, absdet, beta)
-
-
-def blend_weights(sigma: np.ndarray, threshold: float, blend: float) -> np.ndarray:
-    """h(σ) = clip((T(1+b) − σ)/(bT), 0, 1): 1 for σ ≤ T, 0 for σ ≥ T(1+b), linear between."""
-    if blend <= 0:
-        return (sigma <= threshold).astype(float)
-    return np.clip((threshold * (1.0 + blend) - sigma) / (blend * threshold), 0.0, 1.0)
-
-
-def _modify_blended(W, F, phi, G, f, U1, sigma, V1t, T, c, b, align, with_W_bar) -> Modified:
-    """The modification with intensity c·h(σᵢ) per singular direction (continuous in Ŵ).
-
-    With m = {i : h(σᵢ) > 0} and H = diag(h(σᵢ), i ∈ m):
-
-        M = F_nLᵀ Φ V₁ₘ H = U₂ S₂ V₂ᵀ,   λ = U₂ V₂ᵀ,   β = c λ H U₁ₘᵀ,   W̄ = Ŵ + F β
-
-    so that, in the singular bases of Ĝ, Ḡ V₁ₘ = U₁ₘ (Sₘ + c H P H⁻¹) with
-    P = (MᵀM)^{1/2} = V₂ S₂ V₂ᵀ, and Ḡ is block lower-triangular there:
-    |det Ḡ| = Π_{i∉m} σᵢ · det(Sₘ + cP) ≥ Π_{i∉m} σᵢ · Π_{i∈m} (σᵢ + c σ'_min)
-    ≥ c^{n−p} T^p σ'_min^{n−p} (p = #{σ > T}; det is monotone in the Loewner
-    order and P ≥ σ'_min I): Theorem 1's bound, with σ' the singular values of
-    the weighted M. With H = I (every hᵢ = 1) this is the paper's construction.
-    """
-    L = phi.shape[-1]
-    d, n = W.shape
-    h = blend_weights(sigma, T, b)
-    p = int(np.count_nonzero(sigma > T))
-    q0 = int(np.count_nonzero(h == 0.0))  # σ sorted: the unmodified directions come first
-    if q0 == n:
-        return Modified(
-            W.copy() if with_W_bar else W,
-            f,
-            G,
-            sigma,
-            n,
-            _EMPTY,
-            float(T**n),
-            float(np.prod(sigma)),
-            np.zeros((d, n)),
-        )
-    if align:
-        U1 = _align_null_space(U1, sigma, V1t)
-    hm = h[q0:]
-    FPhi = F[:, L:].reshape(d, n, L) @ phi
-    M = (FPhi @ V1t[q0:].T) * hm  # (d, n−q0): F_nLᵀ Φ V₁ₘ H
-    U2, sp, V2t = svd(M, thin=True)
-    beta = (c * (U2 @ V2t) * hm) @ U1[:, q0:].T  # c λ H U₁ₘᵀ
-    G_bar = G + beta.T @ FPhi
-    f_bar = f + beta.T @ (F[:, :L] @ phi)
-    W_bar = W + F @ beta if with_W_bar else W
-    bound = theorem1_bound(c, T, p, n, float(sp[-1])) if p < n else float(T**n)
-    return Modified(W_bar, f_bar, G_bar, sigma, p, sp, bound, abs_det(G_bar), beta)
 
 
 def _modify_floor(W, F, phi, G, f, sigma, g0, with_W_bar, metric=None) -> Modified:

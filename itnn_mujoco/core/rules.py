@@ -6,9 +6,7 @@ One small class per rule, one :func:`build_rule` that reads the settings:
 rule               settings                    Ḡ
 =================  ==========================  =====================================
 :class:`Unmodified` ``modification = false``    Ĝ (law (11))
-:class:`Threshold`  ``floor = 0``, ``blend = 0``  the paper's SVD modification (12)–(24)
-:class:`Blend`      ``floor = 0``, ``blend > 0``  the same, its intensity faded over
-                                               T … T(1+b)
+:class:`Threshold`  ``floor = 0``                the paper's SVD modification (12)–(24)
 :class:`Floor`      ``floor > 0``               the symmetric part of Ĝ with its
                                                eigenvalues lifted to ≥ g₀ (in the
                                                metric P = L Lᵀ when one is set)
@@ -28,7 +26,7 @@ import numpy as np
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.modification import Modified, modify
 
-__all__ = ["Blend", "Floor", "Rule", "Threshold", "Unmodified", "build_rule"]
+__all__ = ["Floor", "Rule", "Threshold", "Unmodified", "build_rule"]
 
 
 @dataclasses.dataclass
@@ -89,26 +87,6 @@ class Threshold(Rule):
 
 
 @dataclasses.dataclass
-class Blend(Threshold):
-    """The threshold rule made continuous: intensity c at σ ≤ T fading to 0 at σ ≥ T(1+b)."""
-
-    blend: float = 1.0
-    compiled = False
-
-    def modify(self, W, F, phi, k, g0, with_W_bar):
-        return modify(
-            W,
-            F,
-            phi,
-            threshold=self.threshold,
-            c=self.c,
-            with_W_bar=with_W_bar,
-            align=self.align,
-            blend=self.blend,
-        )
-
-
-@dataclasses.dataclass
 class Floor(Rule):
     """Ḡ = V max(Λ, g₀) Vᵀ from the symmetric part of Ĝ, g₀ = ϑ s ‖φ‖ (``floor`` = ϑ).
 
@@ -136,13 +114,11 @@ class Floor(Rule):
 
 
 def build_rule(config: ControllerConfig) -> Rule:
-    """The rule of ``config`` (the one place that reads ``modification``, ``floor``,
-    ``blend`` and ``svd_alignment``)."""
+    """The rule of ``config`` (the one place that reads ``modification``, ``floor``
+    and ``svd_alignment``)."""
     T, c = config.threshold, config.c
     if not config.modification:
         return Unmodified(T, c)
     if config.floor > 0:
         return Floor(T, c, floor=config.floor, gamma=config.gamma)
-    if config.blend > 0:
-        return Blend(T, c, align=config.svd_alignment, blend=config.blend)
     return Threshold(T, c, align=config.svd_alignment)

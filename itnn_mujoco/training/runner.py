@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Literal
 
@@ -26,7 +26,7 @@ from itnn_mujoco.atomic import atomic_open
 from itnn_mujoco.controllers.base import LearningController
 from itnn_mujoco.controllers.nn import make_controller
 from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
-from itnn_mujoco.core.config import ControllerConfig
+from itnn_mujoco.core.config import ControllerConfig, without_removed
 from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.schema import check, doc
 from itnn_mujoco.testbed.disturbance import (
@@ -140,6 +140,9 @@ def train(
         if ckpt_path is None:
             raise ConfigError("--resume", None, "a run folder of a controller that learns")
         arrays, meta = load_checkpoint(ckpt_path)
+        stored = meta.get("config")
+        if isinstance(stored, Mapping):  # written before a setting was removed: as today
+            stored = without_removed(stored)
         check_continuation(  # the CLI's check of --iterations, for every caller
             run_path,
             int(arrays.get("iteration", 0)),
@@ -148,7 +151,7 @@ def train(
         )
         if (
             meta.get("task") != task.name
-            or meta.get("config") != described
+            or stored != described
             or meta.get("task_spec", task.to_mapping()) != task.to_mapping()
             or meta.get("controller", "nn") != name
         ):

@@ -223,3 +223,22 @@ def test_controller_config_built_directly_refuses_what_a_file_would(kwargs):
 def test_finite_values_are_kept_as_written():
     cfg = ControllerConfig(gamma=2, gain=(0.1, 0.2), Lambda=(5.0,), mu=1e300)
     assert cfg.gamma == 2 and cfg.gain == (0.1, 0.2) and cfg.mu == 1e300
+
+
+@pytest.mark.parametrize("value", [1.0, 0.25, True, "on"])
+def test_a_removed_setting_is_refused_naming_it_and_why(value):
+    """``blend`` was removed (issue 31): a file that turns it on gets one line naming the
+    key, the value and why, not a run without it."""
+    with pytest.raises(ConfigError) as exc:
+        ControllerConfig.from_mapping({"blend": value}, source="task.toml")
+    msg = str(exc.value)
+    assert "\n" not in msg and msg.startswith("task.toml: controller.blend = ")
+    assert "removed in issue 31" in msg and "fixed no case of the suite" in msg
+
+
+def test_a_removed_setting_at_its_off_value_loads_as_the_config_it_ran_with():
+    """Run folders written before the removal store ``blend = 0.0``: that is what runs now."""
+    stored = {**ControllerConfig().to_mapping(), "blend": 0.0}
+    assert ControllerConfig.from_mapping(stored) == ControllerConfig()
+    paper = {**ControllerConfig.paper().to_mapping(), "blend": 0, "scheme": "paper"}
+    assert ControllerConfig.from_mapping(paper) == ControllerConfig.paper()

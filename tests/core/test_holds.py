@@ -1,7 +1,6 @@
 """Properties of the settings that make learning hold (issue 10).
 
-``blend``: the modification is continuous across σ = T and keeps Theorem 1's
-bound. ``floor``: Ḡ is symmetric, ≥ g₀ I, 1-Lipschitz in Ĝ and independent of
+``floor``: Ḡ is symmetric, ≥ g₀ I, 1-Lipschitz in Ĝ and independent of
 how the SVD's null bases are chosen; with g₀ > λ_max(G)/2 the per-step
 propagation I − G Ḡ⁻¹ of an SPD G is a contraction.
 """
@@ -11,7 +10,7 @@ import pytest
 from test_modification import near_singular_case, random_spd
 
 from itnn_mujoco.core import modification
-from itnn_mujoco.core.modification import blend_weights, modify, theorem1_bound
+from itnn_mujoco.core.modification import modify
 from itnn_mujoco.core.network import block_basis, coupling, drift
 
 
@@ -22,61 +21,6 @@ def G_with_singular_values(rng, W, phi, s):
     W = W.copy()
     W[L:] += block_basis(phi, n) @ (U @ np.diag(s) @ Vt - coupling(W, phi)).T / (phi @ phi)
     return W
-
-
-def test_blend_zero_is_the_paper_bit_for_bit(rng):
-    for _ in range(50):
-        _n, _L, F, W, phi, T, c = near_singular_case(rng)
-        a = modify(W, F, phi, threshold=T, c=c)
-        b = modify(W, F, phi, threshold=T, c=c, blend=0.0)
-        assert np.array_equal(a.G_bar, b.G_bar) and np.array_equal(a.f_bar, b.f_bar)
-
-
-def test_blend_weights_are_one_below_T_zero_above_T_1_plus_b_and_continuous():
-    s = np.linspace(0, 3, 3001)
-    h = blend_weights(s, 1.0, 1.0)
-    assert np.all(h[s <= 1.0] == 1.0) and np.all(h[s >= 2.0] == 0.0)
-    assert np.max(np.abs(np.diff(h))) <= 1e-3 + 1e-12  # Lipschitz 1/(bT)
-
-
-@pytest.mark.parametrize("blend", [0.25, 1.0])
-def test_blend_keeps_theorem1_bound(rng, blend):
-    for _ in range(600):
-        n, _L, F, W, phi, T, c = near_singular_case(rng)
-        mod = modify(W, F, phi, threshold=T, c=c, blend=blend)
-        assert mod.absdet > 0
-        assert mod.absdet >= mod.bound * (1 - 1e-9)
-        if mod.p < n:
-            want = theorem1_bound(c, T, mod.p, n, mod.sigma_prime[-1])
-            assert mod.bound == pytest.approx(want, rel=1e-12)
-
-
-def test_blend_is_continuous_where_a_singular_value_crosses_T(rng):
-    """Ḡ moves by O(ε) when σ moves by ε across T; the paper's hard switch jumps."""
-    n, L = 4, 2
-    F = random_spd(rng, (n + 1) * L)
-    phi = rng.normal(size=L)
-    W0 = rng.normal(size=((n + 1) * L, n))
-    T, c, eps = 0.2, 0.5, 1e-7
-    jump_paper = jump_blend = 0.0
-    for _ in range(20):
-        s = np.array([1.0, 0.6, T, 0.05])  # σ₃ exactly at T
-        W = G_with_singular_values(rng, W0, phi, s)
-        # σ₃ moves from T to T(1 − ε) along its own singular pair
-        U, _, Vt = np.linalg.svd(coupling(W, phi))
-        dG = -eps * T * np.outer(U[:, 2], Vt[2])
-        Wlo = W.copy()
-        Wlo[L:] += block_basis(phi, n) @ dG.T / (phi @ phi)
-        for b, acc in ((0.0, "p"), (1.0, "b")):
-            hi = modify(W, F, phi, threshold=T * (1 - 1e-12), c=c, blend=b)
-            lo = modify(Wlo, F, phi, threshold=T * (1 - 1e-12), c=c, blend=b)
-            d = np.abs(hi.G_bar - lo.G_bar).max()
-            if acc == "p":
-                jump_paper = max(jump_paper, d)
-            else:
-                jump_blend = max(jump_blend, d)
-    assert jump_blend < 1e-4  # O(ε / (bT)) with a moderate constant
-    assert jump_paper > 1e-2  # the hard switch: O(c σ')
 
 
 def test_floor_is_spd_above_g0_and_lipschitz(rng):

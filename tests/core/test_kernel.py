@@ -151,10 +151,10 @@ def test_which_configurations_the_kernel_covers(monkeypatch):
     assert kernel.covers(ControllerConfig.paper())
     assert kernel.covers(ControllerConfig(probe=0.0, modification=False, floor=0.0))
     assert kernel.covers(ControllerConfig())  # the tuned default: the floor
-    # not (yet) compiled: the blend runs the numpy path
-    assert not kernel.covers(ControllerConfig(probe=0.0, floor=0.0, blend=1.0))
-    # the rule answers: with the floor the blend (a threshold-rule setting) is not used
-    assert kernel.covers(ControllerConfig(blend=1.0))
+    # not compiled: the threshold rule's SVD tie-break runs the numpy path
+    assert not kernel.covers(ControllerConfig(probe=0.0, floor=0.0, svd_alignment=True))
+    # the rule answers: with the floor the tie-break (a threshold-rule setting) is not used
+    assert kernel.covers(ControllerConfig(svd_alignment=True))
     assert kernel.covers(ControllerConfig(probe=0.2))  # the floor in the probe's metric
     # what happens at a trial's end only (numpy) leaves the step compiled
     assert kernel.covers(ControllerConfig(probe=0.2, probe_axis="iteration", probe_trials=2))

@@ -7,7 +7,7 @@ shared, never copied, and the trial's record) and :class:`ObserveArgs`; the
 work arrays are views of one :class:`Workspace` (:class:`Work`). The
 linear algebra is ``linalg.py``'s.
 
-Size: about 600 lines, most of them the two steps (the floor's and the threshold
+Size: about 620 lines, most of them the two steps (the floor's and the threshold
 rule's), each a flat loop beside the equations it computes; split further, a
 step would be separated from the work arrays it shares.
 """

@@ -22,7 +22,7 @@ stage                  module                     hooks
 
 The other departures are parameters of the parts they change, not stages:
 ``window`` and ``forgetting`` of the update (core/fit.py), ``prior_scale`` of the
-networks' F(k, 0), ``floor``, ``blend`` and ``svd_alignment`` of the modification's
+networks' F(k, 0), ``floor`` and ``svd_alignment`` of the modification's
 rule (core/rules.py), ``segments.reset_allowance`` of the judged error.
 """
 
