@@ -38,7 +38,7 @@ reference to round-off (``tests/core/test_kernel.py``). What it does differently
 Covered (:func:`covers`; anything else runs the numpy path): every basis kind,
 and every rule of :mod:`~itnn_mujoco.core.rules` whose ``compiled`` is true (law
 (11), the threshold rule without ``svd_alignment``, the floor, the floor in the
-probe's metric); the blend is not compiled. The departures that act at a trial's
+probe's metric). The departures that act at a trial's
 boundaries (core/stages/) never touch the step. Where the SVD is not unique (singular
 values exactly equal to zero, e.g. Ĝ = 0 at the first trial) the kernel picks
 the null-space bases as LAPACK does for Ĝ = 0 (the identity) and otherwise any
