@@ -402,9 +402,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"itnn train: task {task.name} ({task.source}), {what}, {trials} -> {run_dir}")
     if task.disturbances.active:
         print(f"  disturbances: {task.disturbances.describe()}")
-    over = _torque_demand(env)
-    if over:
-        print(f"itnn train: warning: {over}", file=sys.stderr)
+    from itnn_mujoco.training.preflight import preflight  # the torque demand, one exact CT trial
+
+    check = preflight(env, task.controller.segments.omega_d)
+    if check is not None and check.message():
+        print(f"itnn train: warning: {check.message()}", file=sys.stderr)
 
     def _terminate(signum: int, frame: Any) -> None:  # SIGTERM: stop like Ctrl-C
         raise KeyboardInterrupt
