@@ -57,6 +57,10 @@ setting                paper      tuned       departure
                                               trial (a one-off contact) enters
                                               no update (c = 6: see §9, off by
                                               default)
+``probe_scale``        off        off         with the probe, each joint's dither
+                                              a ū shrunk by g₀P₀ᵢᵢ / Ḡᵢᵢ(k) where
+                                              the run's coupling exceeds the
+                                              prior's (light wrists: §9)
 ``retraction``         ``0``      ``6``       with the probe, an instant whose
                                               probed visit had an event (c × the
                                               local median residual) near it
@@ -258,6 +262,13 @@ class ControllerConfig:
         "as less mobile than c times its run-wide coupling (under-estimating G makes the "
         "feedback unstable, over-estimating it only softer); 0: the window alone",
     )
+    probe_scale: bool = doc(
+        False,
+        "with the probe: each joint's dither ±a ū_i is multiplied by min(1, g₀P₀,ii / "
+        "Ḡ_ii(k)), Ḡ(k) the controller's coupling at x_d(k): its one-step effect on the "
+        "output stays what the prior intends (a fraction a of Ω) on arms whose motors "
+        "out-accelerate the prior (core/probe_scale.py); false: ±a ū_i",
+    )
     one_off_ratio: float = doc(
         0.0,
         "c ≥ 0: with the probe, a sample whose residual against the probe's coupling P(k) "
@@ -414,7 +425,7 @@ class ControllerConfig:
         ``given`` holds the settings a file or the command line named explicitly
         (field name → the value as given). While the probe is off (probe = 0) its own
         settings do nothing; one of them given with a value other than its off one
-        (probe_trials 1, probe_axis 'time', probe_run_floor 0, one_off_ratio 0,
+        (probe_trials 1, probe_axis 'time', probe_run_floor 0, probe_scale false, one_off_ratio 0,
         retraction 0) is an
         error naming it
         (``key`` formats its name, e.g. ``"--set controller.{}"``).
@@ -490,6 +501,7 @@ _DEPARTURES = (
     "floor",
     "probe",
     "probe_run_floor",
+    "probe_scale",
     "one_off_ratio",
     "retraction",
     "settle",
@@ -511,6 +523,7 @@ def _paper_base() -> dict[str, Any]:
         floor=0.0,
         probe=0.0,
         probe_run_floor=0.0,
+        probe_scale=False,
         one_off_ratio=0.0,
         retraction=0.0,
         settle=0,
@@ -523,6 +536,7 @@ _PROBE_SETTINGS = (
     "probe_trials",
     "probe_axis",
     "probe_run_floor",
+    "probe_scale",
     "one_off_ratio",
     "retraction",
 )

@@ -41,6 +41,7 @@ from itnn_mujoco.core.modification import Modified, modify
 from itnn_mujoco.core.network import LocalNetworks, coupling, drift, regressor
 from itnn_mujoco.core.one_off import events, one_offs
 from itnn_mujoco.core.probe import Probe, excitation, make_probe, prior_coupling
+from itnn_mujoco.core.probe_scale import dither_factors
 from itnn_mujoco.core.retraction import Retraction, tainted
 from itnn_mujoco.core.segmentation import Event, Segmenter, SegmentState
 from itnn_mujoco.core.settle import Settle
@@ -368,6 +369,10 @@ class IterativeNNController:
             fresh = want & (self.probe.visits < MAX_PROBE_VISITS * cfg.probe_trials)  # (N,)
             signs = excitation(0, self.iteration, N, n)
             self._dither = signs * (self.config.probe * self.problem.u_max) * fresh[:, None]
+            if cfg.probe_scale:  # the dither by the response it causes (core/probe_scale.py)
+                phi0 = self.basis(np.zeros(self.problem.m))
+                g_at = lambda k: self.modified(k, phi0).G_bar  # noqa: E731
+                self._dither *= dither_factors(g_at, self.floor_level(phi0) * self._P0, fresh)
             self._u_req = np.full((N, n), np.nan)
         if self._ws is not None:
             self._kernel_args(tr, diag)
