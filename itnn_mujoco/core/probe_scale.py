@@ -48,6 +48,8 @@ def dither_factors(
     for k in np.flatnonzero(fresh):
         g = np.diag(g_bar_at(int(k)))
         with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.where(g > p0, p0 / g, 1.0)
+            # above the prior by more than round-off (an instant with no data has Ḡ = g₀P₀
+            # up to the metric's Cholesky round trip): elsewhere the factor is exactly 1
+            r = np.where(g > p0 * (1 + 1e-9), p0 / g, 1.0)
         out[k] = np.where(np.isfinite(r) & (r > 0), r, 1.0)
     return out
