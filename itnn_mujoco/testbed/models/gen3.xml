@@ -6,7 +6,10 @@
      kortex_description gen3 7-DOF URDF; the masses also in the Gen3 user guide: shoulder
      1.377, half arms 1.164 each, forearm 0.930, spherical wrist links 0.678 each,
      bracelet 0.500 kg), rounded, with the products of inertia dropped (each link's
-     inertia is diagonal in its own frame). Torque limits: the Gen3 user guide's actuator
+     inertia is diagonal in its own frame). The base-to-wrist figures (masses, centres of
+     mass, principal moments, joint offsets) agree with an independent transcription of
+     Kinova's table found in a public MATLAB dynamics script; the bracelet's (0.5006 kg) were
+     not cross-checked there. Torque limits: the Gen3 user guide's actuator
      peaks, 39 N·m for the large actuators (joints 1–4) and 9 N·m for the small ones
      (joints 5–7). Joint ranges: joints 2, 4, 6 ±128.9°, ±147.8°, ±120.3°; joints 1, 3,
      5, 7 are continuous (±2π here). No armature and no damping (the models as an MJCF
