@@ -30,6 +30,7 @@ import numpy as np
 if TYPE_CHECKING:  # the controller satisfies Host; no import at run time
     from itnn_mujoco.core.config import ControllerConfig
     from itnn_mujoco.core.fit import Fit
+    from itnn_mujoco.core.modification import Modified
     from itnn_mujoco.core.network import LocalNetworks
     from itnn_mujoco.core.problem import TrackingProblem
     from itnn_mujoco.core.trial import Trial, TrialEnd
@@ -45,6 +46,15 @@ class Host(Protocol):
     networks: LocalNetworks
     fit: Fit
     z_offset: np.ndarray  # (N+1, n) the learned target offset
+
+    def basis(self, x: np.ndarray) -> np.ndarray:
+        """φ(x), the networks' basis (n_b,)."""
+
+    def modified(self, k: int, phi: np.ndarray) -> Modified:
+        """The modification at instant k for basis values φ (its ``G_bar``: Ḡ(k))."""
+
+    def floor_level(self, phi: np.ndarray) -> float:
+        """g₀ at basis values φ."""
 
     def carry(self, rows: np.ndarray, sources: np.ndarray) -> None:
         """Tell every stage that networks ``rows`` now start from ``sources``."""

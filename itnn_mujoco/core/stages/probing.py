@@ -15,6 +15,7 @@ import numpy as np
 
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.core.probe import excitation, make_probe, prior_coupling
+from itnn_mujoco.core.probe_scale import dither_factors
 from itnn_mujoco.core.problem import TrackingProblem
 from itnn_mujoco.core.rules import Rule
 from itnn_mujoco.core.stages.base import Host, Stage
@@ -42,6 +43,7 @@ class Probing(Stage):
     def __init__(self, config: ControllerConfig, problem: TrackingProblem, rule: Rule) -> None:
         N, n = problem.N, problem.n
         self.amplitude, self.trials = config.probe, config.probe_trials
+        self.scale = config.probe_scale
         self.u_max, self.tau = problem.u_max, problem.tau
         self.rule = rule
         self.estimator = make_probe(
@@ -69,6 +71,11 @@ class Probing(Stage):
         fresh = want & (visits < MAX_PROBE_VISITS * self.trials)  # (N,)
         signs = excitation(0, trial.iteration, N, n)
         trial.dither = signs * (self.amplitude * self.u_max) * fresh[:, None]
+        if self.scale:  # the dither by the response it causes (core/probe_scale.py)
+            phi0 = host.basis(np.zeros(host.problem.m))
+            trial.dither *= dither_factors(
+                lambda k: host.modified(k, phi0).G_bar, host.floor_level(phi0) * self.P0, fresh
+            )
         trial.u_req = np.full((N, n), np.nan)
 
     def before_update(self, host: Host, end: TrialEnd) -> None:
