@@ -262,6 +262,13 @@ class ControllerConfig:
         "output stays what the prior intends (a fraction a of Ω) on arms whose motors "
         "out-accelerate the prior (core/probe_scale.py); false: ±a ū_i",
     )
+    probe_clamp: Literal["relative", "confidence"] = doc(
+        "relative",
+        "how the probe's measured P keeps positive definite: 'relative' each eigenvalue "
+        "≥ 0.05 × the largest (in the prior's metric); 'confidence' each ≥ 2 standard "
+        "errors of its own measurement (the window's residual and excitation; time axis "
+        "only; docs/algorithm.md §9)",
+    )
     one_off_ratio: float = doc(
         0.0,
         "c ≥ 0: with the probe, a sample whose residual against the probe's coupling P(k) "
@@ -348,6 +355,18 @@ class ControllerConfig:
             1 <= self.probe_trials <= 100, "probe_trials", self.probe_trials, "an integer in 1..100"
         )
         check(
+            self.probe_clamp in ("relative", "confidence"),
+            "probe_clamp",
+            self.probe_clamp,
+            "'relative' or 'confidence'",
+        )
+        check(
+            self.probe_clamp == "relative" or self.probe_axis == "time",
+            "probe_clamp",
+            self.probe_clamp,
+            "'relative' with probe_axis 'iteration' (the confidence clamp needs the time axis)",
+        )
+        check(
             self.probe_axis in ("time", "iteration"),
             "probe_axis",
             self.probe_axis,
@@ -421,7 +440,8 @@ class ControllerConfig:
         ``given`` holds the settings a file or the command line named explicitly
         (field name → the value as given). While the probe is off (probe = 0) its own
         settings do nothing; one of them given with a value other than its off one
-        (probe_trials 1, probe_axis 'time', probe_run_floor 0, probe_scale false, one_off_ratio 0,
+        (probe_trials 1, probe_axis 'time', probe_run_floor 0, probe_scale false, probe_clamp
+        'relative', one_off_ratio 0,
         retraction 0) is an
         error naming it
         (``key`` formats its name, e.g. ``"--set controller.{}"``).
@@ -585,6 +605,7 @@ _PROBE_SETTINGS = (
     "probe_axis",
     "probe_run_floor",
     "probe_scale",
+    "probe_clamp",
     "one_off_ratio",
     "retraction",
 )

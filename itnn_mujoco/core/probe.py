@@ -23,7 +23,9 @@ removes the slowly varying f(k) and the feedforward):
 over the samples j of a window around k (G varies slowly along the motion).
 Using the applied Δu (not d) in the second sum makes it exact under torque
 saturation. P is symmetrised and its eigenvalues kept ≥ ``rel_floor`` × the
-largest (a torque-driven arm's G ≈ M⁻¹ is symmetric positive definite).
+largest (a torque-driven arm's G ≈ M⁻¹ is symmetric positive definite), or,
+with ``clamp = "confidence"``, each kept ≥ Z = 2 standard errors of its own
+measurement (:meth:`Probe._estimate`; docs/algorithm.md §9).
 
 That is the ``time`` axis (:class:`TimeProbe`). It leaves in Δa whatever
 jumps between neighbouring instants (a grasp closing, a box set down, dry
@@ -67,6 +69,12 @@ def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
 #: half-width (samples) over which the residual level of a sample is averaged
 SMOOTH = 10
 
+#: standard errors an eigenvalue of P is kept above (``clamp = "confidence"``)
+CONFIDENCE_Z = 2.0
+
+#: with ``clamp = "confidence"``, the numerical guard: eigenvalues ≥ this × the largest
+NUMERICAL_FLOOR = 1e-8
+
 #: how much softer than "an output error of Ω commands the torque limit" the prior is
 PRIOR_SOFTNESS = 1.0
 
@@ -93,7 +101,9 @@ class Probe:
         N: instants; n: inputs.
         window: half-width h of the window of samples k−h … k+h that measure P(k).
         lags: excitations d(k), d(k−1), … in the regression.
-        rel_floor: eigenvalues of P kept ≥ rel_floor × its largest.
+        rel_floor: eigenvalues of P kept ≥ rel_floor × its largest (``clamp = "relative"``).
+        clamp: ``"relative"`` (that) or ``"confidence"``: each eigenvalue kept ≥
+            CONFIDENCE_Z standard errors of its own measurement (time axis only).
         run_floor: c ≥ 0: a window's P(k) is kept ≥ c P̄ in the Loewner order, P̄ the
             estimate over every probed sample of the run (:func:`lift_to`); 0: off.
 
@@ -118,12 +128,18 @@ class Probe:
         lags: int = 3,
         rel_floor: float = 0.05,
         run_floor: float = 0.0,
+        clamp: str = "relative",
     ) -> None:
+        if clamp not in ("relative", "confidence"):
+            raise ValueError(f"clamp = {clamp!r}: expected 'relative' or 'confidence'")
         self.N, self.n, self.window, self.lags, self.rel_floor = N, n, window, lags, rel_floor
-        self.run_floor = run_floor
+        self.run_floor, self.clamp = run_floor, clamp
         r = lags * n
         self.S_aD = np.zeros((N, n, r))
         self.S_DD = np.zeros((N, r, r))
+        # the residual's sums (clamp = "confidence"): Σ w Δa Δaᵀ and the samples counted
+        self.S_aa = np.zeros((N, n, n))
+        self.S_m = np.zeros(N)
         self.visits = np.zeros(N, dtype=np.int64)
         self.applied = np.zeros(N, dtype=np.int64)
 
@@ -177,19 +193,31 @@ class Probe:
         if self.applied.sum() < need:
             return P, measured
         whiten = 1.0 / np.sqrt(np.diag(prior))  # the prior's (diagonal) metric
-        overall = self._estimate(self.S_aD.sum(0)[None], self.S_DD.sum(0)[None], whiten)
+        overall = self._estimate(
+            self.S_aD.sum(0)[None],
+            self.S_DD.sum(0)[None],
+            whiten,
+            self.S_aa.sum(0)[None],
+            self.S_m.sum(0)[None],
+        )
         if overall is None:
             return P, measured
         P[:] = overall[0]
         cs_aD = np.concatenate([np.zeros((1, *self.S_aD.shape[1:])), np.cumsum(self.S_aD, 0)])
         cs_DD = np.concatenate([np.zeros((1, *self.S_DD.shape[1:])), np.cumsum(self.S_DD, 0)])
+        cs_aa = np.concatenate([np.zeros((1, n, n)), np.cumsum(self.S_aa, 0)])
+        cs_m = np.concatenate([[0.0], np.cumsum(self.S_m)])
         cs_v = np.concatenate([[0], np.cumsum(self.applied)])
         lo = np.clip(np.arange(N) - h, 0, N)
         hi = np.clip(np.arange(N) + h + 1, 0, N)
         idx = np.flatnonzero(cs_v[hi] - cs_v[lo] >= need)
         if idx.size:
             est = self._estimate(
-                cs_aD[hi[idx]] - cs_aD[lo[idx]], cs_DD[hi[idx]] - cs_DD[lo[idx]], whiten
+                cs_aD[hi[idx]] - cs_aD[lo[idx]],
+                cs_DD[hi[idx]] - cs_DD[lo[idx]],
+                whiten,
+                cs_aa[hi[idx]] - cs_aa[lo[idx]],
+                cs_m[hi[idx]] - cs_m[lo[idx]],
             )
             if est is not None:
                 ok = np.all(np.isfinite(est), axis=(1, 2))
@@ -199,13 +227,22 @@ class Probe:
                 measured[idx[ok]] = True
         return P, measured
 
-    def _estimate(self, A: np.ndarray, B: np.ndarray, whiten: np.ndarray) -> np.ndarray | None:
+    def _estimate(
+        self,
+        A: np.ndarray,
+        B: np.ndarray,
+        whiten: np.ndarray,
+        C: np.ndarray | None = None,
+        m: np.ndarray | None = None,
+    ) -> np.ndarray | None:
         """G from the sums A (M, n, r), B (M, r, r): the first block of A B⁻¹, made SPD.
 
-        Symmetrised, and its eigenvalues kept ≥ rel_floor × the largest, in the
-        metric diag(whiten) (the torque limits': what the robot declares).
-        Windows whose B is singular, or whose estimate has no positive
-        eigenvalue, come back as NaN; None if all do.
+        Symmetrised, in the metric diag(whiten) (the torque limits': what the robot
+        declares), and its eigenvalues clamped from below: ``clamp = "relative"``
+        at rel_floor × the largest; ``"confidence"`` each at CONFIDENCE_Z times its
+        own standard error, from the residual sums C = Σ w Δa Δaᵀ (M, n, n) over m
+        (M,) samples (:func:`eigen_standard_errors`). Windows whose B is singular, or
+        whose estimate has no positive eigenvalue, come back as NaN; None if all do.
         """
         n = self.n
         out = np.full((A.shape[0], n, n), np.nan)
@@ -213,13 +250,19 @@ class Probe:
         if not ok.any():
             return None
         # [G, H₁, …] = A B⁻¹  ⇔  Bᵀ θᵀ = Aᵀ; G is the first block
-        G = np.swapaxes(np.linalg.solve(np.swapaxes(B[ok], 1, 2), np.swapaxes(A[ok], 1, 2)), 1, 2)[
-            :, :, :n
-        ]
+        theta = np.swapaxes(
+            np.linalg.solve(np.swapaxes(B[ok], 1, 2), np.swapaxes(A[ok], 1, 2)), 1, 2
+        )
+        G = theta[:, :, :n]
         Gw = whiten[:, None] * G * whiten[None, :]
         lam, V = np.linalg.eigh(0.5 * (Gw + np.swapaxes(Gw, 1, 2)))
         top = lam[:, -1]
-        lam = np.maximum(lam, self.rel_floor * np.abs(top)[:, None])
+        if self.clamp == "confidence" and C is not None and m is not None:
+            se = eigen_standard_errors(A[ok], B[ok], C[ok], m[ok], theta, V, whiten)
+            low = np.maximum(CONFIDENCE_Z * se, NUMERICAL_FLOOR * np.abs(top)[:, None])
+        else:
+            low = self.rel_floor * np.abs(top)[:, None]
+        lam = np.maximum(lam, low)
         Pw = np.einsum("kij,kj,klj->kil", V, lam, V)
         Pm = Pw / whiten[:, None] / whiten[None, :]
         Pm[top <= 0] = np.nan
@@ -227,12 +270,15 @@ class Probe:
         return out if np.isfinite(out).any() else None
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        return {
+        out = {
             "probe_S_aD": self.S_aD,
             "probe_S_DD": self.S_DD,
             "probe_visits": self.visits,
             "probe_applied": self.applied,
         }
+        if self.clamp == "confidence":  # (only then: the relative clamp's state is as before)
+            out |= {"probe_S_aa": self.S_aa, "probe_S_m": self.S_m}
+        return out
 
     def state(self) -> dict[str, np.ndarray]:
         return self._arrays()
@@ -281,6 +327,9 @@ class TimeProbe(Probe):
         ks = np.arange(1, K)[live]
         self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
         self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
+        if self.clamp == "confidence":
+            self.S_aa[ks] += np.einsum("k,ki,kj->kij", w, da[live], da[live])
+            self.S_m[ks] += 1.0
 
 
 class IterationProbe(Probe):
@@ -292,6 +341,8 @@ class IterationProbe(Probe):
     """
 
     def __init__(self, N: int, n: int, **settings: float) -> None:
+        if settings.get("clamp", "relative") != "relative":
+            raise ValueError("clamp = 'confidence' needs the time axis (its residual sums)")
         super().__init__(N, n, **settings)
         self.last_a = np.zeros((N, n))
         self.last_u = np.zeros((N, n))
@@ -365,10 +416,46 @@ def lift_to(P: np.ndarray, ref: np.ndarray, c: float) -> np.ndarray:
     return out
 
 
-def make_probe(axis: str, N: int, n: int, *, window: int, run_floor: float = 0.0) -> Probe:
-    """The probe of ``ControllerConfig.probe_axis`` (``run_floor``: ``probe_run_floor``)."""
+def eigen_standard_errors(
+    A: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    m: np.ndarray,
+    theta: np.ndarray,
+    V: np.ndarray,
+    whiten: np.ndarray,
+) -> np.ndarray:
+    """Standard error of vⱼᵀ G_w vⱼ for each eigenvector vⱼ (columns of V, (M, n, n)).
+
+    Least squares Δa = θ D + ε with weights w (the time axis: X = Z = D, B = Σ w D Dᵀ
+    symmetric): the residual covariance is Σ_ε = (C − θ Aᵀ) / (m − r) (C − A B⁻¹ Aᵀ,
+    the weighted residual sum) and Cov(G_ij, G_kl) = Σ_ε,ik (B⁻¹)_jl (G's block of B⁻¹).
+    In the whitened metric G_w = W G W both factors take W on each side, so
+    Var(vᵀ G_w v) = (vᵀ W Σ_ε W v)(vᵀ W B⁻¹_GG W v). Returns (M, n), ≥ 0.
+    """
+    n, r = V.shape[1], B.shape[1]
+    rss = C - np.einsum("kir,kjr->kij", theta, A)
+    sig = rss / np.maximum(m - r, 1.0)[:, None, None]
+    Bi = np.linalg.inv(B)[:, :n, :n]
+    W = whiten[:, None] * whiten[None, :]
+    q_e = np.einsum("kij,kil,klj->kj", V, sig * W, V)
+    q_b = np.einsum("kij,kil,klj->kj", V, Bi * W, V)
+    return np.sqrt(np.maximum(q_e, 0.0) * np.maximum(q_b, 0.0))
+
+
+def make_probe(
+    axis: str,
+    N: int,
+    n: int,
+    *,
+    window: int,
+    run_floor: float = 0.0,
+    clamp: str = "relative",
+) -> Probe:
+    """The probe of ``ControllerConfig.probe_axis`` (``run_floor``: ``probe_run_floor``,
+    ``clamp``: ``probe_clamp``)."""
     if axis == "time":
-        return TimeProbe(N, n, window=window, run_floor=run_floor)
+        return TimeProbe(N, n, window=window, run_floor=run_floor, clamp=clamp)
     if axis == "iteration":
-        return IterationProbe(N, n, window=window, run_floor=run_floor)
+        return IterationProbe(N, n, window=window, run_floor=run_floor, clamp=clamp)
     raise ValueError(f"probe_axis = {axis!r}: expected 'time' or 'iteration'")

@@ -9,6 +9,7 @@ from itnn_mujoco.core.modification import modify
 from itnn_mujoco.core.probe import (
     IterationProbe,
     TimeProbe,
+    eigen_standard_errors,
     excitation,
     lift_to,
     prior_coupling,
@@ -431,3 +432,58 @@ def test_probe_axis_is_validated():
         ControllerConfig.from_mapping({"probe_axis": "space"})
     with pytest.raises(ConfigError, match="probe_trials = 1"):
         ControllerConfig(probe=0.2, probe_axis="iteration", probe_trials=1)
+
+
+def _diagonal_plant_probe(G, clamp, seed, N=900, trials=3):
+    n, tau = G.shape[0], 0.01
+    probe = TimeProbe(N, n, window=10 * n, clamp=clamp)
+    for i in range(trials):
+        z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5, seed=seed + 17 * i)
+        probe.add(z, u, d, tau, np.ones(N, bool))
+    return probe
+
+
+def test_confidence_clamp_keeps_each_joint_of_a_wide_inertia_spread():
+    """A plant with diagonal G spanning 2000× (a heavy base, a light wrist, as a rotor-free arm
+    has) measured in a metric where all joints look alike (the prior I): the relative clamp lifts
+    the heavy joint's coupling to ≥ 0.05 × the wrist's, 100× its true value; clamped by its own
+    measurement's confidence, every joint's estimate stays within 20 % of G_ii."""
+    G = np.diag([1.0, 30.0, 2000.0])
+    ratios = {}
+    for clamp in ("relative", "confidence"):
+        probe = _diagonal_plant_probe(G, clamp, seed=5)
+        P, measured = probe.coupling(np.eye(3))
+        assert measured[40:-40].all()
+        ratios[clamp] = np.median(np.diagonal(P[40:-40], axis1=1, axis2=2) / np.diag(G), axis=0)
+    assert ratios["relative"][0] == pytest.approx(0.05 * 2000.0, rel=0.2)  # the old clamp's 100×
+    assert np.all(np.abs(ratios["confidence"] - 1.0) < 0.2), ratios["confidence"]
+
+
+def test_the_standard_error_is_the_estimates_spread():
+    """eigen_standard_errors against repetition: over independent runs of the same plant the
+    spread of each eigenvalue of the run-wide estimate matches the standard error the formula
+    gives from one run's sums (the least-squares covariance Σ_ε ⊗ B⁻¹), within sampling error."""
+    G = np.diag([0.5, 40.0])
+    n, tau, N = 2, 0.01, 400
+    lam, se = [], []
+    for seed in range(40):
+        probe = TimeProbe(N, n, window=10 * n, clamp="confidence")
+        z, u, d = _closed_loop(lambda k: G, N, n, tau, amp=0.5, seed=seed)
+        probe.add(z, u, d, tau, np.ones(N, bool))
+        A, B = probe.S_aD.sum(0)[None], probe.S_DD.sum(0)[None]
+        C, m = probe.S_aa.sum(0)[None], probe.S_m.sum(0)[None]
+        theta = np.swapaxes(np.linalg.solve(np.swapaxes(B, 1, 2), np.swapaxes(A, 1, 2)), 1, 2)
+        Gs = theta[0, :, :n]
+        w, V = np.linalg.eigh(0.5 * (Gs + Gs.T))
+        lam.append(w)
+        se.append(eigen_standard_errors(A, B, C, m, theta, V[None], np.ones(n))[0])
+    spread, predicted = np.std(lam, axis=0, ddof=1), np.mean(se, axis=0)
+    # 40 runs: the sample std's relative error is ≈ 1/√78 ≈ 11 %; allow 3×
+    assert np.all(np.abs(spread / predicted - 1.0) < 0.35), (spread, predicted)
+
+
+def test_confidence_clamp_needs_the_time_axis():
+    with pytest.raises(ValueError, match="time axis"):
+        IterationProbe(10, 2, window=4, clamp="confidence")
+    with pytest.raises(ValueError, match="clamp"):
+        TimeProbe(10, 2, window=4, clamp="loose")

@@ -47,7 +47,12 @@ class Probing(Stage):
         self.u_max, self.tau = problem.u_max, problem.tau
         self.rule = rule
         self.estimator = make_probe(
-            config.probe_axis, N, n, window=10 * n, run_floor=config.probe_run_floor
+            config.probe_axis,
+            N,
+            n,
+            window=10 * n,
+            run_floor=config.probe_run_floor,
+            clamp=config.probe_clamp,
         )
         e_omega = config.segments.omega * np.abs(problem.position_map()).sum(axis=1)
         self.P0 = prior_coupling(e_omega, problem.u_max, problem.tau)
