@@ -46,6 +46,8 @@ setting                paper      tuned       departure
                                               P ≈ G; no γ, c in the floor);
                                               off: see docs/algorithm.md §9;
                                               ``probe_axis`` time or iteration
+                                              (``probe_clamp``: how P is kept
+                                              SPD, off-by-default option, §9)
 ``probe_run_floor``    ``0``      ``1``       each window's P(k) ⪰ c P̄ (the
                                               run-wide estimate): no window reads
                                               a direction's coupling below c ×
