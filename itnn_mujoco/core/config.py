@@ -264,12 +264,13 @@ class ControllerConfig:
         "output stays what the prior intends (a fraction a of Ω) on arms whose motors "
         "out-accelerate the prior (core/probe_scale.py); false: ±a ū_i",
     )
-    probe_clamp: Literal["relative", "confidence"] = doc(
+    probe_clamp: Literal["relative", "confidence", "resolved"] = doc(
         "relative",
         "how the probe's measured P keeps positive definite: 'relative' each eigenvalue "
         "≥ 0.05 × the largest (in the prior's metric); 'confidence' each ≥ 2 standard "
-        "errors of its own measurement (the window's residual and excitation; time axis "
-        "only; docs/algorithm.md §9)",
+        "errors of its own measurement (the window's residual and excitation); 'resolved' "
+        "each ≥ the lower of the two (the relative clamp only where the data do not resolve "
+        "the eigenvalue); both time axis only (docs/algorithm.md §9)",
     )
     one_off_ratio: float = doc(
         0.0,
@@ -357,16 +358,16 @@ class ControllerConfig:
             1 <= self.probe_trials <= 100, "probe_trials", self.probe_trials, "an integer in 1..100"
         )
         check(
-            self.probe_clamp in ("relative", "confidence"),
+            self.probe_clamp in ("relative", "confidence", "resolved"),
             "probe_clamp",
             self.probe_clamp,
-            "'relative' or 'confidence'",
+            "'relative', 'confidence' or 'resolved'",
         )
         check(
             self.probe_clamp == "relative" or self.probe_axis == "time",
             "probe_clamp",
             self.probe_clamp,
-            "'relative' with probe_axis 'iteration' (the confidence clamp needs the time axis)",
+            "'relative' with probe_axis 'iteration' (the other clamps need the time axis)",
         )
         check(
             self.probe_axis in ("time", "iteration"),

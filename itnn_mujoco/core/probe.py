@@ -25,7 +25,8 @@ Using the applied Δu (not d) in the second sum makes it exact under torque
 saturation. P is symmetrised and its eigenvalues kept ≥ ``rel_floor`` × the
 largest (a torque-driven arm's G ≈ M⁻¹ is symmetric positive definite), or,
 with ``clamp = "confidence"``, each kept ≥ Z = 2 standard errors of its own
-measurement (:meth:`Probe._estimate`; docs/algorithm.md §9).
+measurement, or with ``"resolved"`` ≥ the lower of the two (:meth:`Probe._estimate`;
+docs/algorithm.md §9).
 
 That is the ``time`` axis (:class:`TimeProbe`). It leaves in Δa whatever
 jumps between neighbouring instants (a grasp closing, a box set down, dry
@@ -69,6 +70,9 @@ def excitation(seed: int, iteration: int, N: int, n: int) -> np.ndarray:
 #: half-width (samples) over which the residual level of a sample is averaged
 SMOOTH = 10
 
+#: how P is kept positive definite (``ControllerConfig.probe_clamp``)
+CLAMPS = ("relative", "confidence", "resolved")
+
 #: standard errors an eigenvalue of P is kept above (``clamp = "confidence"``)
 CONFIDENCE_Z = 2.0
 
@@ -102,8 +106,10 @@ class Probe:
         window: half-width h of the window of samples k−h … k+h that measure P(k).
         lags: excitations d(k), d(k−1), … in the regression.
         rel_floor: eigenvalues of P kept ≥ rel_floor × its largest (``clamp = "relative"``).
-        clamp: ``"relative"`` (that) or ``"confidence"``: each eigenvalue kept ≥
-            CONFIDENCE_Z standard errors of its own measurement (time axis only).
+        clamp: ``"relative"`` (that); ``"confidence"``: each eigenvalue kept ≥
+            CONFIDENCE_Z standard errors s of its own measurement; ``"resolved"``: ≥
+            min(CONFIDENCE_Z s, rel_floor × the largest), the relative clamp only
+            where the data do not resolve the eigenvalue (both: time axis only).
         run_floor: c ≥ 0: a window's P(k) is kept ≥ c P̄ in the Loewner order, P̄ the
             estimate over every probed sample of the run (:func:`lift_to`); 0: off.
 
@@ -130,8 +136,8 @@ class Probe:
         run_floor: float = 0.0,
         clamp: str = "relative",
     ) -> None:
-        if clamp not in ("relative", "confidence"):
-            raise ValueError(f"clamp = {clamp!r}: expected 'relative' or 'confidence'")
+        if clamp not in CLAMPS:
+            raise ValueError(f"clamp = {clamp!r}: expected one of {CLAMPS}")
         self.N, self.n, self.window, self.lags, self.rel_floor = N, n, window, lags, rel_floor
         self.run_floor, self.clamp = run_floor, clamp
         r = lags * n
@@ -240,7 +246,8 @@ class Probe:
         Symmetrised, in the metric diag(whiten) (the torque limits': what the robot
         declares), and its eigenvalues clamped from below: ``clamp = "relative"``
         at rel_floor × the largest; ``"confidence"`` each at CONFIDENCE_Z times its
-        own standard error, from the residual sums C = Σ w Δa Δaᵀ (M, n, n) over m
+        own standard error (``"resolved"``: at the lower of that and the relative
+        level), from the residual sums C = Σ w Δa Δaᵀ (M, n, n) over m
         (M,) samples (:func:`eigen_standard_errors`). Windows whose B is singular, or
         whose estimate has no positive eigenvalue, come back as NaN; None if all do.
         """
@@ -257,9 +264,12 @@ class Probe:
         Gw = whiten[:, None] * G * whiten[None, :]
         lam, V = np.linalg.eigh(0.5 * (Gw + np.swapaxes(Gw, 1, 2)))
         top = lam[:, -1]
-        if self.clamp == "confidence" and C is not None and m is not None:
+        if self.clamp != "relative" and C is not None and m is not None:
             se = eigen_standard_errors(A[ok], B[ok], C[ok], m[ok], theta, V, whiten)
-            low = np.maximum(CONFIDENCE_Z * se, NUMERICAL_FLOOR * np.abs(top)[:, None])
+            low = CONFIDENCE_Z * se
+            if self.clamp == "resolved":  # the relative clamp only where the data do not resolve
+                low = np.minimum(low, self.rel_floor * np.abs(top)[:, None])
+            low = np.maximum(low, NUMERICAL_FLOOR * np.abs(top)[:, None])
         else:
             low = self.rel_floor * np.abs(top)[:, None]
         lam = np.maximum(lam, low)
@@ -276,7 +286,7 @@ class Probe:
             "probe_visits": self.visits,
             "probe_applied": self.applied,
         }
-        if self.clamp == "confidence":  # (only then: the relative clamp's state is as before)
+        if self.clamp != "relative":  # (only then: the relative clamp's state is as before)
             out |= {"probe_S_aa": self.S_aa, "probe_S_m": self.S_m}
         return out
 
@@ -327,7 +337,7 @@ class TimeProbe(Probe):
         ks = np.arange(1, K)[live]
         self.S_aD[ks] += np.einsum("k,ki,kj->kij", w, da[live], D[live])
         self.S_DD[ks] += np.einsum("k,ki,kj->kij", w, D[live], D[live])
-        if self.clamp == "confidence":
+        if self.clamp != "relative":
             self.S_aa[ks] += np.einsum("k,ki,kj->kij", w, da[live], da[live])
             self.S_m[ks] += 1.0
 
@@ -342,7 +352,9 @@ class IterationProbe(Probe):
 
     def __init__(self, N: int, n: int, **settings: float) -> None:
         if settings.get("clamp", "relative") != "relative":
-            raise ValueError("clamp = 'confidence' needs the time axis (its residual sums)")
+            raise ValueError(
+                f"clamp = {settings['clamp']!r} needs the time axis (its residual sums)"
+            )
         super().__init__(N, n, **settings)
         self.last_a = np.zeros((N, n))
         self.last_u = np.zeros((N, n))

@@ -444,19 +444,24 @@ def _diagonal_plant_probe(G, clamp, seed, N=900, trials=3):
 
 
 def test_confidence_clamp_keeps_each_joint_of_a_wide_inertia_spread():
-    """A plant with diagonal G spanning 2000× (a heavy base, a light wrist, as a rotor-free arm
+    """(And ``resolved``, which falls back to the relative level only where unresolved.) A plant with diagonal G spanning 2000× (a heavy base, a light wrist, as a rotor-free arm
     has) measured in a metric where all joints look alike (the prior I): the relative clamp lifts
     the heavy joint's coupling to ≥ 0.05 × the wrist's, 100× its true value; clamped by its own
     measurement's confidence, every joint's estimate stays within 20 % of G_ii."""
     G = np.diag([1.0, 30.0, 2000.0])
-    ratios = {}
-    for clamp in ("relative", "confidence"):
+    ratios, Ps = {}, {}
+    for clamp in ("relative", "confidence", "resolved"):
         probe = _diagonal_plant_probe(G, clamp, seed=5)
         P, measured = probe.coupling(np.eye(3))
         assert measured[40:-40].all()
+        Ps[clamp] = P[40:-40]
         ratios[clamp] = np.median(np.diagonal(P[40:-40], axis1=1, axis2=2) / np.diag(G), axis=0)
     assert ratios["relative"][0] == pytest.approx(0.05 * 2000.0, rel=0.2)  # the old clamp's 100×
-    assert np.all(np.abs(ratios["confidence"] - 1.0) < 0.2), ratios["confidence"]
+    for clamp in ("confidence", "resolved"):
+        assert np.all(np.abs(ratios[clamp] - 1.0) < 0.2), (clamp, ratios[clamp])
+    # 'resolved' lifts no direction further than the relative clamp: P_rel − P_res ⪰ 0
+    gap = np.linalg.eigvalsh(Ps["relative"] - Ps["resolved"])
+    assert gap.min() > -1e-9 * np.abs(Ps["relative"]).max()
 
 
 def test_the_standard_error_is_the_estimates_spread():
@@ -483,7 +488,8 @@ def test_the_standard_error_is_the_estimates_spread():
 
 
 def test_confidence_clamp_needs_the_time_axis():
-    with pytest.raises(ValueError, match="time axis"):
-        IterationProbe(10, 2, window=4, clamp="confidence")
+    for clamp in ("confidence", "resolved"):
+        with pytest.raises(ValueError, match="time axis"):
+            IterationProbe(10, 2, window=4, clamp=clamp)
     with pytest.raises(ValueError, match="clamp"):
         TimeProbe(10, 2, window=4, clamp="loose")
