@@ -570,6 +570,7 @@ def _paper_base() -> dict[str, Any]:
         probe=0.0,
         probe_run_floor=0.0,
         probe_scale=False,
+        probe_clamp="relative",
         one_off_ratio=0.0,
         retraction=0.0,
         settle=0,

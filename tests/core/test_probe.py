@@ -444,10 +444,11 @@ def _diagonal_plant_probe(G, clamp, seed, N=900, trials=3):
 
 
 def test_confidence_clamp_keeps_each_joint_of_a_wide_inertia_spread():
-    """(And ``resolved``, which falls back to the relative level only where unresolved.) A plant with diagonal G spanning 2000× (a heavy base, a light wrist, as a rotor-free arm
+    """A plant with diagonal G spanning 2000× (a heavy base, a light wrist, as a rotor-free arm
     has) measured in a metric where all joints look alike (the prior I): the relative clamp lifts
     the heavy joint's coupling to ≥ 0.05 × the wrist's, 100× its true value; clamped by its own
-    measurement's confidence, every joint's estimate stays within 20 % of G_ii."""
+    measurement's confidence (``confidence``, and ``resolved``, which falls back to the relative
+    level only where unresolved), every joint's estimate stays within 20 % of G_ii."""
     G = np.diag([1.0, 30.0, 2000.0])
     ratios, Ps = {}, {}
     for clamp in ("relative", "confidence", "resolved"):
