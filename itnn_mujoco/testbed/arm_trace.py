@@ -41,21 +41,25 @@ class ArmTrace:
         capture: bool,
     ) -> None:
         N = len(tool_des) - 1
-        self._d, self._tool_des, self._box_to_target = data, tool_des, box_to_target
+        self._tool_des, self._box_to_target = tool_des, box_to_target
         self.tool = np.full((N + 1, 3), np.nan)
         self.box = np.full((N + 1, 3), np.nan)
         nbody = data.xpos.shape[0]
         self.xpos = np.zeros((N + 1, nbody, 3)) if capture else None
         self.xquat = np.zeros((N + 1, nbody, 4)) if capture else None
-        self._site, self._box = index.tool_site, index.box_qpos_adr
+        # held views of the data's rows (its buffers never move): one copy per sample
+        a = index.box_qpos_adr
+        self._tool_src = data.site_xpos[index.tool_site]
+        self._box_src = data.qpos[a : a + 3] if a >= 0 else None
+        self._xpos_src, self._xquat_src = data.xpos, data.xquat
 
     def sample(self, k: int) -> None:
-        d = self._d
-        self.tool[k] = d.site_xpos[self._site]
-        if self._box >= 0:
-            self.box[k] = d.qpos[self._box : self._box + 3]
+        self.tool[k] = self._tool_src
+        if self._box_src is not None:
+            self.box[k] = self._box_src
         if self.xpos is not None:
-            self.xpos[k], self.xquat[k] = d.xpos, d.xquat
+            self.xpos[k] = self._xpos_src
+            self.xquat[k] = self._xquat_src
 
     def figures(self, K: int, full: bool) -> dict[str, float]:
         tool_des = self._tool_des

@@ -133,6 +133,14 @@ class PickPlaceTask(composer.Task):
         self._dof = _slice_or_index(self.index.dof_adr)
         if self._finger_targets is not None:
             self._finger_ctrl = _slice_or_index(self.index.finger_actuator_ids)
+        # held views of mjData's arrays (its buffers never move): each `data.ctrl` makes a
+        # new array object, and a slice of a held view is a fraction of it
+        self._ctrl = data.ctrl
+        self._arm_ctrl_view = _held(data.ctrl, self._arm_ctrl)
+        self._finger_ctrl_view = (
+            None if self._finger_targets is None else _held(data.ctrl, self._finger_ctrl)
+        )
+        self._last_target = 0 if self._finger_targets is None else len(self._finger_targets) - 1
 
     def initialize_episode(self, physics, random_state) -> None:
         """The identical reset: the same state, warm start and controls every episode."""
@@ -210,16 +218,24 @@ class PickPlaceTask(composer.Task):
     # -- the action -----------------------------------------------------------
     def apply_action(self, action: np.ndarray) -> np.ndarray:
         """Clip the torques, write them and the finger targets of instant k into ctrl."""
-        data = self._data
-        assert data is not None and self._applied is not None
+        applied = self._applied
+        assert applied is not None
         # np.maximum/np.minimum: a third of np.clip's cost on (n,) arrays
-        np.minimum(np.maximum(action, self._lo, out=self._applied), self._hi, out=self._applied)
-        data.ctrl[self._arm_ctrl] = self._applied
-        if self._finger_targets is not None:
-            data.ctrl[self._finger_ctrl] = self._finger_targets[
-                min(self.k, len(self._finger_targets) - 1)
-            ]
-        return self._applied
+        np.minimum(np.maximum(action, self._lo, out=applied), self._hi, out=applied)
+        arm = self._arm_ctrl_view
+        if arm is None:
+            self._ctrl[self._arm_ctrl] = applied
+        else:
+            arm[:] = applied
+        targets = self._finger_targets
+        if targets is not None:
+            row = targets[min(self.k, self._last_target)]
+            fingers = self._finger_ctrl_view
+            if fingers is None:
+                self._ctrl[self._finger_ctrl] = row
+            else:
+                fingers[:] = row
+        return applied
 
     # -- observables ------------------------------------------------------------
     def _make_observables(self) -> collections.OrderedDict:
@@ -261,6 +277,11 @@ def _pose(pos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
     out[:3] = pos
     mujoco.mju_mat2Quat(out[3:], xmat)
     return out
+
+
+def _held(array: np.ndarray, where: slice | np.ndarray) -> np.ndarray | None:
+    """The view ``array[where]`` for a slice (held, written in place), None for an index array."""
+    return array[where] if isinstance(where, slice) else None
 
 
 def _slice_or_index(ids: np.ndarray) -> slice | np.ndarray:
@@ -332,6 +353,10 @@ class PickPlaceEnvironment(composer.Environment):
         self._x_d: np.ndarray | None = None
         # held views of mjData.warning: 0.07 µs a read instead of 0.75 µs
         self._warnings = tuple(self._d.warning[i] for i in _BAD_WARNINGS)
+        # the state x = (q, q̇) read from held views of qpos and qvel (slices) or by index
+        self._q_src = _held(self._d.qpos, task._qpos)
+        self._v_src = _held(self._d.qvel, task._dof)
+        self._N = task.trajectory.N if task.trajectory is not None else 0
 
     # -- dm_env ---------------------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
@@ -438,15 +463,15 @@ class PickPlaceEnvironment(composer.Environment):
         if self._nsub > 1:
             mujoco.mj_step(m, d, self._nsub - 1)
         mujoco.mj_step1(m, d)
-        task.k += 1
+        k = task.k = task.k + 1
         w = self._warnings
         if w[0].number or w[1].number or w[2].number or w[3].number:
             raise SimulationError(
                 f"{self.spec.where()}: the simulation became invalid in the step of instant "
-                f"k={task.k - 1} (a torque or the state was NaN, infinite or diverging: MuJoCo "
+                f"k={k - 1} (a torque or the state was NaN, infinite or diverging: MuJoCo "
                 "reset it)"
             )
-        self._reset_next_step = task.k >= self.trajectory.N
+        self._reset_next_step = k >= self._N
         return applied
 
     def applied_torque(self) -> np.ndarray:
@@ -512,15 +537,21 @@ class PickPlaceEnvironment(composer.Environment):
         self.reset_physics()
         if offset is not None:
             self.perturb_initial_state(offset)
-        d, t = self._d, self._pp
-        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+        return self._state()
 
     def step_state(self, k: int, u: np.ndarray) -> np.ndarray:
         """One control step with torque u (see :meth:`step_torque`); x(k+1) = (q, q̇)."""
         del k  # the environment counts its own instants
         self.step_torque(u)
-        d, t = self._d, self._pp
-        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+        return self._state()
+
+    def _state(self) -> np.ndarray:
+        """x = (q, q̇) now, a new (2n,) array."""
+        q, v = self._q_src, self._v_src
+        if q is None or v is None:
+            d, t = self._d, self._pp
+            q, v = d.qpos[t._qpos], d.qvel[t._dof]
+        return np.concatenate((q, v))
 
     def new_trace(self, capture: bool) -> ArmTrace:
         """Tool and box positions per sample (and, with ``capture``, every body's pose)."""

@@ -100,6 +100,7 @@ def run_trial(
     h = ctrl.start_trial()
     trace = plant.new_trace(capture)
     trace.sample(0)
+    # the trial's per-step figures go into these rows (reduced once, after the loop)
     states = np.zeros((N + 1, m))
     states[0] = x_true
     torque = np.zeros((N, n))
@@ -109,9 +110,12 @@ def run_trial(
     clipped_steps = 0  # steps whose request was clipped to the limits (saturation, below)
     lo = -lim
     total_of = np.add.reduce  # as ndarray.sum, without its Python-level wrapper
+    maximum, minimum, isfinite = np.maximum, np.minimum, math.isfinite
+    step_state, sample = plant.step_state, trace.sample
     # a controller may fuse observe(k) and act(k+1) into one call (the NN controller's
     # compiled kernel does); u is then the control of instant k computed by that call
     observe_act = getattr(ctrl, "observe_act", None)
+    observe = ctrl.observe
     u = None
     for k in range(h):
         if u is None:
@@ -120,38 +124,39 @@ def run_trial(
             except (SingularCouplingError, np.linalg.LinAlgError) as exc:
                 fault, stopped_at = _act_fault(exc, k), k
                 break
-        if not math.isfinite(total_of(u)):  # a NaN or ±inf anywhere makes the sum non-finite
+        if not isfinite(total_of(u)):  # a NaN or ±inf anywhere makes the sum non-finite
             fault, stopped_at = f"non-finite torque at k={k}", k
             break
-        applied = np.minimum(np.maximum(u, lo), lim)
-        # kept for samples 0 … K−1 only; every step clipped counts in the saturation
-        torque[k] = applied
+        # the clipped control, written in place into the trial's row k (kept for samples
+        # 0 … K−1 only; every step clipped counts in the saturation)
+        applied = torque[k]
+        minimum(maximum(u, lo, out=applied), lim, out=applied)
         requested[k] = u
         clipped_steps = k + 1
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
-            if not math.isfinite(total.sum()):
+            if not isfinite(total_of(total)):
                 fault, stopped_at = f"non-finite disturbance torque at k={k}", k
                 break
         try:
-            x_true = plant.step_state(k, total)
+            x_true = step_state(k, total)
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
         if sensor is None:
             x = x_true
-            finite = math.isfinite(total_of(x))
+            finite = isfinite(total_of(x))
         else:
             x = sensor(k + 1, x_true)
-            finite = math.isfinite(total_of(x_true)) and math.isfinite(total_of(x))
+            finite = isfinite(total_of(x_true)) and isfinite(total_of(x))
         if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
         states[k + 1] = x_true
-        trace.sample(k + 1)
+        sample(k + 1)
         if observe_act is None:
-            if ctrl.observe(k, applied, x):
+            if observe(k, applied, x):
                 break
             u = None
             continue
