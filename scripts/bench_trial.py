@@ -1,8 +1,9 @@
 """A full training trial against raw ``mj_step`` of the same trial, side by side.
 
-Target (issue "Training runs"): a full Jaco trial — controller, environment
-and logging included — costs at most 2× the raw ``mj_step`` time of the
-same trial. The controller is first trained for ``--warmup`` trials (so the
+Targets (issue 34, "a trial at the cost of its physics"), on the Jaco and the
+Panda, best of 9 side by side with raw ``mj_step`` in one run: a learning
+trial ≤ 1.15× raw, a recorded one ≤ 1.3× raw, the controller ≤ 8 µs per
+step. The controller is first trained for ``--warmup`` trials (so the
 trial runs the whole horizon), then, interleaved ``--repeat`` times
 (machine-load drifts hit all alike), best of each:
 
@@ -32,7 +33,15 @@ fresh process with an empty ``NUMBA_CACHE_DIR`` builds a controller and runs
 one step (import and compilation), then a second process the same from the
 cache it left.
 
-    python scripts/bench_trial.py [--task jaco_pick_place] [--repeat 5] [--json out.json]
+The breakdown divides the learning (and recorded) trial per control step:
+physics (above, the clocks' own cost measured on as many no-op calls and
+taken out), controller (alone, above), loop (the frozen trial's rest: state,
+clipping, hooks, metrics, and what the controller and the physics cost more
+in each other's company than alone), update (learning − frozen), logging (recorded −
+learning); each also as a fraction of raw ``mj_step``. The machine (CPU
+model, cores) and the load are printed and written with the figures.
+
+    python scripts/bench_trial.py [--task jaco_pick_place --task …] [--repeat 9] [--json out.json]
 """
 
 from __future__ import annotations
@@ -97,24 +106,53 @@ def compile_times() -> tuple[float, float]:
     return cold, warm
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default=None, help="task file or shipped name (default: Jaco)")
-    ap.add_argument("--warmup", type=int, default=20, help="training trials before timing")
-    ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--json", help="also write the results here")
-    ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
-    args = ap.parse_args(argv)
+def machine() -> dict:
+    """The CPU (model, cores), the load and the versions: what a figure here depends on."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:  # not Linux: the platform's name
+        pass
+    return {
+        "cpu_model": model,
+        "cores": os.cpu_count(),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "load_average_1min": os.getloadavg()[0],
+    }
 
-    task = load_task(args.task)
+
+def _commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def bench_task(name: str | None, *, warmup: int, repeat: int) -> dict:
+    """The best-of-``repeat`` figures of one task (see the module's docstring)."""
+    task = load_task(name)
     cfg = task.controller.for_scheme("tuned")
     env = make_environment(task)
     ctrl = make_controller(env, cfg)
-    for _ in range(args.warmup):
+    for _ in range(warmup):
         run_trial(env, ctrl)
     report, rec, cap = run_trial(env, ctrl, learn=False, capture=True)
     if not rec.full:
-        raise SystemExit(f"warm-up did not reach the full horizon (reached {rec.reached})")
+        raise SystemExit(
+            f"{task.name}: warm-up did not reach the full horizon (reached {rec.reached}): "
+            "expected more --warmup trials"
+        )
     N, nsub = env.trajectory.N, task.substeps
     torques = cap.torque
     state = ctrl.state_dict()
@@ -149,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp / "recording.rrd", env=env, task=task, threshold=cfg.threshold
     )
 
-    logged = iter(range(args.warmup, 10**9))
+    logged = iter(range(warmup, 10**9))
 
     def recorded() -> tuple[float, float]:
         ctrl.load_state_dict(frozen_state)
@@ -191,23 +229,25 @@ def main(argv: list[str] | None = None) -> int:
         ctrl.end_trial()
         return _since(t)
 
+    def timed_calls(fn, spent):
+        """``fn`` with its calls' wall and CPU time added to ``spent``."""
+
+        def call(*a):
+            t = _clock()
+            fn(*a)
+            w, c = _since(t)
+            spent[0] += w
+            spent[1] += c
+
+        return call
+
     def physics() -> tuple[float, float]:
         spent = [0.0, 0.0]
 
-        def timed(fn):
-            def call(*a):
-                t = _clock()
-                fn(*a)
-                w, c = _since(t)
-                spent[0] += w
-                spent[1] += c
-
-            return call
-
         class Timed:  # the environment's ``mujoco``, its step calls timed
-            mj_step = staticmethod(timed(mujoco.mj_step))
-            mj_step1 = staticmethod(timed(mujoco.mj_step1))
-            mj_step2 = staticmethod(timed(mujoco.mj_step2))
+            mj_step = staticmethod(timed_calls(mujoco.mj_step, spent))
+            mj_step1 = staticmethod(timed_calls(mujoco.mj_step1, spent))
+            mj_step2 = staticmethod(timed_calls(mujoco.mj_step2, spent))
 
             def __getattr__(self, name):
                 return getattr(mujoco, name)
@@ -219,10 +259,30 @@ def main(argv: list[str] | None = None) -> int:
             _environment.mujoco = mujoco
         return spent[0], spent[1]
 
-    fns = (raw, frozen, learning, recorded, controller_only, update_only, learning_numpy, physics)
+    calls_per_step = 3 if nsub > 1 else 2  # mj_step2, mj_step (τ/h − 1 substeps), mj_step1
+
+    def timer_only() -> tuple[float, float]:
+        """What the physics line's clocks cost: as many timed calls of a no-op."""
+        spent = [0.0, 0.0]
+        call = timed_calls(lambda *a: None, spent)
+        for _ in range(N * calls_per_step):
+            call(m, d)
+        return spent[0], spent[1]
+
+    fns = (
+        raw,
+        frozen,
+        learning,
+        recorded,
+        controller_only,
+        update_only,
+        learning_numpy,
+        physics,
+        timer_only,
+    )
     walls = {f.__name__: float("inf") for f in fns}
     cpus = dict(walls)
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         for f in fns:
             w, c = f()
             walls[f.__name__] = min(walls[f.__name__], w)
@@ -230,70 +290,138 @@ def main(argv: list[str] | None = None) -> int:
     recorder.close()
 
     def figures(best: dict) -> dict:
+        phys = max(best["physics"] - best["timer_only"], 0.0)  # the clocks' own cost out
+        raw_s = best["raw"]
+        per_step = {  # µs per control step: where the learning trial's time goes
+            "physics": phys,
+            "controller": best["controller_only"],
+            "loop": best["frozen"] - phys - best["controller_only"],
+            "update": best["learning"] - best["frozen"],
+            "logging": best["recorded"] - best["learning"],
+        }
         return {
-            "raw_ms": best["raw"] * 1e3,
+            "raw_ms": raw_s * 1e3,
             "frozen_ms": best["frozen"] * 1e3,
             "learning_ms": best["learning"] * 1e3,
             "recorded_ms": best["recorded"] * 1e3,
             "learning_numpy_ms": best["learning_numpy"] * 1e3,
-            "ratio_frozen": best["frozen"] / best["raw"],
-            "ratio_learning": best["learning"] / best["raw"],
-            "ratio_recorded": best["recorded"] / best["raw"],
-            "ratio_learning_numpy": best["learning_numpy"] / best["raw"],
+            "ratio_frozen": best["frozen"] / raw_s,
+            "ratio_learning": best["learning"] / raw_s,
+            "ratio_recorded": best["recorded"] / raw_s,
+            "ratio_learning_numpy": best["learning_numpy"] / raw_s,
             "controller_us_per_step": best["controller_only"] / N * 1e6,
             "update_ms": best["update_only"] * 1e3,
             "logging_ms_per_recorded_trial": (best["recorded"] - best["learning"]) * 1e3,
-            "physics_in_trial_ms": best["physics"] * 1e3,
-            "ratio_physics": best["physics"] / best["raw"],
+            "physics_in_trial_ms": phys * 1e3,
+            "ratio_physics": phys / raw_s,
+            "timer_overhead_ms": best["timer_only"] * 1e3,
+            "breakdown_us_per_step": {k: v / N * 1e6 for k, v in per_step.items()},
+            "breakdown_x_raw": {k: v / raw_s for k, v in per_step.items()},
         }
 
-    res = {
+    return {
         "task": task.name,
         "N": N,
         "substeps": nsub,
         "n": env.n,
-        "repeat": args.repeat,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, mujoco {mujoco.__version__}",
+        "repeat": repeat,
+        "warmup": warmup,
         "load_average_1min": os.getloadavg()[0],
         "kernel": ctrl.uses_kernel,
         **figures(walls),
         "cpu_time": figures(cpus),
     }
-    if not args.no_compile:
-        res["kernel_first_run_s"], res["kernel_cached_s"] = compile_times()
+
+
+TARGETS = {"ratio_learning": 1.15, "ratio_recorded": 1.3, "controller_us_per_step": 8.0}
+"""Issue 34's targets: learning ≤ 1.15× raw, recorded ≤ 1.3× raw, controller ≤ 8 µs/step."""
+
+
+def print_task(res: dict) -> None:
     cpu = res["cpu_time"]
     print(
-        f"{task.name}: N = {N} control steps × {nsub} physics steps, n = {env.n}; best of "
-        f"{args.repeat}, wall clock (process CPU time); load {res['load_average_1min']:.1f}"
+        f"{res['task']}: N = {res['N']} control steps × {res['substeps']} physics steps, "
+        f"n = {res['n']}; best of {res['repeat']}, wall clock (process CPU time); "
+        f"load {res['load_average_1min']:.1f}"
     )
     print(f"  raw mj_step            {res['raw_ms']:8.1f} ms/trial         ({cpu['raw_ms']:.1f})")
     for name in ("frozen", "learning", "recorded", "learning_numpy"):
         label = "learning, numpy path" if name == "learning_numpy" else name + " trial"
+        target = TARGETS.get("ratio_" + name)
+        goal = f"  target ≤ {target:.2f}×" if target else ""
         print(
             f"  {label:<22} {res[name + '_ms']:8.1f} ms/trial  {res['ratio_' + name]:.2f}× raw"
-            f"  ({cpu[name + '_ms']:.1f}  {cpu['ratio_' + name]:.2f}×)"
+            f"  ({cpu[name + '_ms']:.1f}  {cpu['ratio_' + name]:.2f}×){goal}"
         )
     for key, label, unit in (
         ("controller_us_per_step", "controller alone", "µs/step"),
         ("update_ms", "batched update", "ms/trial"),
         ("logging_ms_per_recorded_trial", "logging (full trial)", "ms/trial"),
     ):
-        print(f"  {label:<22} {res[key]:8.1f} {unit:<8}        ({cpu[key]:.1f})")
+        goal = "  target ≤ 8.0 µs/step" if key == "controller_us_per_step" else ""
+        print(f"  {label:<22} {res[key]:8.1f} {unit:<8}        ({cpu[key]:.1f}){goal}")
     print(
         f"  physics in the trial   {res['physics_in_trial_ms']:8.1f} ms/trial  "
         f"{res['ratio_physics']:.2f}× raw  ({cpu['physics_in_trial_ms']:.1f}  "
-        f"{cpu['ratio_physics']:.2f}×); the rest of the frozen trial "
-        f"{res['frozen_ms'] - res['physics_in_trial_ms']:.1f} ms"
+        f"{cpu['ratio_physics']:.2f}×); its clocks' {res['timer_overhead_ms']:.1f} ms taken out"
     )
-    print(f"  kernel                 {'on' if ctrl.uses_kernel else 'off (numpy path)'}")
-    if "kernel_first_run_s" in res:
+    print(
+        f"  breakdown, µs per control step (× raw): raw {res['raw_ms'] * 1e3 / res['N']:.1f} (1.00)"
+    )
+    us, x, cus, cx = (
+        res["breakdown_us_per_step"],
+        res["breakdown_x_raw"],
+        cpu["breakdown_us_per_step"],
+        cpu["breakdown_x_raw"],
+    )
+    for key in ("physics", "controller", "loop", "update", "logging"):
         print(
-            f"  kernel first run       {res['kernel_first_run_s']:8.1f} s (import + compile), "
-            f"{res['kernel_cached_s']:.1f} s from the cache"
+            f"    {key:<20} {us[key]:8.1f} µs  {x[key]:.3f}×   ({cus[key]:.1f} µs  {cx[key]:.3f}×)"
         )
+    print(f"  kernel                 {'on' if res['kernel'] else 'off (numpy path)'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--task",
+        action="append",
+        default=None,
+        help="task file or shipped name; repeat for more (default: jaco_pick_place and "
+        "panda_pick_place, one after the other in this run)",
+    )
+    ap.add_argument("--warmup", type=int, default=20, help="training trials before timing")
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--json", help="also write the results here")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
+    args = ap.parse_args(argv)
+
+    tasks = args.task or ["jaco_pick_place", "panda_pick_place"]
+    here = machine()
+    print(
+        f"machine: {here['cpu_model']}, {here['machine']}; load (1 min) "
+        f"{here['load_average_1min']:.2f} at the start"
+    )
+    out: dict = {
+        "command": "python scripts/bench_trial.py " + " ".join(argv or sys.argv[1:]),
+        "commit": _commit(),
+        **here,
+        "tasks": {},
+    }
+    for name in tasks:
+        res = bench_task(name, warmup=args.warmup, repeat=args.repeat)
+        out["tasks"][res["task"]] = res
+        print_task(res)
+    if not args.no_compile:
+        out["kernel_first_run_s"], out["kernel_cached_s"] = compile_times()
+        print(
+            f"kernel first run       {out['kernel_first_run_s']:8.1f} s (import + compile), "
+            f"{out['kernel_cached_s']:.1f} s from the cache"
+        )
+    out["load_average_1min_end"] = os.getloadavg()[0]
+    print(f"load (1 min) {out['load_average_1min_end']:.2f} at the end")
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0
 
 
