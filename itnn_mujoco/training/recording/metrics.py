@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from itnn_mujoco.training.recording.columns import Columns
+from itnn_mujoco.training.recording.columns import Columns, send
 from itnn_mujoco.training.recording.scene import entity_part
 
 __all__ = ["MetricQueue"]
@@ -111,12 +111,13 @@ class MetricQueue:
             if path not in self._styled and path not in styling:
                 styles.archetypes(path, rr.SeriesLines(names=name, widths=2.0))
                 styling.append(path)
-        styles.send(rec)
-        self._styled.update(styling)
+        batches = [styles]
         while self._sends:  # one batch per index: a commit's rows share their iterations
             batch, taken = self._batch(self._sends)
-            batch.send(rec)
+            batches.append(batch)
             self._sends = [s for n, s in enumerate(self._sends) if n not in taken]
+        send(rec, *batches)  # all of them in one call
+        self._styled.update(styling)
         events, self._pending_events = self._pending_events, []
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
         for ev in events:

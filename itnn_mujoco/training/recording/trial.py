@@ -22,7 +22,13 @@ import rerun as rr
 
 from itnn_mujoco.errors import RecordingError
 from itnn_mujoco.training.recording.colors import colormap, iteration_color
-from itnn_mujoco.training.recording.columns import Columns, line_strip, send, series_style
+from itnn_mujoco.training.recording.columns import (
+    Columns,
+    components,
+    line_strip,
+    send,
+    series_style,
+)
 from itnn_mujoco.training.recording.heatmap import (
     EVENT_COLORS,
     HeatMapLayout,
@@ -366,29 +372,24 @@ class TrialViews:
         if saturated is not None:
             sat = check_array("saturated", saturated, (None,), where)
             rows["saturation"] = mask_row(binned(sat, lay.bin, lay.width, how="any"), lay.row)
-        rec = self._rec  # rr.log: three one-row entities, built on Rerun's batcher thread
-        rec.set_time("iteration", sequence=int(i))
-        rec.set_time("step", sequence=0)
-        try:
-            for name, pixels in rows.items():
-                extra: list[Any] = []
-                if marks and name != "joints":
-                    extra.append(
-                        rr.Points2D(
-                            [((at + 0.5) / lay.bin, lay.row / 2) for _, at in marks],
-                            colors=[EVENT_COLORS.get(k, (255, 255, 255)) for k, _ in marks],
-                            radii=rr.components.Radius.ui_points(2.0),
-                            draw_order=20.0,
-                        )
+        # the rows' entities (an image, its place, the event dots) in one batch, one send
+        batch = Columns({"iteration": [int(i)], "step": [0]})
+        for name, pixels in rows.items():
+            archetypes: list[Any] = [
+                rr.Image(pixels, color_model="RGBA"),
+                rr.Transform3D(translation=[0.0, y, 0.0]),
+            ]
+            if marks and name != "joints":
+                archetypes.append(
+                    rr.Points2D(
+                        [((at + 0.5) / lay.bin, lay.row / 2) for _, at in marks],
+                        colors=[EVENT_COLORS.get(k, (255, 255, 255)) for k, _ in marks],
+                        radii=rr.components.Radius.ui_points(2.0),
+                        draw_order=20.0,
                     )
-                rec.log(
-                    f"heatmap/{name}/trial{int(i)}",
-                    rr.Image(pixels, color_model="RGBA"),
-                    rr.Transform3D(translation=[0.0, y, 0.0]),
-                    *extra,
                 )
-        finally:
-            rec.reset_time()
+            batch.components(f"heatmap/{name}/trial{int(i)}", components(*archetypes))
+        send(self._rec, batch)
 
     def _log_heatmap_axes(self) -> None:
         """Static labels of the heat maps: instants along the top, joints, the colour scale."""
