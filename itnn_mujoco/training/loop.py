@@ -35,6 +35,7 @@ import numpy as np
 from itnn_mujoco.controllers.base import Controller, Report
 from itnn_mujoco.errors import SimulationError, SingularCouplingError
 from itnn_mujoco.testbed.plant import Plant
+from itnn_mujoco.training import bookkeeping
 from itnn_mujoco.training.result import IterationRecord
 
 __all__ = ["TrialCapture", "run_trial"]
@@ -110,8 +111,10 @@ def run_trial(
     clipped_steps = 0  # steps whose request was clipped to the limits (saturation, below)
     lo = -lim
     total_of = np.add.reduce  # as ndarray.sum, without its Python-level wrapper
-    maximum, minimum, isfinite = np.maximum, np.minimum, math.isfinite
+    isfinite, asarray = math.isfinite, np.asarray
     step_state, sample = plant.step_state, trace.sample
+    # one call each per step: clip and keep the control, keep the state (compiled)
+    clip_and_keep, keep_state = bookkeeping.bound()
     # a controller may fuse observe(k) and act(k+1) into one call (the NN controller's
     # compiled kernel does); u is then the control of instant k computed by that call
     observe_act = getattr(ctrl, "observe_act", None)
@@ -124,14 +127,12 @@ def run_trial(
             except (SingularCouplingError, np.linalg.LinAlgError) as exc:
                 fault, stopped_at = _act_fault(exc, k), k
                 break
-        if not isfinite(total_of(u)):  # a NaN or ±inf anywhere makes the sum non-finite
-            fault, stopped_at = f"non-finite torque at k={k}", k
-            break
         # the clipped control, written in place into the trial's row k (kept for samples
-        # 0 … K−1 only; every step clipped counts in the saturation)
+        # 0 … K−1 only; every step clipped counts in the saturation); the request beside
+        if not clip_and_keep(k, asarray(u, dtype=float), lo, lim, torque, requested):
+            fault, stopped_at = f"non-finite torque at k={k}", k  # a NaN or ±inf anywhere
+            break
         applied = torque[k]
-        minimum(maximum(u, lo, out=applied), lim, out=applied)
-        requested[k] = u
         clipped_steps = k + 1
         total = applied
         if disturbance is not None:
@@ -144,16 +145,16 @@ def run_trial(
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
+        # x(k+1) kept in the trial's row k+1 (past the samples reached if not finite)
+        finite = keep_state(k + 1, asarray(x_true, dtype=float), states)
         if sensor is None:
             x = x_true
-            finite = isfinite(total_of(x))
         else:
             x = sensor(k + 1, x_true)
-            finite = isfinite(total_of(x_true)) and isfinite(total_of(x))
+            finite = finite and isfinite(total_of(x))
         if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
-        states[k + 1] = x_true
         sample(k + 1)
         if observe_act is None:
             if observe(k, applied, x):
