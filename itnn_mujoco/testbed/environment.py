@@ -47,6 +47,7 @@ from dm_control.composer.observation import observable
 from dm_env import specs
 
 from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
+from itnn_mujoco.testbed import compiled as _compiled
 from itnn_mujoco.testbed.arm_model import ArmModel
 from itnn_mujoco.testbed.arm_trace import ArmTrace
 from itnn_mujoco.testbed.physics_edits import offset_joint_positions, set_body_mass
@@ -133,14 +134,20 @@ class PickPlaceTask(composer.Task):
         self._dof = _slice_or_index(self.index.dof_adr)
         if self._finger_targets is not None:
             self._finger_ctrl = _slice_or_index(self.index.finger_actuator_ids)
-        # held views of mjData's arrays (its buffers never move): each `data.ctrl` makes a
-        # new array object, and a slice of a held view is a fraction of it
+        # a held view of mjData.ctrl (its buffer never moves): each `data.ctrl` makes a
+        # new array object
         self._ctrl = data.ctrl
-        self._arm_ctrl_view = _held(data.ctrl, self._arm_ctrl)
-        self._finger_ctrl_view = (
-            None if self._finger_targets is None else _held(data.ctrl, self._finger_ctrl)
-        )
         self._last_target = 0 if self._finger_targets is None else len(self._finger_targets) - 1
+        # the compiled control write (or its numpy twin): ids as int64 arrays, an empty
+        # target table without fingers
+        self._write, _ = _compiled.bound()
+        self._arm_ids = np.ascontiguousarray(self.index.actuator_ids, dtype=np.int64)
+        self._finger_ids = np.ascontiguousarray(self.index.finger_actuator_ids, dtype=np.int64)
+        if self._finger_targets is None:
+            self._targets = np.zeros((1, 0))
+            self._finger_ids = np.zeros(0, dtype=np.int64)
+        else:
+            self._targets = np.ascontiguousarray(self._finger_targets, dtype=float)
 
     def initialize_episode(self, physics, random_state) -> None:
         """The identical reset: the same state, warm start and controls every episode."""
@@ -220,21 +227,18 @@ class PickPlaceTask(composer.Task):
         """Clip the torques, write them and the finger targets of instant k into ctrl."""
         applied = self._applied
         assert applied is not None
-        # np.maximum/np.minimum: a third of np.clip's cost on (n,) arrays
-        np.minimum(np.maximum(action, self._lo, out=applied), self._hi, out=applied)
-        arm = self._arm_ctrl_view
-        if arm is None:
-            self._ctrl[self._arm_ctrl] = applied
-        else:
-            arm[:] = applied
-        targets = self._finger_targets
-        if targets is not None:
-            row = targets[min(self.k, self._last_target)]
-            fingers = self._finger_ctrl_view
-            if fingers is None:
-                self._ctrl[self._finger_ctrl] = row
-            else:
-                fingers[:] = row
+        row = min(self.k, self._last_target) if self._finger_targets is not None else -1
+        self._write(
+            np.asarray(action, dtype=float),
+            self._lo,
+            self._hi,
+            applied,
+            self._ctrl,
+            self._arm_ids,
+            self._targets,
+            row,
+            self._finger_ids,
+        )
         return applied
 
     # -- observables ------------------------------------------------------------
@@ -277,11 +281,6 @@ def _pose(pos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
     out[:3] = pos
     mujoco.mju_mat2Quat(out[3:], xmat)
     return out
-
-
-def _held(array: np.ndarray, where: slice | np.ndarray) -> np.ndarray | None:
-    """The view ``array[where]`` for a slice (held, written in place), None for an index array."""
-    return array[where] if isinstance(where, slice) else None
 
 
 def _slice_or_index(ids: np.ndarray) -> slice | np.ndarray:
@@ -353,9 +352,11 @@ class PickPlaceEnvironment(composer.Environment):
         self._x_d: np.ndarray | None = None
         # held views of mjData.warning: 0.07 µs a read instead of 0.75 µs
         self._warnings = tuple(self._d.warning[i] for i in _BAD_WARNINGS)
-        # the state x = (q, q̇) read from held views of qpos and qvel (slices) or by index
-        self._q_src = _held(self._d.qpos, task._qpos)
-        self._v_src = _held(self._d.qvel, task._dof)
+        # the state x = (q, q̇) read from held views of qpos and qvel, compiled
+        _, self._read = _compiled.bound()
+        self._qpos_v, self._qvel_v = self._d.qpos, self._d.qvel
+        self._qadr = np.ascontiguousarray(task.index.qpos_adr, dtype=np.int64)
+        self._dadr = np.ascontiguousarray(task.index.dof_adr, dtype=np.int64)
         self._N = task.trajectory.N if task.trajectory is not None else 0
 
     # -- dm_env ---------------------------------------------------------------
@@ -547,11 +548,7 @@ class PickPlaceEnvironment(composer.Environment):
 
     def _state(self) -> np.ndarray:
         """x = (q, q̇) now, a new (2n,) array."""
-        q, v = self._q_src, self._v_src
-        if q is None or v is None:
-            d, t = self._d, self._pp
-            q, v = d.qpos[t._qpos], d.qvel[t._dof]
-        return np.concatenate((q, v))
+        return self._read(self._qpos_v, self._qadr, self._qvel_v, self._dadr)
 
     def new_trace(self, capture: bool) -> ArmTrace:
         """Tool and box positions per sample (and, with ``capture``, every body's pose)."""
