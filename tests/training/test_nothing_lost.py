@@ -137,7 +137,7 @@ def test_sigkill_mid_run_loses_nothing(tmp_path, reference, capsys):
 
 # a commit sends the new styles, then one batch per index: the metrics (on
 # iteration and step), then the trial views' per-iteration series (iteration only)
-@pytest.mark.parametrize("at_call", [2, 3])  # before any row; between the two batches
+@pytest.mark.parametrize("at_call", [1])  # the commit's one call: before any row is sent
 def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_call):
     """Ctrl-C can land inside a commit; the closed recording must hold each row once."""
     from itnn_mujoco.training.recording import Recorder
@@ -156,6 +156,7 @@ def test_ctrl_c_during_a_commit_duplicates_no_rows(tmp_path, monkeypatch, at_cal
     monkeypatch.setattr(rec._rec, "send_chunks", interrupted_send)
     with pytest.raises(KeyboardInterrupt):
         rec.commit()
+    assert len(calls) == 1  # the styles and both batches (metrics, trial series) in one call
     monkeypatch.setattr(rec._rec, "send_chunks", send)
     rec.close()  # as train's `finally` does
     its = metric_iterations(tmp_path / "r.rrd")

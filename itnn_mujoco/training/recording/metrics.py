@@ -111,12 +111,14 @@ class MetricQueue:
             if path not in self._styled and path not in styling:
                 styles.archetypes(path, rr.SeriesLines(names=name, widths=2.0))
                 styling.append(path)
-        batches = [styles]
-        while self._sends:  # one batch per index: a commit's rows share their iterations
-            batch, taken = self._batch(self._sends)
+        batches, rest = [styles], self._sends
+        while rest:  # one batch per index: a commit's rows share their iterations
+            batch, taken = self._batch(rest)
             batches.append(batch)
-            self._sends = [s for n, s in enumerate(self._sends) if n not in taken]
+            rest = [s for n, s in enumerate(rest) if n not in taken]
         send(rec, *batches)  # all of them in one call
+        # dropped once sent: a Ctrl-C before leaves them queued for close() to send
+        self._sends = []
         self._styled.update(styling)
         events, self._pending_events = self._pending_events, []
         by_kind: dict[str, list[tuple[int, int, str, str]]] = {}
