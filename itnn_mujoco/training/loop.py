@@ -35,6 +35,7 @@ import numpy as np
 from itnn_mujoco.controllers.base import Controller, Report
 from itnn_mujoco.errors import SimulationError, SingularCouplingError
 from itnn_mujoco.testbed.plant import Plant
+from itnn_mujoco.training import bookkeeping
 from itnn_mujoco.training.result import IterationRecord
 
 __all__ = ["TrialCapture", "run_trial"]
@@ -100,6 +101,7 @@ def run_trial(
     h = ctrl.start_trial()
     trace = plant.new_trace(capture)
     trace.sample(0)
+    # the trial's per-step figures go into these rows (reduced once, after the loop)
     states = np.zeros((N + 1, m))
     states[0] = x_true
     torque = np.zeros((N, n))
@@ -109,9 +111,14 @@ def run_trial(
     clipped_steps = 0  # steps whose request was clipped to the limits (saturation, below)
     lo = -lim
     total_of = np.add.reduce  # as ndarray.sum, without its Python-level wrapper
+    isfinite, asarray = math.isfinite, np.asarray
+    step_state, sample = plant.step_state, trace.sample
+    # one call each per step: clip and keep the control, keep the state (compiled)
+    clip_and_keep, keep_state = bookkeeping.bound()
     # a controller may fuse observe(k) and act(k+1) into one call (the NN controller's
     # compiled kernel does); u is then the control of instant k computed by that call
     observe_act = getattr(ctrl, "observe_act", None)
+    observe = ctrl.observe
     u = None
     for k in range(h):
         if u is None:
@@ -120,38 +127,37 @@ def run_trial(
             except (SingularCouplingError, np.linalg.LinAlgError) as exc:
                 fault, stopped_at = _act_fault(exc, k), k
                 break
-        if not math.isfinite(total_of(u)):  # a NaN or ±inf anywhere makes the sum non-finite
-            fault, stopped_at = f"non-finite torque at k={k}", k
+        # the clipped control, written in place into the trial's row k (kept for samples
+        # 0 … K−1 only; every step clipped counts in the saturation); the request beside
+        if not clip_and_keep(k, asarray(u, dtype=float), lo, lim, torque, requested):
+            fault, stopped_at = f"non-finite torque at k={k}", k  # a NaN or ±inf anywhere
             break
-        applied = np.minimum(np.maximum(u, lo), lim)
-        # kept for samples 0 … K−1 only; every step clipped counts in the saturation
-        torque[k] = applied
-        requested[k] = u
+        applied = torque[k]
         clipped_steps = k + 1
         total = applied
         if disturbance is not None:
             total = applied + disturbance(k)
-            if not math.isfinite(total.sum()):
+            if not isfinite(total_of(total)):
                 fault, stopped_at = f"non-finite disturbance torque at k={k}", k
                 break
         try:
-            x_true = plant.step_state(k, total)
+            x_true = step_state(k, total)
         except SimulationError as exc:
             fault, stopped_at = str(exc).split(": ", 1)[-1], k
             break
+        # x(k+1) kept in the trial's row k+1 (past the samples reached if not finite)
+        finite = keep_state(k + 1, asarray(x_true, dtype=float), states)
         if sensor is None:
             x = x_true
-            finite = math.isfinite(total_of(x))
         else:
             x = sensor(k + 1, x_true)
-            finite = math.isfinite(total_of(x_true)) and math.isfinite(total_of(x))
+            finite = finite and isfinite(total_of(x))
         if not finite:
             fault, stopped_at = f"non-finite state at k={k + 1}", k
             break
-        states[k + 1] = x_true
-        trace.sample(k + 1)
+        sample(k + 1)
         if observe_act is None:
-            if ctrl.observe(k, applied, x):
+            if observe(k, applied, x):
                 break
             u = None
             continue
