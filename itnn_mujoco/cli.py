@@ -1,11 +1,13 @@
 """The ``itnn`` command line.
 
     itnn train [TASK.toml] [--iterations N] [--scheme tuned|paper] [--name NAME]
-               [--controller nn|pd_gravity|computed_torque|ilc|adaptive_rbf|law11]
+               [--controller nn|pd_gravity|computed_torque|ilc|adaptive_rbf|law11|mod:factory]
                [--set controller.c=0.4 ...] [--resume runs/NAME] [--live]
     itnn eval runs/NAME
     itnn view runs/NAME [--web]    (a run folder, or a folder of runs side by side)
-    itnn compare [TASK.toml] [--iterations N]
+    itnn compare [TASK.toml] [--iterations N] [--controllers nn_tuned,mypkg.mod:factory]
+    itnn reference runs/NAME -o decay.toml
+    itnn check runs/NAME decay.toml [--plot check.png]
     itnn demo                      (the synthetic plant, no MuJoCo)
     itnn sweep SPEC.toml|suite [--address HOST:PORT] [--workers N] [--iterations N]
 
@@ -15,7 +17,8 @@ the file, the key, the value and what was expected, and exits with 2
 with 1 (an internal error prints its traceback, to be reported); Ctrl-C exits
 with 130 after saving what the finished trials produced. A fault during
 training (NaN, MuJoCo instability) is not an error: the trial is cut, a line
-on stderr says so, and the run goes on.
+on stderr says so, and the run goes on. ``itnn check`` exits with 1 when the
+run falls outside a band of the reference (a test that failed).
 
 Size: the ``itnn`` command (about 750 lines): one parser and one handler
 per subcommand; each handler only calls the library.
@@ -131,12 +134,16 @@ def _print_summary(summary: dict, run_dir: Path | None, *, recorded: bool = True
         print(f"  run folder: {run_dir}{hint}")
 
 
-def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
+def _load_run(run_dir: Path, *, checkpoint: bool = True) -> tuple[dict, dict, Any, Any]:
     """(arrays, meta, task, controller config) of a run folder's checkpoint.
+
+    ``checkpoint=False``: a run without one (a controller that does not learn) is
+    read from its ``summary.json`` instead, with no arrays.
 
     Raises:
         CheckpointError: no checkpoint, or one that lacks what a run needs.
     """
+    from itnn_mujoco.controllers.registry import resolve
     from itnn_mujoco.core.config import ControllerConfig
     from itnn_mujoco.testbed.task import task_from_mapping
     from itnn_mujoco.training.checkpoint import load_checkpoint
@@ -144,10 +151,26 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, Any, Any]:
     ckpt = run_dir / "checkpoint.npz"
     if run_dir.exists() and not run_dir.is_dir():
         raise ConfigError("run folder", str(run_dir), "a folder written by itnn train")
-    arrays, meta = load_checkpoint(ckpt)
+    summary_path = run_dir / "summary.json"
+    if not checkpoint and not ckpt.exists() and summary_path.is_file():
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise CheckpointError(f"{summary_path}: unreadable ({exc})") from None
+        if not isinstance(summary, dict) or "task_spec" not in summary:
+            raise CheckpointError(
+                f"{ckpt}: missing, and {summary_path} does not say how to rebuild the run "
+                "(no task_spec: written by an older itnn)"
+            )
+        arrays = {"iteration": summary.get("iterations", 0)}
+        meta = {k: summary.get(k) for k in ("task_spec", "task_source", "config")}
+        meta["controller"] = summary.get("controller", "nn")
+        ckpt = summary_path
+    else:
+        arrays, meta = load_checkpoint(ckpt)
     try:
         task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        if meta.get("controller", "nn") in ("nn", "law11"):
+        if resolve(meta.get("controller", "nn")).takes_config:
             cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
         else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
             cfg = task.controller.for_scheme("tuned")
@@ -328,7 +351,7 @@ def _finished(run_dir: Path, settings: Any, done: int) -> dict | None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from itnn_mujoco.controllers.registry import canonical
+    from itnn_mujoco.controllers.registry import resolve
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.testbed.task import load_task
     from itnn_mujoco.training.runner import RunSettings, train
@@ -357,7 +380,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             task = task.replace(controller=_with_scheme(task.controller, cli_scheme))
         task = apply_overrides(task, sets)
         scheme = cli_scheme or file_scheme
-        controller = canonical(args.controller or "nn")
+        kind = resolve(args.controller or "nn")
+        controller = kind.name
         settings = RunSettings(
             iterations=args.iterations if args.iterations is not None else 150,
             scheme=scheme,
@@ -367,9 +391,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
         cfg = task.controller
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        label = scheme if controller in ("nn", "law11") else controller
-        if controller == "law11":
-            label = f"law11-{scheme}"
+        label = scheme if kind.takes_config else kind.slug
+        if kind.takes_config and controller != "nn":
+            label = f"{kind.slug}-{scheme}"
         name = args.name or f"{task.name}-{label}-{stamp}"
         _check_run_name(name)
         runs = Path(args.runs)
@@ -390,8 +414,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     if settings.scheme == "paper" and cfg.departures:
         extra = f" + {', '.join(cfg.departures)}"
     what = f"scheme {settings.scheme}{extra}"
-    if controller == "law11":
-        what = f"controller law11 ({what})"
+    if resolve(controller).takes_config and controller != "nn":
+        what = f"controller {controller} ({what})"
     elif controller != "nn":
         what = f"controller {controller}"
     trials = (
@@ -531,31 +555,40 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from itnn_mujoco.controllers.registry import build
+    from itnn_mujoco.controllers.registry import resolve
     from itnn_mujoco.testbed.environment import make_environment
     from itnn_mujoco.training.loop import run_trial
 
     run_dir = Path(args.run)
-    arrays, meta, task, cfg = _load_run(run_dir)
-    env = make_environment(task)
+    arrays, meta, task, cfg = _load_run(run_dir, checkpoint=False)
     controller = meta.get("controller", "nn")
-    if controller == "nn":
-        ctrl = build("nn", env, cfg)
-    else:
-        ctrl = build(controller, env, task.controller.for_scheme("tuned"), **meta["config"])
-    try:
-        ctrl.load_state_dict(arrays)
-    except (KeyError, ValueError) as exc:
-        raise CheckpointError(
-            f"{run_dir / 'checkpoint.npz'}: does not fit its task ({exc})"
-        ) from None
+    kind = resolve(controller)
+    if not kind.evaluable:
+        raise ConfigError(
+            "RUN_DIR",
+            str(run_dir),
+            f"a run of a controller itnn eval can rebuild ({controller} cannot be)",
+        )
+    env = make_environment(task)
+    if kind.takes_config:  # its settings are the config (law (11)'s without the modification)
+        ctrl = kind.build(env, cfg)
+    else:  # its gains are the config
+        ctrl = kind.build(env, cfg, **(meta.get("config") or {}))
+    if (run_dir / "checkpoint.npz").exists():  # it learns: the state it learned
+        try:
+            ctrl.load_state_dict(arrays)
+        except (KeyError, ValueError) as exc:
+            raise CheckpointError(
+                f"{run_dir / 'checkpoint.npz'}: does not fit its task ({exc})"
+            ) from None
     _, rec, _ = run_trial(env, ctrl, learn=False)
     doc = rec.to_mapping()
     doc["trained_iterations"] = int(arrays["iteration"])
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
-        print(f"itnn eval: {task.name}, networks after {doc['trained_iterations']} trials, frozen")
+        what = "networks" if kind.takes_config else f"controller {controller}"
+        print(f"itnn eval: {task.name}, {what} after {doc['trained_iterations']} trials, frozen")
         rows = [
             ("reached", f"{doc['reached']} of {env.trajectory.N} samples"),
             ("full", doc["full"]),
@@ -571,6 +604,55 @@ def cmd_eval(args: argparse.Namespace) -> int:
         for key, v in rows:
             print(f"  {key:<18} {v}")
     return 0
+
+
+def cmd_reference(args: argparse.Namespace) -> int:
+    from itnn_mujoco.training.reference import (
+        Bands,
+        DecayCurve,
+        Reference,
+        load_reference,
+        write_reference,
+    )
+
+    curve = DecayCurve.from_run(args.run)
+    out = Path(args.output)
+    if out.exists() and not out.is_file():
+        raise ConfigError("-o", args.output, "a file name for the reference (this is a folder)")
+    bands = Bands()
+    if out.is_file():  # refreshing a reference keeps the bands someone may have edited
+        bands = load_reference(out).bands
+    write_reference(Reference(curve, bands), out, made_from=f"{args.run} -o {args.output}")
+    conv = "never" if curve.converged is None else f"at trial {curve.converged}"
+    print(
+        f"itnn reference: {curve.task} ({curve.controller}, {curve.trials} trials, converged "
+        f"{conv}, late RMS {curve.late_rms:.3g} rad) -> {out}"
+    )
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from itnn_mujoco.training.reference import DecayCurve, check, load_reference
+
+    ref = load_reference(args.reference)
+    run = DecayCurve.from_run(args.run)
+    result = check(run, ref)
+    png = Path(args.plot) if args.plot else Path(args.run) / "decay_check.png"
+    if result.passed and not args.plot:
+        png = None
+    print(f"itnn check: {args.run} against {args.reference} ({ref.curve.trials} trials)")
+    print(result.table())
+    if png is not None:
+        result.plot(png)
+    if result.passed:
+        print(f"  passed{f'; picture: {png}' if png else ''}")
+        return 0
+    for v in result.violations[: args.show]:
+        print(f"  outside: {v.describe()}, {v.ratio:.2f}× the limit")
+    if len(result.violations) > args.show:
+        print(f"  … and {len(result.violations) - args.show} more trials outside")
+    print(f"itnn check: failed: {result.summary()}; picture: {png}", file=sys.stderr)
+    return EXIT_FAILURE
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -644,16 +726,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument(
         "--controller",
-        choices=(
-            "nn",
-            "law11",
-            "pd_gravity",
-            "computed_torque",
-            "ilc",
-            "arimoto_ilc",
-            "adaptive_rbf",
-        ),
-        help="the NN controller (the default) or a baseline, through the same trial loop",
+        metavar="NAME",
+        help="the NN controller (nn, the default), law11, a baseline (pd_gravity, "
+        "computed_torque, ilc, adaptive_rbf), an installed plugin's name or an import path "
+        "mypkg.module:factory (docs/controllers.md); all through the same trial loop",
     )
     t.add_argument("--name", help="run folder name (default: TASK-SCHEME-TIME)")
     t.add_argument("--runs", default="runs", help="folder of run folders (default: runs)")
@@ -706,6 +782,31 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("run", help="run folder (runs/NAME)")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")
     e.set_defaults(func=cmd_eval)
+
+    r = sub.add_parser(
+        "reference",
+        help="record a run's error decay as a reference file (TOML)",
+        description="Write a run's per-trial RMS and max joint error, its converged trial, "
+        "late figures and task identity, with the default bands, to a small TOML file that "
+        "`itnn check` compares later runs with (docs/regression.md). Refreshing an existing "
+        "file keeps its [bands].",
+    )
+    r.add_argument("run", help="run folder (runs/NAME, or a sweep's cell folder)")
+    r.add_argument("-o", "--output", required=True, help="reference file to write (TOML)")
+    r.set_defaults(func=cmd_reference)
+
+    k = sub.add_parser(
+        "check",
+        help="check a run's error decay against a reference (exit 1 when outside a band)",
+        description="Check a run against a reference made by `itnn reference`: converged "
+        "trial, late RMS and the per-trial curves within the reference's bands. Prints a "
+        "table; outside a band it writes a picture (RUN/decay_check.png) and exits with 1.",
+    )
+    k.add_argument("run", help="run folder (runs/NAME)")
+    k.add_argument("reference", help="reference file (TOML) written by itnn reference")
+    k.add_argument("--plot", help="write the picture here (also when the run passes)")
+    k.add_argument("--show", type=int, default=5, help="trials outside a band listed (default 5)")
+    k.set_defaults(func=cmd_check)
 
     d = sub.add_parser(
         "demo",

@@ -17,15 +17,28 @@ scaled per joint by m_j = diag M(q_d(0)) (armature included; the Jaco's
 every joint and task. The defaults came from a sweep on both shipped tasks
 (see ``docs/compare``).
 
-To add a controller: a module beside these with a class that speaks
-:class:`~itnn_mujoco.controllers.base.Controller` (and ``state_dict`` /
-``load_state_dict`` if it learns), and one line in :data:`CONTROLLERS`.
+A controller from outside the package is named the same way everywhere
+(``itnn train --controller``, ``itnn compare --controllers``, a sweep spec's
+``controllers``): by an import path ``mypkg.module:factory`` (or
+``path/to/file.py:factory``), or by the name an installed package gives it in
+the entry-point group ``itnn_mujoco.controllers``. The factory's signature and
+the protocol it must return are on ``docs/controllers.md``; :func:`resolve`
+turns a name into its :class:`ControllerKind`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import re
+import sys
 from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 from itnn_mujoco.controllers.adaptive_rbf import AdaptiveRBF
@@ -39,19 +52,44 @@ from itnn_mujoco.controllers.pd_gravity import PDGravity
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
 
-__all__ = ["ALIASES", "BASELINES", "CONTROLLERS", "ControllerKind", "build", "canonical"]
+__all__ = [
+    "ALIASES",
+    "BASELINES",
+    "CONTROLLERS",
+    "ENTRY_POINT_GROUP",
+    "ControllerKind",
+    "build",
+    "canonical",
+    "installed",
+    "resolve",
+]
+
+ENTRY_POINT_GROUP = "itnn_mujoco.controllers"
+"""The entry-point group an installed package adds named controllers to."""
 
 
 @dataclasses.dataclass(frozen=True)
 class ControllerKind:
-    """A controller the package ships.
+    """A controller by name: the package's own, an entry point's or an import path's.
 
     Attributes:
-        name: registry key.
+        name: the name that finds it again (registry key, entry-point name or
+            ``module:factory``): what a run folder, a table row and a cell record.
         label: its name in tables.
         knows: what of the plant's model it is given.
-        learns: it changes from trial to trial (a checkpoint saves its state).
+        learns: it changes from trial to trial (a checkpoint saves its state;
+            ``itnn compare`` runs a controller that does not learn for two
+            trials only and repeats the last).
         build: ``(env, config, **gains) → controller``.
+        takes_config: it is built from a ``ControllerConfig`` (the NN's
+            settings, the task's ``[controller]`` table and ``--scheme``); the
+            others take gains (their own defaults where not given) and ignore it.
+        takes_state: ``build`` takes ``state=`` (a ``state_dict()`` to start from).
+        evaluable: ``itnn eval RUN`` can rebuild it from its run folder (the
+            checkpoint of one that learns, the recorded gains of one that does not).
+        source: where it comes from: ``itnn_mujoco``, ``entry point NAME = VALUE``
+            (with its distribution) or ``import path``.
+        origin: the file of a plugin's factory (None for the package's own).
     """
 
     name: str
@@ -59,6 +97,29 @@ class ControllerKind:
     knows: str
     learns: bool
     build: Callable[..., Controller]
+    takes_config: bool = False
+    takes_state: bool = False
+    evaluable: bool = True
+    source: str = "itnn_mujoco"
+    origin: str | None = None
+
+    @property
+    def slug(self) -> str:
+        """A folder-name form of :attr:`name` (a sweep's cell ids, a run's default name)."""
+        if self.source == "itnn_mujoco" or _SLUG.fullmatch(self.name):
+            return self.name
+        return _slug(self.name)
+
+
+_SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+=-]*")
+
+
+def _slug(name: str) -> str:
+    """``pkg.mod:factory`` → ``factory``; ``dir/file.py:make`` → ``file.make``."""
+    where, _, attr = name.rpartition(":")
+    stem = Path(where).stem if where.endswith(".py") else ""
+    text = f"{stem}.{attr}" if stem else attr
+    return re.sub(r"[^A-Za-z0-9_.+=-]", "_", text).strip("_.") or "plugin"
 
 
 def _baseline(cls: type) -> Callable[..., Controller]:
@@ -92,8 +153,10 @@ BASELINES: dict[str, type] = {
 CONTROLLERS: dict[str, ControllerKind] = {
     k.name: k
     for k in (
-        ControllerKind("nn", "NN, law (25)", NN_KNOWS, True, _nn),
-        ControllerKind("law11", "NN, law (11)", NN_KNOWS, True, _law11),
+        ControllerKind("nn", "NN, law (25)", NN_KNOWS, True, _nn, takes_config=True),
+        ControllerKind(
+            "law11", "NN, law (11)", NN_KNOWS, True, _law11, takes_config=True, takes_state=True
+        ),
         *(
             ControllerKind(
                 cls.name, label, cls.knows, issubclass(cls, LearningBaseline), _baseline(cls)
@@ -107,17 +170,157 @@ CONTROLLERS: dict[str, ControllerKind] = {
         ),
     )
 }
-"""Every controller by name."""
+"""Every controller the package ships, by name."""
 
 ALIASES = {"ilc": "arimoto_ilc"}
 
 
-def canonical(name: str) -> str:
-    """The registry key of ``name`` (an alias resolved); ConfigError listing the valid ones."""
+# ------------------------------------------------------------------ plugins
+def installed() -> dict[str, metadata.EntryPoint]:
+    """The controllers installed packages add (entry-point group ``itnn_mujoco.controllers``)."""
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def _valid_names() -> str:
+    names = [*CONTROLLERS, *ALIASES, *installed()]
+    return "one of " + ", ".join(names) + ", or an import path module:factory"
+
+
+def _load_file(path: Path, value: str) -> Any:
+    """The module of a ``file.py`` (one module per file and content, in sys.modules)."""
+    digest = hashlib.sha256(str(path).encode()).hexdigest()[:12]
+    modname = f"itnn_plugin_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}_{digest}"
+    if modname in sys.modules:
+        return sys.modules[modname]
+    spec = importlib.util.spec_from_file_location(modname, path)
+    if spec is None or spec.loader is None:
+        raise ConfigError("controller", value, "an importable Python file before ':'")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[modname]
+        raise
+    return module
+
+
+def _import(value: str) -> Any:
+    """The object ``module:attr`` (or ``file.py:attr``) names; ConfigError naming ``value``."""
+    where, _, attr = value.rpartition(":")
+    if not where or not attr:
+        raise ConfigError("controller", value, "an import path module:factory")
+    try:
+        if where.endswith(".py"):
+            path = Path(where).expanduser().resolve()
+            if not path.is_file():
+                raise ConfigError("controller", value, f"an existing Python file ({path} is none)")
+            obj = _load_file(path, value)
+        else:
+            obj = importlib.import_module(where)
+    except ConfigError:
+        raise
+    except ImportError as exc:
+        raise ConfigError("controller", value, f"an importable module {where!r} ({exc})") from None
+    except Exception as exc:
+        raise ConfigError(
+            "controller", value, f"a module that imports ({type(exc).__name__}: {exc})"
+        ) from None
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ConfigError(
+                "controller", value, f"a factory {attr!r} in {where} (it has none)"
+            ) from None
+    return obj
+
+
+def _plugin_kind(name: str, factory: Any, source: str) -> ControllerKind:
+    """The kind of a user's factory (see docs/controllers.md)."""
+    if not callable(factory):
+        raise ConfigError(
+            "controller", name, f"a callable factory (it names a {type(factory).__name__})"
+        )
+    takes_config = bool(getattr(factory, "takes_config", False))
+
+    def build(env: Any, config: ControllerConfig, **gains: Any) -> Controller:
+        args = (env, config) if takes_config else (env,)
+        try:
+            inspect.signature(factory).bind(*args, **gains)
+        except TypeError as exc:
+            raise ConfigError(
+                f"controller {name}", gains, f"gains its factory takes ({exc})"
+            ) from None
+        except ValueError:  # no signature to check (a builtin): let the call tell
+            pass
+        ctrl = factory(*args, **gains)
+        if not isinstance(ctrl, Controller):
+            raise ConfigError(
+                "controller",
+                name,
+                "a factory returning a Controller (iteration, start_trial, act, observe, "
+                f"end_trial); it returned {type(ctrl).__name__}",
+            )
+        return ctrl
+
+    try:
+        origin = inspect.getsourcefile(inspect.unwrap(factory))
+    except TypeError:
+        origin = None
+    return ControllerKind(
+        name=name,
+        label=str(getattr(factory, "label", name)),
+        knows=str(getattr(factory, "knows", "(not declared)")),
+        learns=bool(getattr(factory, "learns", True)),
+        build=build,
+        takes_config=takes_config,
+        source=source,
+        origin=origin,
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _resolve_plugin(name: str) -> ControllerKind:
+    if ":" in name:
+        return _plugin_kind(name, _import(name), "import path")
+    eps = installed()
+    if name not in eps:
+        raise ConfigError("controller", name, _valid_names())
+    ep = eps[name]
+    try:
+        factory = ep.load()
+    except Exception as exc:
+        raise ConfigError(
+            "controller",
+            name,
+            f"an entry point that loads ({ep.group}: {ep.name} = {ep.value}: "
+            f"{type(exc).__name__}: {exc})",
+        ) from None
+    dist = getattr(ep, "dist", None)
+    where = f" of {dist.name}" if dist is not None else ""
+    return _plugin_kind(name, factory, f"entry point {ep.name} = {ep.value}{where}")
+
+
+def resolve(name: str) -> ControllerKind:
+    """The controller ``name``: a key of :data:`CONTROLLERS` (or an alias), an
+    installed entry point's name, or an import path ``module:factory``.
+
+    Raises:
+        ConfigError: nothing by that name (the message lists the valid ones), an
+            import path that does not import, or names no callable.
+    """
+    if not isinstance(name, str) or not name:
+        raise ConfigError("controller", name, _valid_names())
     name = ALIASES.get(name, name)
-    if name not in CONTROLLERS:
-        raise ConfigError("controller", name, "one of " + ", ".join([*CONTROLLERS, *ALIASES]))
-    return name
+    if name in CONTROLLERS:
+        return CONTROLLERS[name]
+    return _resolve_plugin(name)
+
+
+def canonical(name: str) -> str:
+    """The name of ``name``'s controller (an alias resolved); ConfigError listing the valid ones."""
+    return resolve(name).name
 
 
 def build(name: str, env: Any, config: ControllerConfig, **gains: Any) -> Controller:
@@ -126,4 +329,4 @@ def build(name: str, env: Any, config: ControllerConfig, **gains: Any) -> Contro
     Raises:
         ConfigError: unknown name (the message lists the valid ones) or a bad gain.
     """
-    return CONTROLLERS[canonical(name)].build(env, config, **gains)
+    return resolve(name).build(env, config, **gains)

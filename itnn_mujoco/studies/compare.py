@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from itnn_mujoco.controllers.registry import BASELINES
+from itnn_mujoco.controllers.registry import BASELINES, ControllerKind, resolve
 from itnn_mujoco.controllers.registry import CONTROLLERS as REGISTRY
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import ConfigError
@@ -103,6 +103,23 @@ def run_controller(
     return result.summary()
 
 
+def _plugin(key: str, option: str = "controller") -> ControllerKind:
+    """The controller of a comparison key that is none of :data:`CONTROLLERS`: an installed
+    plugin's name or an import path (it runs with the task's tuned settings)."""
+    try:
+        return resolve(key)
+    except ConfigError:
+        if ":" in key:
+            raise  # the import path's own reason
+        raise ConfigError(
+            option,
+            key,
+            "one of "
+            + ", ".join(CONTROLLERS)
+            + ", an installed plugin's name or an import path module:factory",
+        ) from None
+
+
 def _from_summary(key: str, summary: dict[str, Any], omega_d: float) -> TrainingResult:
     result = TrainingResult(summary["task"], summary["scheme"], summary["config"], omega_d)
     result.records = [IterationRecord.from_mapping(r) for r in summary["records"]]
@@ -144,7 +161,10 @@ def compare(
     Args:
         task: a :class:`~itnn_mujoco.testbed.task.TaskSpec` (or a file / shipped name).
         iterations: trials per controller.
-        controllers: keys of :data:`CONTROLLERS` to run (default: all);
+        controllers: keys of :data:`CONTROLLERS` to run (default: all), or
+            a controller from outside the package (an installed plugin's name, an
+            import path ``module:factory``: see docs/controllers.md), which runs
+            with the task's tuned settings and its own default gains;
             ``law11_warm`` needs ``nn_tuned``.
         constant_trials: trials actually simulated for a non-learning controller.
         baseline_gains: gains overriding a baseline's defaults, by key.
@@ -163,9 +183,7 @@ def compare(
     if constant_trials < 1:
         raise ConfigError("constant_trials", constant_trials, "an integer ≥ 1")
     keys = list(CONTROLLERS) if controllers is None else list(controllers)
-    for k in keys:
-        if k not in CONTROLLERS:
-            raise ConfigError("controller", k, "one of " + ", ".join(CONTROLLERS))
+    plugins = {k: _plugin(k) for k in keys if k not in CONTROLLERS}
     if "law11_warm" in keys and "nn_tuned" not in keys:
         raise ConfigError(
             "controller", "law11_warm", "nn_tuned as well (it starts from its weights)"
@@ -203,9 +221,12 @@ def compare(
 
     for key in keys:
         t0 = time.perf_counter()
-        name, scheme = _RUNS[key]
+        if key in plugins:
+            name, scheme, label = plugins[key].name, "tuned", plugins[key].label
+        else:
+            name, scheme = _RUNS[key]
+            label = CONTROLLERS[key]
         cfg = cfgs[scheme]
-        label = CONTROLLERS[key]
         if key == "nn_paper" and cfgs["paper"] == cfgs["tuned"] and "nn_tuned" in out.keys():
             src = out["nn_tuned"]
             result = TrainingResult(task.name, "paper", cfg.to_mapping(), omega_d)
@@ -221,7 +242,7 @@ def compare(
             knows = REGISTRY[name].knows
             out.runs.append(ControllerRun(key, label, empty, True, 0, note, knows=knows))
             continue
-        learns = REGISTRY[name].learns
+        learns = resolve(name).learns
         count = iterations if learns else min(constant_trials, iterations)
         summary = run_controller(
             task,
@@ -229,7 +250,9 @@ def compare(
             cfg,
             seed,
             count,
-            None if runs_dir is None else Path(runs_dir) / key,
+            None
+            if runs_dir is None
+            else Path(runs_dir) / (plugins[key].slug if key in plugins else key),
             gains=gains_for.get(key),
             initial_state=warm["state"] if key == "law11_warm" else None,
             env=env,
@@ -274,7 +297,7 @@ def cmd_compare(args: Any) -> int:
     keys = args.controllers.split(",") if args.controllers else None
     for k in keys or ():  # refused before any output (compare() checks them too)
         if k not in CONTROLLERS:
-            raise ConfigError("--controllers", k, "one of " + ", ".join(CONTROLLERS))
+            _plugin(k, "--controllers")
     env = make_environment(task)  # plans the trajectory: its errors come before any output
     print(
         f"itnn compare: task {task.name} ({task.source}), {args.iterations} trials per "
@@ -312,7 +335,10 @@ def add_compare_parser(subparsers: Any) -> Any:
     c.add_argument("--out", help="output folder (default: runs/compare/TASK)")
     c.add_argument(
         "--controllers",
-        help="comma-separated subset of: " + ", ".join(CONTROLLERS) + " (default: all)",
+        help="comma-separated subset of: "
+        + ", ".join(CONTROLLERS)
+        + " (default: all), and controllers from outside the package: an installed "
+        "plugin's name or an import path module:factory",
     )
     c.add_argument("--quiet", action="store_true", help="no per-controller lines")
     c.set_defaults(func=cmd_compare)

@@ -380,7 +380,9 @@ def _run_on_ray(
 def cmd_sweep(args: Any) -> int:
     from itnn_mujoco.studies.sweep import load_sweep
 
-    spec = load_sweep(args.spec, iterations=args.iterations)
+    spec = load_sweep(
+        args.spec, iterations=args.iterations, controllers=getattr(args, "controller", None)
+    )
     if args.workers is not None and args.workers < 1:
         from itnn_mujoco.errors import ConfigError
 
@@ -457,6 +459,13 @@ def add_sweep_parser(subparsers: Any) -> Any:
         help="parallel cells on this machine (default: every core; 1: no Ray)",
     )
     s.add_argument("--iterations", type=int, help="trials per cell for every case (a quick look)")
+    s.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="add a controller to every case (a plugin's name or an import path "
+        "mypkg.module:factory; repeatable); the sweep is named SPEC+NAME",
+    )
     s.add_argument("--root", default=str(DEFAULT_ROOT), help="folder of sweep folders")
     s.add_argument("--retry-failed", action="store_true", help="run failed cells again")
     s.add_argument("--quiet", action="store_true", help="no progress bar, no per-cell lines")

@@ -8,7 +8,7 @@ to run each with::
     name = "mine"
     iterations = 150            # trials per cell (a case may override)
     seeds = [0, 1]
-    controllers = ["tuned", "paper", "computed_torque"]
+    controllers = ["tuned", "paper", "computed_torque", "mypkg.pd:make"]
 
     [[cases]]
     name = "jaco"
@@ -23,7 +23,11 @@ of (task, controller configuration, seed), :func:`run_cell` calls
 :func:`~itnn_mujoco.training.runner.train` with ``RunSettings(seed,
 iterations)`` into the cell's run folder. ``computed_torque`` and the other
 other baselines run as ``itnn train --controller NAME`` does
-(:func:`run_controller`). A non-learning controller gives the same trial every
+(:func:`run_controller`), and so does a controller from outside the package:
+an installed plugin's name or an import path ``module:factory`` (a path
+``file.py:factory`` is relative to the spec's folder; docs/controllers.md).
+Its rows name it as the spec does; its cell ids use its short form
+(``factory``, ``file.factory``). A non-learning controller gives the same trial every
 time (identical reset, deterministic physics): ``controller_iterations = {
 computed_torque = 20 }`` gives it fewer trials than the learning cells.
 
@@ -150,6 +154,17 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
+def _controller_digest(name: str) -> str | None:
+    """A digest of a plugin controller's module file (None for the package's own: their
+    code is in :func:`code_digest`), so that a cell of an edited plugin runs again."""
+    if name in NN_CONTROLLERS or name in BASELINE_CONTROLLERS:
+        return None
+    from itnn_mujoco.controllers.registry import resolve
+
+    file = resolve(name).origin
+    return _file_digest(Path(file)) if file and Path(file).is_file() else None
+
+
 def _file_digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
@@ -200,6 +215,7 @@ class Cell:
             "task": self.task.to_mapping(),
             "settings": self.task.controller.to_mapping(),
             "controller": self.controller,
+            "controller_code": _controller_digest(self.controller),
             "seed": self.seed,
             "iterations": self.iterations,
             "record": self.record,
@@ -275,13 +291,18 @@ def _find_spec(path: str | Path) -> Path:
     )
 
 
-def load_sweep(path: str | Path, *, iterations: int | None = None) -> SweepSpec:
+def load_sweep(
+    path: str | Path, *, iterations: int | None = None, controllers: Any = ()
+) -> SweepSpec:
     """Read a sweep spec and expand it into cells (tasks loaded, variants drawn).
 
     Args:
         path: a spec file or the name of a shipped spec (``"suite"``).
         iterations: overrides every case's iteration count (a quick look); the
             sweep is then named ``<name>-i<iterations>`` (its own folder).
+        controllers: controllers added to every case (``itnn sweep --controller``: a
+            plugin's name or an import path, relative to the working directory);
+            the sweep is then named ``<name>+<short name>…`` (its own folder).
 
     Raises:
         ConfigError: a bad key or value (the message names the file and key), a
@@ -294,7 +315,30 @@ def load_sweep(path: str | Path, *, iterations: int | None = None) -> SweepSpec:
         raise ConfigError("<file>", str(file), f"a readable TOML file ({exc})", file) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("<file>", str(file), f"valid TOML ({exc})", file) from None
+    added = []
+    for c in controllers or ():
+        where, colon, attr = c.rpartition(":")
+        if colon and where.endswith(".py"):  # relative to where the command runs
+            c = f"{Path(where).expanduser().resolve()}:{attr}"
+        added.append(_controller_name(c, "--controller", Path.cwd(), None))
+    if added:
+        data = dict(data)
+        top = data.get("controllers", ["tuned"])
+        top = [top] if isinstance(top, str) else list(top)
+        data["controllers"] = top + [c for c in added if c not in top]
+        cases = []
+        for case in data.get("cases") or []:
+            if isinstance(case, dict) and "controllers" in case:
+                own = case["controllers"]
+                own = [own] if isinstance(own, str) else list(own)
+                case = dict(case, controllers=own + [c for c in added if c not in own])
+            cases.append(case)
+        if isinstance(data.get("cases"), list):
+            data["cases"] = cases
     spec = expand(data, source=file, iterations=iterations)
+    if added:
+        suffix = "".join(f"+{_controller_slug(c)}" for c in added)
+        spec = dataclasses.replace(spec, name=f"{spec.name}{suffix}")
     if iterations is not None:
         spec = dataclasses.replace(spec, name=f"{spec.name}-i{iterations}")
     return spec
@@ -331,23 +375,28 @@ def expand(
     for k, v in (("record", record), ("plot", plot)):
         if not isinstance(v, bool):
             raise ConfigError(k, v, "true or false", src)
+    here = src.parent if src else Path.cwd()
     ctrl_iter = data.get("controller_iterations", {})
     if not isinstance(ctrl_iter, dict) or not all(
-        k in BASELINE_CONTROLLERS and isinstance(v, int) and not isinstance(v, bool) and v >= 1
+        k not in NN_CONTROLLERS and isinstance(v, int) and not isinstance(v, bool) and v >= 1
         for k, v in ctrl_iter.items()
     ):
         raise ConfigError(
             "controller_iterations",
             ctrl_iter,
-            "a table of baseline = trials ≥ 1 (" + ", ".join(BASELINE_CONTROLLERS) + ")",
+            "a table of baseline = trials ≥ 1 (" + ", ".join(BASELINE_CONTROLLERS) + ", or a "
+            "plugin controller's name)",
             src,
         )
+    ctrl_iter = {
+        _controller_name(k, "controller_iterations", here, src): v for k, v in ctrl_iter.items()
+    }
     cases = data.get("cases")
     if not isinstance(cases, list) or not cases:
         raise ConfigError("cases", cases, "a non-empty array of [[cases]] tables", src)
     cells: list[Cell] = []
     seen: set[str] = set()
-    here = src.parent if src else Path.cwd()
+    slugs: dict[str, str] = {}  # a cell id's controller part → the controller
     for ci, case in enumerate(cases):
         key = f"cases[{ci}]"
         if not isinstance(case, dict):
@@ -376,13 +425,16 @@ def expand(
         seeds = _list(case.get("seeds", top_seeds), f"{key}.seeds", int, src)
         if any(s < 0 for s in seeds):
             raise ConfigError(f"{key}.seeds", seeds, "integers ≥ 0", src)
-        ctrls = _list(case.get("controllers", top_ctrl), f"{key}.controllers", str, src)
+        given = _list(case.get("controllers", top_ctrl), f"{key}.controllers", str, src)
+        ctrls = [_controller_name(c, f"{key}.controllers", here, src) for c in given]
         for c in ctrls:
-            if c not in NN_CONTROLLERS + BASELINE_CONTROLLERS:
+            slug = _controller_slug(c)
+            if slugs.setdefault(slug, c) != c:
                 raise ConfigError(
                     f"{key}.controllers",
                     c,
-                    "one of " + ", ".join(NN_CONTROLLERS + BASELINE_CONTROLLERS),
+                    f"a controller whose short name {slug!r} no other one has "
+                    f"({slugs[slug]!r} has it)",
                     src,
                 )
         grid = case.get("grid", {})
@@ -427,7 +479,7 @@ def expand(
                         cid = cname
                         cid += f"-v{vi}" if vi is not None else ""
                         cid += f"-g{gi}" if len(points) > 1 else ""
-                        cid += f"-{ctrl}-s{seed}"
+                        cid += f"-{_controller_slug(ctrl)}-s{seed}"
                         cells.append(
                             Cell(
                                 cid,
@@ -447,6 +499,39 @@ def expand(
                             )
                         )
     return SweepSpec(name, str(data.get("description", "")), src, tuple(cells), tuple(cases))
+
+
+def _controller_name(value: str, key: str, here: Path, src: Path | None) -> str:
+    """A spec's controller as a cell holds it: ``tuned``, ``paper``, a registry name, an
+    installed plugin's name or ``module:factory`` (a ``file.py:factory`` made absolute,
+    relative to the spec's folder, so that a worker anywhere finds it)."""
+    from itnn_mujoco.controllers.registry import resolve
+
+    if value in NN_CONTROLLERS:
+        return value
+    where, colon, attr = value.rpartition(":")
+    if colon and where.endswith(".py") and not Path(where).is_absolute():
+        value = f"{(here / where).resolve()}:{attr}"
+    try:
+        kind = resolve(value)
+    except ConfigError as exc:
+        expected = (
+            "tuned, paper, " + exc.expected.removeprefix("one of ")
+            if exc.expected.startswith("one of ")
+            else exc.expected
+        )
+        raise ConfigError(key, value, expected, src) from None
+    if kind.takes_config:  # nn, law11: the spec says tuned or paper
+        raise ConfigError(key, value, "tuned or paper for the NN controller", src)
+    return kind.name
+
+
+def _controller_slug(name: str) -> str:
+    if name in NN_CONTROLLERS:
+        return name
+    from itnn_mujoco.controllers.registry import resolve
+
+    return resolve(name).slug
 
 
 def _toml_value(v: Any) -> str:

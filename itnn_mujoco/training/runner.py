@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from itnn_mujoco.controllers.base import LearningController
 from itnn_mujoco.controllers.nn import make_controller
-from itnn_mujoco.controllers.registry import CONTROLLERS, build, canonical
+from itnn_mujoco.controllers.registry import resolve
 from itnn_mujoco.core.config import ControllerConfig
 from itnn_mujoco.errors import CheckpointError, ConfigError
 from itnn_mujoco.schema import check, doc
@@ -111,27 +111,26 @@ def train(
     Ctrl-C stops after saving what the finished trials produced; the result
     then has fewer records than ``settings.iterations``.
     """
-    name = canonical(controller)
-    kind = CONTROLLERS[name]
+    kind = resolve(controller)
+    name = kind.name
     env = env if env is not None else make_environment(task)
-    if name == "nn":
-        if gains:
-            raise ConfigError("controller nn", gains, "no gains (set controller.* in the task)")
-        ctrl = make_controller(env, config)
-    elif name == "law11":
-        ctrl = build(name, env, config, state=initial_state, **(gains or {}))
+    if kind.takes_state:  # it starts from the state itself (law (11) from (25)'s weights)
+        ctrl = kind.build(env, config, state=initial_state, **(gains or {}))
         initial_state = None
     else:
-        ctrl = build(name, env, config, **(gains or {}))
+        ctrl = kind.build(env, config, **(gains or {}))
     learns = isinstance(ctrl, LearningController)
     if initial_state is not None:
         if not learns:
             raise ConfigError("initial_state", name, "a controller that learns")
         ctrl.load_state_dict(initial_state)
-    if name in ("nn", "law11"):
-        scheme, described = settings.scheme, ctrl.config.to_mapping()
+    runs = config  # the settings the controller runs (law (11): without the modification)
+    if kind.takes_config:
+        runs = getattr(ctrl, "config", config)
+        scheme, described = settings.scheme, runs.to_mapping()
     else:
-        scheme, described = name, ctrl.gains()
+        gains_of = getattr(ctrl, "gains", None)
+        scheme, described = name, dict(gains_of()) if callable(gains_of) else dict(gains or {})
     rng = np.random.default_rng(settings.seed)  # every random draw of the run comes from here
     result = TrainingResult(task.name, scheme, described, config.segments.omega_d)
     run_path = Path(run_dir) if run_dir is not None else None
@@ -169,7 +168,7 @@ def train(
             run_path / "recording.rrd",
             env=env,
             task=task,
-            threshold=float(config.threshold) if name == "nn" and config.modification else None,
+            threshold=float(runs.threshold) if kind.takes_config and runs.modification else None,
             resume=resume,
             records=result.records,
             iterations=planned or settings.iterations,  # colours, heat-map rows
@@ -246,8 +245,12 @@ def train(
         if run_path is not None and result.records:
             summary = result.summary()
             summary["interrupted"] = interrupted
-            if name in ("nn", "law11"):  # from the paper's plain scheme
+            if kind.takes_config:  # from the paper's plain scheme
                 summary["departures"] = list(config.departures)
+            # what `itnn eval` and `itnn reference` rebuild the run from (a run without
+            # a checkpoint too: a controller that does not learn)
+            summary["task_spec"] = run_meta["task_spec"]
+            summary["task_source"] = run_meta["task_source"]
             if task.disturbances.active:
                 summary["disturbances"] = task.disturbances.describe()
             if result.final_eval is not None:

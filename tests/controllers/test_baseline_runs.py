@@ -11,6 +11,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from itnn_mujoco.cli import main
+from itnn_mujoco.controllers.registry import CONTROLLERS
 
 ARGS = ["train", "two_link", "--iterations", "3", "--record-every", "2", "--quiet"]
 
@@ -73,3 +74,23 @@ def test_a_learning_baseline_resumes(runs, capsys):
 def test_law11_run_says_why_it_cannot_start(runs):
     summary = json.loads((runs["law11"] / "summary.json").read_text())
     assert summary["faults"] == 3 and "rank 0 of 2" in summary["note"]
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_eval_rebuilds_a_run_of_every_registry_controller(runs, name, capsys):
+    """``itnn eval RUN`` on a run of each registry entry gives the run's own frozen final
+    trial back (the same controller, settings and learned state), figure for figure."""
+    controller = {"arimoto_ilc": "ilc"}.get(name, name)
+    capsys.readouterr()
+    code = main(["eval", str(runs[controller]), "--json"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    got = json.loads(out.out)
+    final = json.loads((runs[controller] / "summary.json").read_text())["final_eval"]
+    for key in ("reached", "full", "rms_joint_error", "max_joint_error", "fault"):
+        assert got[key] == final[key], (name, key)
+    assert got["trained_iterations"] == 3
+    if name == "law11":  # from zero weights it cannot start: the fault, not an error
+        assert got["reached"] == 0 and "singular coupling" in got["fault"]
+    else:
+        assert got["full"] and not got["fault"]
