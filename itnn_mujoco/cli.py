@@ -573,7 +573,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if kind.takes_config:  # its settings are the config (law (11)'s without the modification)
         ctrl = kind.build(env, cfg)
     else:  # its gains are the config
-        ctrl = kind.build(env, cfg, **(meta.get("config") or {}))
+        ctrl = kind.build(env, cfg, **kind.rebuild_gains(meta.get("config") or {}))
     if (run_dir / "checkpoint.npz").exists():  # it learns: the state it learned
         try:
             ctrl.load_state_dict(arrays)

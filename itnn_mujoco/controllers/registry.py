@@ -90,6 +90,8 @@ class ControllerKind:
         source: where it comes from: ``itnn_mujoco``, ``entry point NAME = VALUE``
             (with its distribution) or ``import path``.
         origin: the file of a plugin's factory (None for the package's own).
+        factory: what ``build`` calls with the gains (a baseline's class, a
+            plugin's factory; None for the NN's).
     """
 
     name: str
@@ -102,6 +104,21 @@ class ControllerKind:
     evaluable: bool = True
     source: str = "itnn_mujoco"
     origin: str | None = None
+    factory: Any = dataclasses.field(default=None, compare=False, repr=False)
+
+    def rebuild_gains(self, recorded: dict[str, Any]) -> dict[str, Any]:
+        """The gains of a run's ``summary.json`` ``config`` that ``build`` takes back
+        (``gains()`` may report derived figures too, e.g. the RBF network's centre count)."""
+        if self.takes_config or self.factory is None:
+            return {}
+        try:
+            params = inspect.signature(self.factory).parameters.values()
+        except (TypeError, ValueError):
+            return dict(recorded)
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            return dict(recorded)
+        names = {p.name for p in params if p.kind is not inspect.Parameter.POSITIONAL_ONLY}
+        return {k: v for k, v in recorded.items() if k in names}
 
     @property
     def slug(self) -> str:
@@ -159,7 +176,12 @@ CONTROLLERS: dict[str, ControllerKind] = {
         ),
         *(
             ControllerKind(
-                cls.name, label, cls.knows, issubclass(cls, LearningBaseline), _baseline(cls)
+                cls.name,
+                label,
+                cls.knows,
+                issubclass(cls, LearningBaseline),
+                _baseline(cls),
+                factory=cls,
             )
             for cls, label in (
                 (PDGravity, "PD + gravity"),
@@ -277,6 +299,7 @@ def _plugin_kind(name: str, factory: Any, source: str) -> ControllerKind:
         takes_config=takes_config,
         source=source,
         origin=origin,
+        factory=factory,
     )
 
 

@@ -86,10 +86,11 @@ def test_eval_rebuilds_a_run_of_every_registry_controller(runs, name, capsys):
     out = capsys.readouterr()
     assert code == 0, out.err
     got = json.loads(out.out)
-    final = json.loads((runs[controller] / "summary.json").read_text())["final_eval"]
+    summary = json.loads((runs[controller] / "summary.json").read_text())
+    final = summary["final_eval"]
     for key in ("reached", "full", "rms_joint_error", "max_joint_error", "fault"):
         assert got[key] == final[key], (name, key)
-    assert got["trained_iterations"] == 3
+    assert got["trained_iterations"] == summary["iterations"]  # a test above resumes one
     if name == "law11":  # from zero weights it cannot start: the fault, not an error
         assert got["reached"] == 0 and "singular coupling" in got["fault"]
     else:
