@@ -104,7 +104,7 @@ def check_decay(
         report_dir: where a failed check's picture goes (default: the temp folder).
 
     Returns:
-        the :class:`~itnn_mujoco.training.reference.CheckResult` (passed), or None
+        the :class:`~itnn_mujoco.training.decay_check.CheckResult` (passed), or None
         after writing the reference.
 
     Raises:
@@ -112,13 +112,8 @@ def check_decay(
             picture's path), or no reference to check against.
         ConfigError: a bad reference file, one of another task, too few trials.
     """
-    from itnn_mujoco.training.reference import (
-        Bands,
-        Reference,
-        check,
-        load_reference,
-        write_reference,
-    )
+    from itnn_mujoco.training.decay_check import check
+    from itnn_mujoco.training.reference import Bands, Reference, load_reference, write_reference
 
     path = Path(reference)
     update = update_requested() if update is None else update

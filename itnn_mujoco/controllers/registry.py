@@ -81,9 +81,11 @@ class ControllerKind:
             ``itnn compare`` runs a controller that does not learn for two
             trials only and repeats the last).
         build: ``(env, config, **gains) → controller``.
-        takes_config: it is built from a ``ControllerConfig`` (the NN's
-            settings, the task's ``[controller]`` table and ``--scheme``); the
-            others take gains (their own defaults where not given) and ignore it.
+        takes_config: it is built from a :class:`ControllerConfig` (the task's
+            ``[controller]`` table, ``--scheme``, ``--set controller.*``); a
+            baseline or plugin has its own gains instead, and only the config's Ω_D
+            (``segments.omega_d``, the precision of ``converged_iteration``)
+            applies to it.
         takes_state: ``build`` takes ``state=`` (a ``state_dict()`` to start from).
         evaluable: ``itnn eval RUN`` can rebuild it from its run folder (the
             checkpoint of one that learns, the recorded gains of one that does not).

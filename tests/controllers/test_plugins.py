@@ -5,8 +5,11 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -52,7 +55,9 @@ class HoldPD:
         return False
 
     def end_trial(self, *, learn=True, reached=None):
-        return Report(self.iteration, self.q_d.shape[0] - 1, self.reached)
+        report = Report(self.iteration, self.q_d.shape[0] - 1, self.reached)
+        self.iteration += learn  # a trial run (learn=False: a frozen evaluation)
+        return report
 
     def gains(self):
         return {"omega": self.omega}
@@ -132,7 +137,7 @@ def test_train_eval_and_compare_with_the_plugin(plugin, tmp_path, capsys):
         == 0
     )
     table = (out / "comparison.md").read_text()
-    assert table.count("plugin hold-PD") == 2 and "NN, law (25), tuned" in table
+    assert table.count("| plugin hold-PD |") == 2 and "| NN, law (25), tuned |" in table
     doc = json.loads((out / "comparison.json").read_text())
     assert "plug_pd" in json.dumps(doc)
 
@@ -178,3 +183,27 @@ def test_a_plugin_gain_it_does_not_take_is_refused(plugin):
     env = make_environment(task)
     with pytest.raises(registry.ConfigError, match="gains its factory takes"):
         registry.build("plug_pd", env, task.controller, zeta=2.0)
+
+
+def test_a_fresh_itnn_process_finds_the_installed_entry_point(plugin, tmp_path):
+    """The console script in a new interpreter (the dist-info on its PYTHONPATH, HOME empty):
+    importlib.metadata finds the entry point without anything done in this process."""
+    itnn = Path(sys.executable).with_name("itnn")
+    env = dict(os.environ, PYTHONPATH=str(plugin), HOME=str(tmp_path / "home"))
+    argv = [str(itnn), "train", "two_link", "--controller", "plug_pd", "--iterations", "2"]
+    argv += ["--quiet", "--no-record", "--runs", str(tmp_path), "--name", "sub"]
+    done = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "sub" / "summary.json").read_text())
+    assert summary["controller"] == "plug_pd" and summary["iterations"] == 2
+
+
+def test_a_plugin_that_does_not_count_its_trials_stops_in_one_line(tmp_path, capsys):
+    """end_trial(learn=True) must add 1 to iteration: one that does not would run forever."""
+    body = PLUGIN.replace("self.iteration += learn", "pass")
+    (tmp_path / "frozen.py").write_text(textwrap.dedent(body))
+    argv = ["train", "two_link", "--iterations", "2", "--quiet", "--no-record"]
+    code = main([*argv, "--controller", f"{tmp_path / 'frozen.py'}:make", "--runs", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert "iteration 0 after trial 0" in err[0] and "end_trial(learn=True) adds 1" in err[0]

@@ -10,15 +10,13 @@ import pytest
 
 from itnn_mujoco.cli import main
 from itnn_mujoco.errors import ConfigError
+from itnn_mujoco.training.decay_check import check, envelope, running_min
 from itnn_mujoco.training.reference import (
     Bands,
     DecayCurve,
     Reference,
-    check,
-    envelope,
     load_reference,
     reference_text,
-    running_min,
     write_reference,
 )
 
