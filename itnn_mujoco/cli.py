@@ -672,7 +672,9 @@ def cmd_reference(args: argparse.Namespace) -> int:
     bands = Bands()
     if out.is_file():  # refreshing a reference keeps the bands someone may have edited
         bands = load_reference(out).bands
-    write_reference(Reference(curve, bands), out, made_from=f"{args.run} -o {args.output}")
+    write_reference(
+        Reference(curve, bands), out, made_from=f"`itnn reference {args.run} -o {args.output}`"
+    )
     conv = "never" if curve.converged is None else f"at trial {curve.converged}"
     print(
         f"itnn reference: {curve.task} ({curve.controller}, {curve.trials} trials, converged "

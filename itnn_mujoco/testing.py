@@ -140,7 +140,14 @@ def check_decay(
     )
     if update:
         bands = existing.bands if existing is not None else Bands()
-        write_reference(Reference(curve, bands), path, made_from=f"(a test, {UPDATE_ENV}=1) {path}")
+        write_reference(
+            Reference(curve, bands),
+            path,
+            made_from=(
+                f"itnn_mujoco.testing.check_decay with {UPDATE_ENV}=1 "
+                f"({curve.task}, {curve.trials} trials, seed {seed})"
+            ),
+        )
         return None
     result = check(curve, existing)
     if result.passed:

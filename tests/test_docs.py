@@ -9,8 +9,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
-# Pages the README links that other branches of issue 30/33 write; checked once they exist.
-PENDING = {"docs/controllers.md", "docs/regression.md", "docs/cluster.md"}
+# Pages the README links that another branch writes (issue 30); checked once they exist.
+PENDING = {"docs/cluster.md"}
 
 
 def _ci_block() -> list[str]:

@@ -1,11 +1,6 @@
-"""The project's error decay, guarded by the tool users get (``itnn_mujoco.testing``).
-
-One short run of every shipped task against its reference in
-``tests/data/decay/<task>.toml`` (made by this very test with
-``ITNN_UPDATE_REFERENCES=1``); beside ``tests/training/test_golden.py``, which
-is bit-identical, these pass on another CPU, BLAS or MuJoCo patch version and
-fail when learning gets slower or stops lower (docs/regression.md).
-"""
+"""``itnn_mujoco.testing``: a run outside a band fails naming the figure, the band and
+the trial; ``ITNN_UPDATE_REFERENCES=1`` writes a reference the same run then passes.
+(The shipped tasks' own references: tests/training/test_decay_references.py.)"""
 
 from __future__ import annotations
 
@@ -13,28 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from itnn_mujoco.testbed.task import shipped_tasks
 from itnn_mujoco.testing import UPDATE_ENV, check_decay
 from itnn_mujoco.training.reference import load_reference
 
 DECAY = Path(__file__).resolve().parent / "data" / "decay"
-
-TRIALS = {  # short runs: the whole file takes ≈ 1 min on 2 cores
-    "two_link": 30,
-    "three_dof": 20,
-    "light_arm": 30,
-    "jaco_pick_place": 8,
-    "panda_pick_place": 8,
-}
-
-
-def test_every_shipped_task_has_a_reference():
-    assert set(TRIALS) == set(shipped_tasks())
-
-
-@pytest.mark.parametrize("task", sorted(TRIALS))
-def test_shipped_task_still_decays_as_its_reference(task, decay_check):
-    decay_check(task, DECAY / f"{task}.toml", iterations=TRIALS[task])
 
 
 def test_a_slower_learning_setting_fails_naming_figure_band_and_trial(tmp_path):

@@ -212,12 +212,16 @@ def check(run: DecayCurve, reference: Reference) -> CheckResult:
     ref, b, src = reference.curve, reference.bands, reference.source or None
     where = f" ({run.source})" if run.source else ""
     if run.task != ref.task or run.identity != ref.identity:
-        what = "another version of it" if run.task == ref.task else f"task {ref.task!r}"
+        what = (
+            f"task {run.task!r}"
+            if run.task != ref.task
+            else f"a changed {ref.task} (its task file or a file it names differs)"
+        )
         raise ConfigError(
             "task",
             f"{run.task} {run.identity}",
             f"a run of the task this reference was made from ({ref.task} {ref.identity}); "
-            f"the run{where} is of {what if run.task != ref.task else 'a changed ' + ref.task}",
+            f"the run{where} is of {what}",
             src,
         )
     if run.controller != ref.controller:

@@ -319,7 +319,7 @@ def reference_text(ref: Reference, *, made_from: str = "") -> str:
     lines = [
         "# An error-decay reference (itnn_mujoco): `itnn check RUN THIS.toml` checks a later",
         "# run against it; docs/regression.md explains the bands.",
-        *([f"# made by `itnn reference {made_from}`"] if made_from else []),
+        *([f"# made by {made_from}"] if made_from else []),
         f"format = {FORMAT}",
         "",
         "[task]",

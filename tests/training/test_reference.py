@@ -188,6 +188,7 @@ def test_check_of_a_slower_run_fails_with_a_table_and_a_picture(runs, tmp_path, 
     assert main(["check", str(runs / "slow"), str(ref)]) == 1
     out, err = capsys.readouterr()
     assert "OUTSIDE" in out and "outside: rms at trial" in out
+    assert "(curve_factor × ref + curve_floor)" in out  # the figure, the trial, the band
     assert "itnn check: failed:" in err and str(runs / "slow" / "decay_check.png") in err
     assert (runs / "slow" / "decay_check.png").stat().st_size > 10_000
 
@@ -199,7 +200,14 @@ def test_check_refuses_a_shorter_run_and_a_bad_file_in_one_line(runs, tmp_path, 
     assert main(["check", str(runs / "short"), str(ref)]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "task.trials = 6: expected a run with at least" in err
-    ref.write_text(ref.read_text().replace('name = "two_link"', "name = 3"))
+    good = ref.read_text()
+    other = good.replace('name = "two_link"', 'name = "three_dof"')  # another task's file
+    ref.write_text(other.replace("identity = ", 'identity = "sha256:0123456789abcdef"  # '))
+    assert main(["check", str(runs / "a"), str(ref)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "expected a run of the task this reference was made from" in err
+    assert "(three_dof sha256:0123456789abcdef)" in err and "is of task 'two_link'" in err
+    ref.write_text(good.replace('name = "two_link"', "name = 3"))
     assert main(["check", str(runs / "a"), str(ref)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (f"itnn check: error: {ref}: task.name = 3: expected the task's name (a string)")
