@@ -8,6 +8,8 @@
                                                     the held-out variants (another seed)
     python scripts/suite.py --spec suite-heldout-3 --out docs/suite_heldout_3.md
                                                     the second held-out set (Jaco, Panda)
+    python scripts/suite.py --spec examples/suite_with_pd_ilc.toml --workers 1 \
+        --out docs/suite_plugin.md                  examples/pd_ilc.py beside the shipped ones
 
 Cells already finished (same task, controller, seed, trials, model file, package code,
 MuJoCo and numpy) are not run again: after a change of the controller's defaults or
@@ -74,6 +76,19 @@ HELDOUT_ARMS = (
 )
 
 
+PLUGIN = (
+    "A controller written outside the package, `examples/pd_ilc.py` (PD feedback + a "
+    "D-type ILC, on the public protocol only: docs/controllers.md), named in the spec by "
+    "its file (`pd_ilc.py:pd_ilc`) beside every shipped controller, on the five shipped "
+    "tasks (two-link, 3-DOF, light 4-DOF, Jaco, Panda; no variants), seed 0, from zero "
+    "weights: short runs (40 trials on the small arms, 15 on the Jaco and the Panda, 3 for "
+    "the model-based baselines, which do not learn), so a learning controller's converged "
+    "trial is only seen where it comes early. The spec is "
+    "`examples/suite_with_pd_ilc.toml`; `itnn sweep examples/suite_with_pd_ilc.toml` runs "
+    "the same cells without writing this page."
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default="suite", help="sweep spec (default: the shipped suite)")
@@ -100,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         "suite-heldout": HELDOUT,
         "suite-heldout-3": HELDOUT3,
         "suite-heldout-arms": HELDOUT_ARMS,
+        "examples/suite_with_pd_ilc.toml": PLUGIN,
     }.get(args.spec, "")
     if args.iterations is not None:
         intro += (

@@ -33,6 +33,18 @@ def _f(v: Any, spec: str = ".3g") -> str:
     return format(v, spec)
 
 
+def _shown(name: Any) -> str:
+    """A controller's name as a page shows it: a plugin file's path relative to the
+    working folder (``examples/pd_ilc.py:pd_ilc``), not this machine's absolute one."""
+    where, sep, attr = str(name).rpartition(":")
+    if not sep or not where.endswith(".py") or not Path(where).is_absolute():
+        return str(name)
+    try:
+        return f"{Path(where).relative_to(Path.cwd()).as_posix()}:{attr}"
+    except ValueError:
+        return f"{Path(where).name}:{attr}"
+
+
 def _num(v: Any) -> float:
     try:
         x = float(v)
@@ -86,7 +98,7 @@ def _stats_table(stats: list[dict[str, Any]]) -> list[str]:
     ]
     for s in stats:
         lines.append(
-            f"| {s['label']} | {s['controller']} | {s['cells']} ({s['ok']} / "
+            f"| {s['label']} | {_shown(s['controller'])} | {s['cells']} ({s['ok']} / "
             f"{s['infeasible']} / {s['failed']}) | {_f(s['conv_median'], '.0f')}, "
             f"{_f(s['conv_worst'], '.0f')} ({s['never']}) | {_f(s['late_median'])}, "
             f"{_f(s['late_worst'])} | {_f(s['worst_after'])} | {s['bursts']} "
@@ -120,7 +132,7 @@ def _cells_table(table: Any) -> list[str]:
             status = f"{status}: {msg[:160]}"
         sb, sa = _num(r.get("saturated_before")), _num(r.get("saturated_after"))
         lines.append(
-            f"| {r['cell']} | {r['task']} | {'; '.join(var) or '—'} | {r['controller']} | "
+            f"| {r['cell']} | {r['task']} | {'; '.join(var) or '—'} | {_shown(r['controller'])} | "
             f"{r['seed']} | {_f(_num(r.get('trials')), '.0f')} | {status} | "
             f"{_f(_num(r.get('converged_iteration')), '.0f')} | {_f(_num(r.get('final_rms')))} | "
             f"{_f(_num(r.get('late_rms')))} | {_f(_num(r.get('worst_after')))} | "
