@@ -12,16 +12,21 @@ each run a fresh `itnn train` in a folder of its own (nothing shared between the
   kernel: the same arithmetic in another order, round-off per step that the
   learning amplifies, as another BLAS or CPU does (must pass);
 - ``threads1``: ``OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1`` (must pass);
+- ``lambda+1%``: ``--set controller.Lambda=10.1`` (every shipped task's Λ is 10 1/s):
+  a 1 % change of a setting moves every trial of the learning, as a physics change
+  of that order (another MuJoCo version) does (must pass);
 - ``worse``: ``--set controller.Lambda=3.0`` (Λ = 3 1/s instead of the task's;
   slower learning: must fail, naming the figure, band and trial).
 
 Prints a Markdown table: task, run, exit code of `itnn check`, its first line
-outside a band (or "passed"), and the worst run/limit ratio of the RMS curve.
+outside a band (or "passed"), and the largest relative difference of the run's RMS
+curve from the reference's. Run again with the same ``--out``, finished runs are reused.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -42,15 +47,26 @@ RUNS = {
     "B": ({}, []),
     "kernel0": ({"ITNN_KERNEL": "0"}, []),
     "threads1": ({"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}, []),
+    "lambda+1%": ({}, ["--set", "controller.Lambda=10.1"]),
     "worse": ({}, ["--set", "controller.Lambda=3.0"]),
 }
 
 
 def _train(task: str, folder: Path, env: dict, extra: list[str]) -> Path:
+    if (folder / "run" / "summary.json").is_file():  # a finished run of an earlier call
+        return folder / "run"
     argv = [ITNN, "train", task, "--iterations", str(TRIALS[task]), "--no-record", "--quiet"]
     argv += ["--runs", str(folder), "--name", "run", *extra]
     subprocess.run(argv, env=dict(os.environ, **env), check=True, capture_output=True)
     return folder / "run"
+
+
+def _max_rel(a: Path, b: Path) -> float:
+    def rms(run: Path) -> list[float]:
+        doc = json.loads((run / "summary.json").read_text())
+        return [r["rms_joint_error"] for r in doc["records"]]
+
+    return max(abs(y - x) / x for x, y in zip(rms(a), rms(b), strict=False))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,8 +76,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out or tempfile.mkdtemp(prefix="itnn-regression-"))
     print(f"runs in {out}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
-    print("| task | trials | run | `itnn check` exit | verdict |")
-    print("|---|---|---|---|---|")
+    print(
+        "| task | trials | run | RMS curve: max relative difference from A "
+        "| `itnn check` exit | verdict |"
+    )
+    print("|---|---|---|---|---|---|")
     t0 = time.perf_counter()
     for task in args.tasks.split(","):
         ref_run = _train(task, out / task / "A", {}, [])
@@ -80,7 +99,10 @@ def main(argv: list[str] | None = None) -> int:
             verdict = outside[0] if outside else "passed"
             if done.returncode not in (0, 1):
                 verdict = done.stderr.strip().splitlines()[-1]
-            row = f"| {task} | {TRIALS[task]} | {name} | {done.returncode} | {verdict} |"
+            rel = _max_rel(ref_run, run)
+            row = (
+                f"| {task} | {TRIALS[task]} | {name} | {rel:.1e} | {done.returncode} | {verdict} |"
+            )
             print(row, flush=True)
     print(f"\n{time.perf_counter() - t0:.0f} s; load {os.getloadavg()[0]:.1f}")
     return 0
