@@ -23,7 +23,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from itnn_mujoco.testbed.task import load_task
-from itnn_mujoco.training import runner
 from itnn_mujoco.training.runner import RunSettings, train
 
 OUT = Path(__file__).parents[1] / "tests" / "data" / "golden_30_trials.json"
@@ -47,21 +46,16 @@ def run(case: str) -> dict:
     task_name, scheme = case.split("/")
     task = load_task(task_name)
     made = {}
-    make = runner.make_controller
 
-    def spy(env, config):
-        made["ctrl"] = make(env, config)
-        return made["ctrl"]
+    def keep(report, rec, ctrl):  # the controller the run trained (after each trial)
+        made["ctrl"] = ctrl
 
-    runner.make_controller = spy
-    try:
-        result = train(
-            task,
-            task.controller.for_scheme(scheme),
-            RunSettings(iterations=30, record=False, scheme=scheme),
-        )
-    finally:
-        runner.make_controller = make
+    result = train(
+        task,
+        task.controller.for_scheme(scheme),
+        RunSettings(iterations=30, record=False, scheme=scheme),
+        on_report=keep,
+    )
     state = made["ctrl"].state_dict()
     entry = {
         "rms": [r.rms_joint_error for r in result.records],
