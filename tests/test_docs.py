@@ -9,8 +9,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
-# Pages the README links that another branch writes (issue 30); checked once they exist.
-PENDING = {"docs/cluster.md"}
+# Pages the README links that other branches write; checked once they exist (none now).
+PENDING: set[str] = set()
 
 
 def _ci_block() -> list[str]:
