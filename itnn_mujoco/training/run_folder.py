@@ -89,14 +89,20 @@ class LoadedRun(NamedTuple):
             ) from None
 
 
-def load_run(run_dir: str | Path) -> LoadedRun:
+def load_run(run_dir: str | Path, *, summary_ok: bool = False) -> LoadedRun:
     """The checkpoint of ``run_dir`` with its task and configuration.
 
+    ``summary_ok``: a run without a checkpoint (a controller that does not
+    learn saves none) is read from its ``summary.json`` instead (``itnn eval``
+    rebuilds such a controller from its recorded gains); its ``arrays`` hold
+    only the trial count.
+
     Raises:
-        ConfigError: ``run_dir`` is a file.
+        ConfigError: ``run_dir`` is a file, or names a controller that is not
+            there any more (a plugin uninstalled).
         CheckpointError: no checkpoint, or one that lacks what a run needs.
     """
-    from itnn_mujoco.controllers.registry import CONTROLLERS, canonical
+    from itnn_mujoco.controllers.registry import resolve
     from itnn_mujoco.core.config import ControllerConfig
     from itnn_mujoco.testbed.task import task_from_mapping
     from itnn_mujoco.training.checkpoint import load_checkpoint
@@ -105,18 +111,34 @@ def load_run(run_dir: str | Path) -> LoadedRun:
     ckpt = run_dir / "checkpoint.npz"
     if run_dir.exists() and not run_dir.is_dir():
         raise ConfigError("run folder", str(run_dir), "a folder written by itnn train")
-    arrays, meta = load_checkpoint(ckpt)
+    summary_path = run_dir / "summary.json"
+    if summary_ok and not ckpt.exists() and summary_path.is_file():
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise CheckpointError(f"{summary_path}: unreadable ({exc})") from None
+        if not isinstance(summary, dict) or "task_spec" not in summary:
+            raise CheckpointError(
+                f"{ckpt}: missing, and {summary_path} does not say how to rebuild the run "
+                "(no task_spec: written by an older itnn)"
+            )
+        arrays: dict[str, Any] = {"iteration": summary.get("iterations", 0)}
+        meta = {k: summary.get(k) for k in ("task_spec", "task_source", "config", "settings")}
+        meta["controller"] = summary.get("controller", "nn")
+        ckpt = summary_path
+    else:
+        arrays, meta = load_checkpoint(ckpt)
     try:
         task = task_from_mapping(meta["task_spec"], source=meta.get("task_source"))
-        controller = canonical(meta.get("controller", "nn"))
-        if CONTROLLERS[controller].takes_config:
+        kind = resolve(meta.get("controller", "nn"))
+        if kind.takes_config:
             cfg = ControllerConfig.from_mapping(meta["config"], source=ckpt)
-        else:  # a baseline: its gains are meta["config"]; Ω_D is the task's
+        else:  # a baseline's or plugin's gains are meta["config"]; Ω_D is the task's
             cfg = task.controller.for_scheme("tuned")
     except (KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{ckpt}: incomplete checkpoint (no {exc})") from None
     done = int(arrays.get("iteration", 0))
-    return LoadedRun(run_dir, arrays, meta, task, cfg, controller, done)
+    return LoadedRun(run_dir, arrays, meta, task, cfg, kind.name, done)
 
 
 def check_continuation(
