@@ -114,7 +114,8 @@ def _number(v: Any) -> bool:
 def task_identity(task_spec: dict[str, Any]) -> str:
     """A digest of what a task *is*, apart from the controller's settings: its mapping
     without the ``[controller]`` table and its name, with every file it names replaced by
-    the file's name and content digest (two clones, or two machines, give the same one)."""
+    the file's name and content digest, and every folder by its name and a digest of its
+    files (two clones, or two machines, give the same one: no absolute path enters it)."""
 
     def norm(v: Any) -> Any:
         if isinstance(v, dict):
@@ -125,6 +126,12 @@ def task_identity(task_spec: dict[str, Any]) -> str:
             p = Path(v)
             if p.is_file():
                 return f"{p.name}:{hashlib.sha256(p.read_bytes()).hexdigest()[:16]}"
+            if p.is_dir():  # an asset folder: its files' relative names and contents
+                h = hashlib.sha256()
+                for f in sorted(q for q in p.rglob("*") if q.is_file()):
+                    h.update(f.relative_to(p).as_posix().encode())
+                    h.update(hashlib.sha256(f.read_bytes()).digest())
+                return f"{p.name}/:{h.hexdigest()[:16]}"
         return v
 
     doc = {k: v for k, v in task_spec.items() if k not in ("controller", "name")}

@@ -140,7 +140,7 @@ def train(
             raise ConfigError("--resume", None, "a run folder of a controller that learns")
         arrays, meta = load_checkpoint(ckpt_path)
         stored = meta.get("config")
-        if isinstance(stored, Mapping):  # written before a setting was removed: as today
+        if kind.takes_config and isinstance(stored, Mapping):  # as it reads today
             stored = without_removed(stored)
         check_continuation(  # the CLI's check of --iterations, for every caller
             run_path,

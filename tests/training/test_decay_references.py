@@ -24,6 +24,12 @@ TRIALS = {  # short runs (docs/regression.md: the measured time of this file)
     "light_arm": 30,
     "jaco_pick_place": 10,
     "panda_pick_place": 10,
+    # the arms never seen (issue 32): they do not converge yet; the reference guards
+    # that their early training gets no worse
+    "ur5e_loop": 10,
+    "ur3e_loop": 10,
+    "gen3_loop": 10,
+    "panda_no_armature": 10,
 }
 
 

@@ -17,6 +17,7 @@ from itnn_mujoco.training.reference import (
     Reference,
     load_reference,
     reference_text,
+    task_identity,
     write_reference,
 )
 
@@ -211,3 +212,18 @@ def test_check_refuses_a_shorter_run_and_a_bad_file_in_one_line(runs, tmp_path, 
     assert main(["check", str(runs / "a"), str(ref)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (f"itnn check: error: {ref}: task.name = 3: expected the task's name (a string)")
+
+
+def test_a_task_identity_holds_no_absolute_path(tmp_path):
+    """Two clones (or venvs) at different paths give the same identity for a task whose
+    files and asset folder hold the same bytes; a changed byte in the folder changes it."""
+    specs = []
+    for where in ("a", "b"):
+        assets = tmp_path / where / "assets"
+        (assets / "meshes").mkdir(parents=True)
+        (assets / "meshes" / "link.stl").write_bytes(b"solid link")
+        (tmp_path / where / "arm.xml").write_text("<mujoco/>")
+        specs.append({"robot": {"model": str(tmp_path / where / "arm.xml"), "assets": str(assets)}})
+    assert task_identity(specs[0]) == task_identity(specs[1])
+    (tmp_path / "b" / "assets" / "meshes" / "link.stl").write_bytes(b"solid link2")
+    assert task_identity(specs[0]) != task_identity(specs[1])
