@@ -20,8 +20,9 @@ training (NaN, MuJoCo instability) is not an error: the trial is cut, a line
 on stderr says so, and the run goes on. ``itnn check`` exits with 1 when the
 run falls outside a band of the reference (a test that failed).
 
-Size: the ``itnn`` command (about 750 lines): one parser and one handler
-per subcommand; each handler only calls the library.
+Size: the ``itnn`` command (about 950 lines): one parser and one handler
+per subcommand (train, eval, compare, sweep, view, reference, check, …); each
+handler only calls the library.
 """
 
 from __future__ import annotations

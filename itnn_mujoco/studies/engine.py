@@ -46,6 +46,10 @@ its token on the driver, from any of Ray's sources (``RAY_AUTH_TOKEN``,
 ``RAY_AUTH_TOKEN_PATH``, ``~/.ray/auth_token``; docs/cluster.md). A local
 instance gets a token made for it, held in this process's environment for the
 instance's lifetime, unless one is set up: nothing is written to the home folder.
+
+Size: about 760 lines: the resumable table, the serial path, the warm Ray actors and
+the cluster checks (address, token) share the cell's key and row; apart, each would
+re-derive them.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ parameters, overrides, controller, seed, iterations) and its figures:
   reached or its motion planned: ``message`` gives the planner's reason)
   or ``failed`` (the run raised: ``message`` gives the exception).
 
-Size: the spec, its validation and the cell function (about 550 lines):
+Size: the spec, its validation and the cell function (about 730 lines):
 the spec's error messages need the same tables the cells are built from.
 """
 

@@ -31,8 +31,10 @@ model to the controllers given one (:meth:`PickPlaceEnvironment.model_access`,
 (:meth:`~PickPlaceEnvironment.set_payload_mass`,
 :meth:`~PickPlaceEnvironment.perturb_initial_state`). The modules it uses are
 given its parts (model, data, addresses), never the environment, so none of
-them imports this one. (≈ 590 lines: the composer Task and the Environment are
-one plant, its dm_env path and its fast path side by side.)
+them imports this one.
+
+Size: about 620 lines: the composer Task and the Environment are
+one plant, its dm_env path and its fast path side by side.
 """
 
 from __future__ import annotations
