@@ -28,9 +28,9 @@ def jit(fn):
     if numba is None:  # pragma: no cover
         return fn
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
     except RuntimeError:  # no writable cache location at all: compile per process
-        return numba.njit(cache=False, nogil=True)(fn)
+        return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
 
 
 # ------------------------------------------------------ one-sided Jacobi SVD
@@ -48,21 +48,35 @@ def jacobi(A, V, s, want_v=True):  # pragma: no cover (compiled)
         for j in range(q):
             V[i, j] = 1.0 if i == j else 0.0
     tol = r * _EPS
+    # s holds the squared column norms while sweeping, −1 where a rotation made one stale:
+    # a column not rotated since keeps its norm (the same sum, in the same order)
+    for j in range(q):
+        s[j] = -1.0
     converged = False
     for _ in range(_MAX_SWEEPS):
         rotated = False
         for i in range(q - 1):
             for j in range(i + 1, q):
-                a = 0.0
-                b = 0.0
+                a = s[i]
+                if a < 0.0:
+                    a = 0.0
+                    for t in range(r):
+                        a += A[t, i] * A[t, i]
+                    s[i] = a
+                b = s[j]
+                if b < 0.0:
+                    b = 0.0
+                    for t in range(r):
+                        b += A[t, j] * A[t, j]
+                    s[j] = b
                 g = 0.0
                 for t in range(r):
-                    a += A[t, i] * A[t, i]
-                    b += A[t, j] * A[t, j]
                     g += A[t, i] * A[t, j]
                 if g == 0.0 or abs(g) <= tol * math.sqrt(a * b):
                     continue
                 rotated = True
+                s[i] = -1.0
+                s[j] = -1.0
                 zeta = (b - a) / (2.0 * g)
                 if abs(zeta) > 1e150:
                     tn = 0.5 / zeta
@@ -86,9 +100,11 @@ def jacobi(A, V, s, want_v=True):  # pragma: no cover (compiled)
             converged = True
             break
     for j in range(q):
-        a = 0.0
-        for t in range(r):
-            a += A[t, j] * A[t, j]
+        a = s[j]
+        if a < 0.0:
+            a = 0.0
+            for t in range(r):
+                a += A[t, j] * A[t, j]
         s[j] = math.sqrt(a)
     # sort largest first (selection sort: ties keep their order, so Ĝ = 0 gives U = V = I)
     for i in range(q - 1):
@@ -174,6 +190,9 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
             V[i, j] = 1.0 if i == j else 0.0
             big = max(big, abs(S[i, j]))
     tiny = _EPS * _EPS * big  # max |s_ij| ≤ ‖S‖_F ≤ n max |s_ij| (no overflow in squares)
+    # lam holds √|s_ii| while sweeping (a rotation (p, q) changes only s_pp and s_qq)
+    for i in range(n):
+        lam[i] = math.sqrt(abs(S[i, i]))
     converged = False
     for _ in range(_MAX_SWEEPS):
         rotated = False
@@ -182,7 +201,7 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
                 apq = S[p, q]
                 app = S[p, p]
                 aqq = S[q, q]
-                if abs(apq) <= tiny or abs(apq) <= _EPS * math.sqrt(abs(app)) * math.sqrt(abs(aqq)):
+                if abs(apq) <= tiny or abs(apq) <= _EPS * lam[p] * lam[q]:
                     continue
                 rotated = True
                 theta = (aqq - app) / (2.0 * apq)
@@ -203,6 +222,8 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
                         S[q, r] = S[r, q]
                 S[p, p] = app - t * apq
                 S[q, q] = aqq + t * apq
+                lam[p] = math.sqrt(abs(S[p, p]))
+                lam[q] = math.sqrt(abs(S[q, q]))
                 S[p, q] = 0.0
                 S[q, p] = 0.0
                 for r in range(n):  # V ← V J
