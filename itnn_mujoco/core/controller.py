@@ -112,6 +112,7 @@ class IterativeNNController:
         self._ws = _kernel.Workspace(n, self.basis.size, problem.m) if self.uses_kernel else None
         self._kstep: tuple = ()  # the compiled step's arguments (a StepArgs' fields)
         self._kobs: tuple = ()  # and observing's (an ObserveArgs'), per trial
+        self._kact = self._kobserve_act = None  # their entry points (kernel.bound), per trial
 
     def stage(self, name: str) -> Stage | None:
         """The stage of departure ``name`` (its config field), or None if it is off."""
@@ -191,14 +192,18 @@ class IterativeNNController:
         for s in self.stages:
             s.start_trial(self, tr)
         if self._ws is not None:  # the compiled step's arguments for this trial
-            self._kstep, self._kobs = _kernel.pack(self, tr, self._ws)
+            self._kstep, self._kobs = st, ob = _kernel.pack(self, tr, self._ws)
+            u, x = np.zeros(n), np.zeros(self.problem.m)  # typed as act's and observe's
+            self._kact = _kernel.bound(_kernel.control_step, 0, x, st)
+            self._kobserve_act = _kernel.bound(_kernel.observe_act, 0, u, x, True, ob, st)
         return h
 
     def act(self, k: int, x: np.ndarray) -> np.ndarray:
         """The control at instant k for state x(k, i) (law (25), or (11))."""
         if self._ws is not None:
-            x = np.asarray(x, dtype=float)
-            if _kernel.control_step(k, x, self._kstep) == _kernel.OK:
+            x = np.ascontiguousarray(x, dtype=float)
+            step = self._kact if x.ndim == 1 else _kernel.control_step  # (else: numba's check)
+            if step(int(k), x, self._kstep) == _kernel.OK:
                 return self._ws.u.copy()
             # singular or not handled by the kernel: the reference decides (and raises)
         return self._act_numpy(k, x)
@@ -286,10 +291,11 @@ class IterativeNNController:
                 return self._trial.stopped, None
             return False, self._act_numpy(k + 1, x_next)
         tr = self._trial
-        x_next = np.asarray(x_next, dtype=float)
-        stop, status, _ = _kernel.observe_act(
-            k, np.asarray(u_applied, dtype=float), x_next, act_next, self._kobs, self._kstep
-        )
+        x_next = np.ascontiguousarray(x_next, dtype=float)
+        u_applied = np.ascontiguousarray(u_applied, dtype=float)
+        # the entry point bound at start_trial for 1-D vectors (else numba's dispatch checks)
+        step = self._kobserve_act if x_next.ndim == 1 == u_applied.ndim else _kernel.observe_act
+        stop, status, _ = step(int(k), u_applied, x_next, bool(act_next), self._kobs, self._kstep)
         tr.reached = k + 1
         if stop:
             tr.stopped = True

@@ -87,6 +87,7 @@ __all__ = [
     "StepArgs",
     "Workspace",
     "available",
+    "bound",
     "control_step",
     "covers",
     "enabled",
@@ -105,6 +106,23 @@ def available() -> bool:
 def enabled() -> bool:
     """Whether the kernel is to be used: numba present and ``ITNN_KERNEL`` not ``0``."""
     return available() and os.environ.get("ITNN_KERNEL", "1").strip() not in ("0", "false", "no")
+
+
+def bound(fn, *args):
+    """The compiled entry point of ``fn`` (a step function) for arguments of the types
+    of ``args``, compiled (or loaded from the cache) if not yet.
+
+    Calling it skips numba's dispatch (typing every argument, then choosing the
+    overload): about 1 µs a call with a step's ~30 packed arguments, measured. It
+    checks no type: the caller passes arguments typed as ``args`` (the same packed
+    tuples; k an int, vectors 1-D C-contiguous float64).
+    """
+    if numba is None:  # pragma: no cover
+        return fn
+    sig = tuple(numba.typeof(a) for a in args)
+    if sig not in fn.overloads:
+        fn.compile(sig)
+    return fn.overloads[sig].entry_point
 
 
 def pack(ctrl, trial, ws: Workspace) -> tuple[tuple, tuple]:
