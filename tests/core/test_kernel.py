@@ -420,3 +420,36 @@ def test_full_trial_agrees_as_round_off_does(task_name, warmup, rule):
         print(f"{task_name} {rule} {name}: kernel {diff:.2e}, one ulp of W {one_ulp:.2e}")
         assert diff <= max(30 * one_ulp, 1e-13), name
         assert diff <= 1e-8, name
+
+
+def test_act_and_observe_act_read_a_state_in_any_layout_bit_for_bit():
+    """The entry points bound at start_trial (kernel.bound) take 1-D C float64 vectors: a
+    list, a strided view or an integer-free copy of the same numbers gives the same control
+    bit for bit, and the same as the numpy reference to round-off."""
+    rng = np.random.default_rng(7)
+    n = 6
+    prob, ref, ker = controllers(n, BasisConfig(kind="taylor", scale=(0.05, 0.5)), rng, floor=1.0)
+    k = 4
+    set_instant(
+        (ref, ker), k, with_singular_values(n, np.linspace(3.0, 0.5, n), rng), rng, 1 + 2 * n
+    )
+    x = prob.x_d[k] + rng.normal(size=prob.m) * 1e-3
+    ref.start_trial()
+    u_ref = ref.act(k, x)
+    ker.start_trial()
+    u = ker.act(k, x)
+    np.testing.assert_allclose(u, u_ref, rtol=0, atol=1e-13 * np.abs(u_ref).max())
+    strided = np.repeat(x, 2)[::2]
+    assert not strided.flags.c_contiguous
+    for variant in (list(x), strided, tuple(x)):
+        ker.start_trial()
+        assert np.array_equal(ker.act(k, variant), u)
+    # observe(k − 1) then act(k): the same control from a strided x and a list u
+    u_prev = rng.normal(size=n)
+    ker.start_trial()
+    stop, u_obs = ker.observe_act(k - 1, u_prev, x)
+    assert not stop and np.array_equal(u_obs, u)
+    ker.start_trial()
+    stop, u_obs2 = ker.observe_act(k - 1, list(u_prev), strided)
+    assert not stop and np.array_equal(u_obs2, u)
+    assert np.array_equal(ker._trial.u[k - 1], u_prev) and np.array_equal(ker._trial.x[k], x)
