@@ -33,7 +33,10 @@ reference to round-off (``tests/core/test_kernel.py``). What it does differently
   (the caller's Cholesky factors: two triangular solves more) and its
   excitation d(k) is added to the control;
 - observe (the error of the next sample) and act (the control at it) fused in
-  one call for a trial loop (:func:`observe_act`).
+  one call for a trial loop (:func:`observe_act`);
+- the controller calls both through their compiled entry points, bound once per
+  trial for its argument types (:func:`bound`): numba's dispatch, which types
+  every one of the ~30 packed arguments at each call, runs once per trial.
 
 Covered (:func:`covers`; anything else runs the numpy path): every basis kind,
 and every rule of :mod:`~itnn_mujoco.core.rules` whose ``compiled`` is true (law
