@@ -23,14 +23,23 @@ _EPS = 2.220446049250313e-16
 _MAX_SWEEPS = 60
 
 
-def jit(fn):
-    """numba.njit, cached on disk (see the package docstring); the function itself without numba."""
+def jit(fn=None, *, inline: str = "never"):
+    """numba.njit, cached on disk (see the package docstring); the function itself without numba.
+
+    ``error_model="numpy"``: a division needs no zero check (none of these divides by
+    zero: each guards its divisors), so the loops compile tighter; results unchanged.
+    ``inline="always"``: the body is inlined into its callers at numba's level, so that
+    sizes the caller passes as constants become compile-time constants there.
+    """
+    if fn is None:
+        return lambda f: jit(f, inline=inline)
     if numba is None:  # pragma: no cover
         return fn
+    opts = {"nogil": True, "error_model": "numpy", "inline": inline}
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, **opts)(fn)
     except RuntimeError:  # no writable cache location at all: compile per process
-        return numba.njit(cache=False, nogil=True)(fn)
+        return numba.njit(cache=False, **opts)(fn)
 
 
 # ------------------------------------------------------ one-sided Jacobi SVD
@@ -42,27 +51,55 @@ def jacobi(A, V, s, want_v=True):  # pragma: no cover (compiled)
     orthogonal, so that A_in = U S Vᵀ (V left as the identity, not
     accumulated, unless ``want_v``). Returns False if the sweeps did not
     converge.
+
+    The square 6 × 6 and 7 × 7 cases (Ĝ of the 6- and 7-joint arms) run the same
+    code with the size a compile-time constant (its loops unrolled: the same
+    operations in the same order, about a fifth faster).
     """
     r, q = A.shape
+    if r == 6 and q == 6:
+        return _jacobi(A, V, s, want_v, 6, 6)
+    if r == 7 and q == 7:
+        return _jacobi(A, V, s, want_v, 7, 7)
+    return _jacobi(A, V, s, want_v, r, q)
+
+
+@jit(inline="always")
+def _jacobi(A, V, s, want_v, r, q):  # pragma: no cover (compiled)
+    """:func:`jacobi` for A of shape (r, q)."""
     for i in range(q):
         for j in range(q):
             V[i, j] = 1.0 if i == j else 0.0
     tol = r * _EPS
+    # s holds the squared column norms while sweeping, −1 where a rotation made one stale:
+    # a column not rotated since keeps its norm (the same sum, in the same order)
+    for j in range(q):
+        s[j] = -1.0
     converged = False
     for _ in range(_MAX_SWEEPS):
         rotated = False
         for i in range(q - 1):
             for j in range(i + 1, q):
-                a = 0.0
-                b = 0.0
+                a = s[i]
+                if a < 0.0:
+                    a = 0.0
+                    for t in range(r):
+                        a += A[t, i] * A[t, i]
+                    s[i] = a
+                b = s[j]
+                if b < 0.0:
+                    b = 0.0
+                    for t in range(r):
+                        b += A[t, j] * A[t, j]
+                    s[j] = b
                 g = 0.0
                 for t in range(r):
-                    a += A[t, i] * A[t, i]
-                    b += A[t, j] * A[t, j]
                     g += A[t, i] * A[t, j]
                 if g == 0.0 or abs(g) <= tol * math.sqrt(a * b):
                     continue
                 rotated = True
+                s[i] = -1.0
+                s[j] = -1.0
                 zeta = (b - a) / (2.0 * g)
                 if abs(zeta) > 1e150:
                     tn = 0.5 / zeta
@@ -86,9 +123,11 @@ def jacobi(A, V, s, want_v=True):  # pragma: no cover (compiled)
             converged = True
             break
     for j in range(q):
-        a = 0.0
-        for t in range(r):
-            a += A[t, j] * A[t, j]
+        a = s[j]
+        if a < 0.0:
+            a = 0.0
+            for t in range(r):
+                a += A[t, j] * A[t, j]
         s[j] = math.sqrt(a)
     # sort largest first (selection sort: ties keep their order, so Ĝ = 0 gives U = V = I)
     for i in range(q - 1):
@@ -166,14 +205,28 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
     are then as accurate as the data) or |s_pq| ≤ ε² max |s_ij| (by Weyl it moves
     no eigenvalue by more than that). lam ascending (as numpy.linalg.eigh),
     V's columns with them. Returns False if the sweeps did not converge.
+    For n = 6 and 7 the size is a compile-time constant (as :func:`jacobi`).
     """
     n = S.shape[0]
+    if n == 6:
+        return _sym_eig(S, V, lam, 6)
+    if n == 7:
+        return _sym_eig(S, V, lam, 7)
+    return _sym_eig(S, V, lam, n)
+
+
+@jit(inline="always")
+def _sym_eig(S, V, lam, n):  # pragma: no cover (compiled)
+    """:func:`sym_eig` for S of shape (n, n)."""
     big = 0.0
     for i in range(n):
         for j in range(n):
             V[i, j] = 1.0 if i == j else 0.0
             big = max(big, abs(S[i, j]))
     tiny = _EPS * _EPS * big  # max |s_ij| ≤ ‖S‖_F ≤ n max |s_ij| (no overflow in squares)
+    # lam holds √|s_ii| while sweeping (a rotation (p, q) changes only s_pp and s_qq)
+    for i in range(n):
+        lam[i] = math.sqrt(abs(S[i, i]))
     converged = False
     for _ in range(_MAX_SWEEPS):
         rotated = False
@@ -182,7 +235,7 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
                 apq = S[p, q]
                 app = S[p, p]
                 aqq = S[q, q]
-                if abs(apq) <= tiny or abs(apq) <= _EPS * math.sqrt(abs(app)) * math.sqrt(abs(aqq)):
+                if abs(apq) <= tiny or abs(apq) <= _EPS * lam[p] * lam[q]:
                     continue
                 rotated = True
                 theta = (aqq - app) / (2.0 * apq)
@@ -203,6 +256,8 @@ def sym_eig(S, V, lam):  # pragma: no cover (compiled)
                         S[q, r] = S[r, q]
                 S[p, p] = app - t * apq
                 S[q, q] = aqq + t * apq
+                lam[p] = math.sqrt(abs(S[p, p]))
+                lam[q] = math.sqrt(abs(S[q, q]))
                 S[p, q] = 0.0
                 S[q, p] = 0.0
                 for r in range(n):  # V ← V J
