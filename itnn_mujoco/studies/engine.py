@@ -46,6 +46,10 @@ its token on the driver, from any of Ray's sources (``RAY_AUTH_TOKEN``,
 ``RAY_AUTH_TOKEN_PATH``, ``~/.ray/auth_token``; docs/cluster.md). A local
 instance gets a token made for it, held in this process's environment for the
 instance's lifetime, unless one is set up: nothing is written to the home folder.
+
+Size: about 760 lines: the resumable table, the serial path, the warm Ray actors and
+the cluster checks (address, token) share the cell's key and row; apart, each would
+re-derive them.
 """
 
 from __future__ import annotations
@@ -661,7 +665,9 @@ def _run_on_ray(
 def cmd_sweep(args: Any) -> int:
     from itnn_mujoco.studies.sweep import load_sweep
 
-    spec = load_sweep(args.spec, iterations=args.iterations)
+    spec = load_sweep(
+        args.spec, iterations=args.iterations, controllers=getattr(args, "controller", None)
+    )
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "an integer ≥ 1")
     folder = sweep_dir(spec, args.root)
@@ -746,6 +752,13 @@ def add_sweep_parser(subparsers: Any) -> Any:
         "with --address: at most N cells at once (default: one per CPU of the cluster)",
     )
     s.add_argument("--iterations", type=int, help="trials per cell for every case (a quick look)")
+    s.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="add a controller to every case (a plugin's name or an import path "
+        "mypkg.module:factory; repeatable); the sweep is named SPEC+NAME",
+    )
     s.add_argument("--root", default=str(DEFAULT_ROOT), help="folder of sweep folders")
     s.add_argument("--retry-failed", action="store_true", help="run failed cells again")
     s.add_argument("--quiet", action="store_true", help="no progress bar, no per-cell lines")

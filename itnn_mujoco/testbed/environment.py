@@ -31,8 +31,10 @@ model to the controllers given one (:meth:`PickPlaceEnvironment.model_access`,
 (:meth:`~PickPlaceEnvironment.set_payload_mass`,
 :meth:`~PickPlaceEnvironment.perturb_initial_state`). The modules it uses are
 given its parts (model, data, addresses), never the environment, so none of
-them imports this one. (≈ 590 lines: the composer Task and the Environment are
-one plant, its dm_env path and its fast path side by side.)
+them imports this one.
+
+Size: about 620 lines: the composer Task and the Environment are
+one plant, its dm_env path and its fast path side by side.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from dm_control.composer.observation import observable
 from dm_env import specs
 
 from itnn_mujoco.errors import ConfigError, ItnnError, ModelError, SimulationError
+from itnn_mujoco.testbed import compiled as _compiled
 from itnn_mujoco.testbed.arm_model import ArmModel
 from itnn_mujoco.testbed.arm_trace import ArmTrace
 from itnn_mujoco.testbed.physics_edits import offset_joint_positions, set_body_mass
@@ -133,6 +136,20 @@ class PickPlaceTask(composer.Task):
         self._dof = _slice_or_index(self.index.dof_adr)
         if self._finger_targets is not None:
             self._finger_ctrl = _slice_or_index(self.index.finger_actuator_ids)
+        # a held view of mjData.ctrl (its buffer never moves): each `data.ctrl` makes a
+        # new array object
+        self._ctrl = data.ctrl
+        self._last_target = 0 if self._finger_targets is None else len(self._finger_targets) - 1
+        # the compiled control write (or its numpy twin): ids as int64 arrays, an empty
+        # target table without fingers
+        self._write, _ = _compiled.bound()
+        self._arm_ids = np.ascontiguousarray(self.index.actuator_ids, dtype=np.int64)
+        self._finger_ids = np.ascontiguousarray(self.index.finger_actuator_ids, dtype=np.int64)
+        if self._finger_targets is None:
+            self._targets = np.zeros((1, 0))
+            self._finger_ids = np.zeros(0, dtype=np.int64)
+        else:
+            self._targets = np.ascontiguousarray(self._finger_targets, dtype=float)
 
     def initialize_episode(self, physics, random_state) -> None:
         """The identical reset: the same state, warm start and controls every episode."""
@@ -210,16 +227,21 @@ class PickPlaceTask(composer.Task):
     # -- the action -----------------------------------------------------------
     def apply_action(self, action: np.ndarray) -> np.ndarray:
         """Clip the torques, write them and the finger targets of instant k into ctrl."""
-        data = self._data
-        assert data is not None and self._applied is not None
-        # np.maximum/np.minimum: a third of np.clip's cost on (n,) arrays
-        np.minimum(np.maximum(action, self._lo, out=self._applied), self._hi, out=self._applied)
-        data.ctrl[self._arm_ctrl] = self._applied
-        if self._finger_targets is not None:
-            data.ctrl[self._finger_ctrl] = self._finger_targets[
-                min(self.k, len(self._finger_targets) - 1)
-            ]
-        return self._applied
+        applied = self._applied
+        assert applied is not None
+        row = min(self.k, self._last_target) if self._finger_targets is not None else -1
+        self._write(
+            np.asarray(action, dtype=float),
+            self._lo,
+            self._hi,
+            applied,
+            self._ctrl,
+            self._arm_ids,
+            self._targets,
+            row,
+            self._finger_ids,
+        )
+        return applied
 
     # -- observables ------------------------------------------------------------
     def _make_observables(self) -> collections.OrderedDict:
@@ -332,6 +354,12 @@ class PickPlaceEnvironment(composer.Environment):
         self._x_d: np.ndarray | None = None
         # held views of mjData.warning: 0.07 µs a read instead of 0.75 µs
         self._warnings = tuple(self._d.warning[i] for i in _BAD_WARNINGS)
+        # the state x = (q, q̇) read from held views of qpos and qvel, compiled
+        _, self._read = _compiled.bound()
+        self._qpos_v, self._qvel_v = self._d.qpos, self._d.qvel
+        self._qadr = np.ascontiguousarray(task.index.qpos_adr, dtype=np.int64)
+        self._dadr = np.ascontiguousarray(task.index.dof_adr, dtype=np.int64)
+        self._N = task.trajectory.N if task.trajectory is not None else 0
 
     # -- dm_env ---------------------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
@@ -438,15 +466,15 @@ class PickPlaceEnvironment(composer.Environment):
         if self._nsub > 1:
             mujoco.mj_step(m, d, self._nsub - 1)
         mujoco.mj_step1(m, d)
-        task.k += 1
+        k = task.k = task.k + 1
         w = self._warnings
         if w[0].number or w[1].number or w[2].number or w[3].number:
             raise SimulationError(
                 f"{self.spec.where()}: the simulation became invalid in the step of instant "
-                f"k={task.k - 1} (a torque or the state was NaN, infinite or diverging: MuJoCo "
+                f"k={k - 1} (a torque or the state was NaN, infinite or diverging: MuJoCo "
                 "reset it)"
             )
-        self._reset_next_step = task.k >= self.trajectory.N
+        self._reset_next_step = k >= self._N
         return applied
 
     def applied_torque(self) -> np.ndarray:
@@ -512,15 +540,17 @@ class PickPlaceEnvironment(composer.Environment):
         self.reset_physics()
         if offset is not None:
             self.perturb_initial_state(offset)
-        d, t = self._d, self._pp
-        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+        return self._state()
 
     def step_state(self, k: int, u: np.ndarray) -> np.ndarray:
         """One control step with torque u (see :meth:`step_torque`); x(k+1) = (q, q̇)."""
         del k  # the environment counts its own instants
         self.step_torque(u)
-        d, t = self._d, self._pp
-        return np.concatenate((d.qpos[t._qpos], d.qvel[t._dof]))
+        return self._state()
+
+    def _state(self) -> np.ndarray:
+        """x = (q, q̇) now, a new (2n,) array."""
+        return self._read(self._qpos_v, self._qadr, self._qvel_v, self._dadr)
 
     def new_trace(self, capture: bool) -> ArmTrace:
         """Tool and box positions per sample (and, with ``capture``, every body's pose)."""
