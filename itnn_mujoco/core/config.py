@@ -78,6 +78,10 @@ setting                paper      tuned       departure
 =====================  =========  ==========  =================================
 
 docs/algorithm.md §9 gives the reasoning and the measurements.
+
+Size: about 620 lines: one validated config, as the project keeps it; every field
+carries its documentation, and the scheme rule (paper, tuned, with_scheme) and the
+checks between settings sit beside the fields they read.
 """
 
 from __future__ import annotations
