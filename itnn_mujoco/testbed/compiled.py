@@ -12,9 +12,9 @@ numpy calls; MuJoCo's step itself stays the bindings' ``mj_step2`` /
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+
+from itnn_mujoco.core.kernel import enabled  # the one ITNN_KERNEL switch
 
 __all__ = ["bound", "read_state_numpy", "write_controls_numpy"]
 
@@ -57,10 +57,6 @@ def _read_state(qpos, qadr, qvel, dadr):  # pragma: no cover (compiled)
     return x
 
 
-def _enabled() -> bool:
-    return os.environ.get("ITNN_KERNEL", "1").strip() not in ("0", "false", "no")
-
-
 def _compile():
     try:
         import numba
@@ -74,12 +70,12 @@ def _compile():
         return jit(_write_controls), jit(_read_state)
 
 
-_COMPILED = _compile() if _enabled() else None
+_COMPILED = _compile() if enabled() else None
 
 
 def bound() -> tuple:
     """(write_controls, read_state) for an environment: compiled, or the numpy pair with
     ``ITNN_KERNEL=0`` (read when the environment is made)."""
-    if _COMPILED is not None and _enabled():
+    if _COMPILED is not None and enabled():
         return _COMPILED
     return write_controls_numpy, read_state_numpy

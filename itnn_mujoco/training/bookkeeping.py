@@ -21,9 +21,10 @@ which for values below ~1e307 is the same).
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
+
+from itnn_mujoco.core.kernel import enabled  # the one ITNN_KERNEL switch
 
 __all__ = ["bound", "clip_and_keep_numpy", "compiled", "keep_state_numpy"]
 
@@ -76,10 +77,6 @@ def _keep_state(i, x, states):  # pragma: no cover (compiled)
     return finite
 
 
-def _enabled() -> bool:
-    return os.environ.get("ITNN_KERNEL", "1").strip() not in ("0", "false", "no")
-
-
 def _compile():
     try:
         import numba
@@ -93,12 +90,12 @@ def _compile():
         return jit(_clip_and_keep), jit(_keep_state)
 
 
-_COMPILED = _compile() if _enabled() else None
+_COMPILED = _compile() if enabled() else None
 
 
 def compiled() -> bool:
     """Whether the loop runs the compiled bookkeeping (numba present, ``ITNN_KERNEL`` not 0)."""
-    return _COMPILED is not None and _enabled()
+    return _COMPILED is not None and enabled()
 
 
 def bound() -> tuple:
